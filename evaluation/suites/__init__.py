@@ -18,16 +18,20 @@ File format (``evaluation/suites/<name>.json``)::
       "episodes": [{"seed": 1000, "env_kwargs": {"behaviours": ["firm_grasp"]}}, ...]
     }
 
+An episode may also carry a ``"condition"`` name (a string, for grouping in reports).
+
 ``env_kwargs`` at the top apply to every episode; an episode's own ``env_kwargs`` add to
 them. The detector is not part of a suite: it belongs to the policy being scored.
 
 Bundled suites (:data:`BUILTIN_SUITES`) on HandOver-v1: ``standard-v1`` (the benchmark's
 default, stratified over behaviours, speeds, masses, orientations and obstacles),
 ``collisions-v1`` (obstacles in the way), ``weak-grasps-v1`` (partners who touch without
-holding), ``quick`` (the README's couple of dozen episodes); the same designs on HandOver-v0
-stay as ``standard-v0``, ``collisions-v0``, ``weak-grasps-v0`` (``quick`` version 0 ran on
-v0; version 1 runs on v1). Each v1 suite uses its v0 twin's seeds, so both envs draw the same
-partner behaviour, pace, object, orientation and obstacle for each episode.
+holding), ``heldout-v1`` (held-out conditions, each episode tagged with its ``condition``: a
+fast partner with two rings, a slow one with none, each orientation), ``quick`` (the README's
+couple of dozen episodes); the same designs on HandOver-v0 stay as ``standard-v0``,
+``collisions-v0``, ``weak-grasps-v0`` (``quick`` version 0 ran on v0; version 1 runs on v1).
+Each v1 suite uses its v0 twin's seeds, so both envs draw the same partner behaviour, pace,
+object, orientation and obstacle for each episode.
 :func:`generate_builtin` rebuilds the files; a test checks the
 shipped files against it. A user passes a path to a file of their own instead of a name.
 """
@@ -54,13 +58,14 @@ DEFAULT_ENV_ID = HANDOVER_ENVS[0]
 
 _TOP_FIELDS = {"format", "name", "version", "description", "env_id", "env_kwargs", "episodes"}
 _REQUIRED_TOP = {"name", "version", "episodes"}
-_EPISODE_FIELDS = {"seed", "env_kwargs"}
+_EPISODE_FIELDS = {"seed", "env_kwargs", "condition"}
 
 #: Bundled suite names, in the order the CLI lists them.
 BUILTIN_SUITES: tuple[str, ...] = (
     "standard-v1",
     "collisions-v1",
     "weak-grasps-v1",
+    "heldout-v1",
     "quick",
     "standard-v0",
     "collisions-v0",
@@ -74,14 +79,24 @@ QUICK_SUITE = "quick"
 
 @dataclass(frozen=True)
 class SuiteEpisode:
-    """One episode of a suite: a reset seed and the env's narrowing keyword arguments."""
+    """One episode of a suite: a reset seed and the env's narrowing keyword arguments.
+
+    ``condition`` optionally names the held-out condition the episode belongs to
+    (``heldout-v1``: ``fast+2rings``, ``antenna_up``...), so a report can group by it; it
+    does not change what is played. An episode without one writes no ``condition`` field, so
+    the files and digests of suites without conditions are what they were.
+    """
 
     seed: int
     env_kwargs: dict[str, Any]
+    condition: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
-        return {"seed": self.seed, "env_kwargs": dict(self.env_kwargs)}
+        out: dict[str, Any] = {"seed": self.seed, "env_kwargs": dict(self.env_kwargs)}
+        if self.condition is not None:
+            out["condition"] = self.condition
+        return out
 
 
 @dataclass(frozen=True)
@@ -241,7 +256,10 @@ def _parse_suite(data: Mapping[str, Any], source: str) -> Suite:
         kwargs = _check_env_kwargs(
             f"{where}.env_kwargs", raw.get("env_kwargs", {}), env_params, True
         )
-        episode = SuiteEpisode(seed=seed, env_kwargs=kwargs)
+        condition = raw.get("condition")
+        if condition is not None and (not isinstance(condition, str) or not condition.strip()):
+            raise ValueError(f"{where}.condition: must be a non-empty string, got {condition!r}")
+        episode = SuiteEpisode(seed=seed, env_kwargs=kwargs, condition=condition)
         key = json.dumps(episode.to_dict(), sort_keys=True)
         if key in seen:
             raise ValueError(f"{where}: duplicate of episodes[{seen[key]}]")
@@ -356,6 +374,48 @@ def standard_episodes(seed0: int, repeats: int = 1) -> tuple[SuiteEpisode, ...]:
     return tuple(episodes)
 
 
+#: First seed of ``heldout-v1``: a block disjoint from every other bundled suite (100000+,
+#: 200000+, 300000+, 400000+), from the detector's in-loop scoring block (500000-509999) and
+#: from the seeds training uses (0-10000); a test checks it.
+HELDOUT_SEED0 = 800_000
+#: The held-out conditions of ``heldout-v1`` (issue 10: a fast partner with two rings, a slow
+#: partner with none, each orientation): name -> narrowing of the env's arguments.
+HELDOUT_CONDITIONS: dict[str, dict[str, list[Any]]] = {
+    "fast+2rings": {"speeds": ["fast"], "rings": [2]},
+    "slow+0rings": {"speeds": ["slow"], "rings": [0]},
+    **{o: {"orientations": [o]} for o in NARROWING["orientations"][0]},
+}
+#: Episodes per partner behaviour in each held-out condition (no obstacles): firm grasps
+#: weigh most, they carry the hand-over targets.
+HELDOUT_BEHAVIOURS: tuple[tuple[str, int], ...] = (
+    ("firm_grasp", 6),
+    ("weak_grasp", 2),
+    ("bump", 2),
+    ("miss", 2),
+    ("none", 2),
+)
+
+
+def heldout_episodes(seed0: int = HELDOUT_SEED0) -> tuple[SuiteEpisode, ...]:
+    """The design of ``heldout-v1``: every :data:`HELDOUT_CONDITIONS` entry stratified over
+    behaviours (:data:`HELDOUT_BEHAVIOURS`), obstacle-free, each episode tagged with its
+    condition; what a condition does not narrow (pace, mass, orientation) the env draws.
+
+    >>> eps = heldout_episodes()
+    >>> len(eps), eps[0].condition, eps[0].env_kwargs["speeds"], eps[0].env_kwargs["rings"]
+    (84, 'fast+2rings', ['fast'], [2])
+    """
+    episodes = []
+    seed = seed0
+    for name, narrowing in HELDOUT_CONDITIONS.items():
+        for behaviour, count in HELDOUT_BEHAVIOURS:
+            for _ in range(count):
+                kwargs = {**narrowing, "behaviours": [behaviour], "obstacles": ["none"]}
+                episodes.append(SuiteEpisode(seed=seed, env_kwargs=kwargs, condition=name))
+                seed += 1
+    return tuple(episodes)
+
+
 def _designs() -> dict[str, tuple[str, tuple[SuiteEpisode, ...]]]:
     """The bundled designs by family: (description, episodes)."""
     v = {key: allowed for key, (allowed, _) in NARROWING.items()}
@@ -416,6 +476,18 @@ def generate_builtin() -> dict[str, Suite]:
             seed0=400_000,
             repeats=2,
         ),
+    )
+    suites["heldout-v1"] = Suite(
+        name="heldout-v1",
+        version=0,
+        description=(
+            "Held-out conditions on HandOver-v1 (issue 10's generalisation table): a fast "
+            "partner with two rings, a slow partner with none, and each orientation; each "
+            "condition 6 firm grasps and 2 of every other behaviour, no obstacles; seeds "
+            f"{HELDOUT_SEED0}+, outside every other suite and training."
+        ),
+        env_id=v1_id,
+        episodes=heldout_episodes(),
     )
     return {name: suites[name] for name in BUILTIN_SUITES}
 

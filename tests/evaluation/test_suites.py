@@ -124,3 +124,54 @@ def test_v1_suites_are_their_v0_twins_on_v1() -> None:
         assert v0.env_id == "handover_gym/HandOver-v0" and v1.env_id == "handover_gym/HandOver-v1"
         assert v0.episodes == v1.episodes
     assert load_suite("quick").env_id == "handover_gym/HandOver-v1"
+
+
+#: Seeds training and detector selection use (issue 10: 0-10000 for training, 7000-7149
+#: inside it; the in-loop detector scores 500000-509999).
+_TRAINING_SEEDS = range(0, 10_001)
+_DETECTOR_SEEDS = range(500_000, 510_000)
+
+
+def test_heldout_seeds_are_disjoint_from_every_other_suite_and_training() -> None:
+    held = {e.seed for e in load_suite("heldout-v1").episodes}
+    assert len(held) == len(load_suite("heldout-v1"))
+    for name in BUILTIN_SUITES:
+        if name == "heldout-v1":
+            continue
+        other = {e.seed for e in load_suite(name).episodes}
+        assert not held & other, name
+    assert not any(s in _TRAINING_SEEDS or s in _DETECTOR_SEEDS for s in held)
+
+
+def test_heldout_conditions_are_stratified_narrowings() -> None:
+    suite = load_suite("heldout-v1")
+    assert suite.env_id == "handover_gym/HandOver-v1"
+    by_condition = collections.defaultdict(list)
+    for e in suite.episodes:
+        by_condition[e.condition].append(e)
+    orientations = list(NARROWING["orientations"][0])
+    assert list(by_condition) == ["fast+2rings", "slow+0rings", *orientations]
+    for name, episodes in by_condition.items():
+        behaviours = collections.Counter(e.env_kwargs["behaviours"][0] for e in episodes)
+        assert behaviours == dict(suites.HELDOUT_BEHAVIOURS), name
+        assert all(e.env_kwargs["obstacles"] == ["none"] for e in episodes)
+        for key, value in suites.HELDOUT_CONDITIONS[name].items():
+            assert all(e.env_kwargs[key] == value for e in episodes), (name, key)
+    fast = by_condition["fast+2rings"][0].env_kwargs
+    assert fast["speeds"] == ["fast"] and fast["rings"] == [2]
+
+
+def test_condition_field_round_trips_and_is_checked(tmp_path: Path) -> None:
+    data = _good()
+    plain = Suite.from_dict(data)
+    assert "condition" not in plain.to_dict()["episodes"][0]
+    data["episodes"][0]["condition"] = "windy"
+    tagged = Suite.from_dict(data)
+    assert tagged.episodes[0].condition == "windy"
+    assert tagged.digest != plain.digest
+    save_suite(tagged, tmp_path / "t.json")
+    assert load_suite(tmp_path / "t.json") == tagged
+    for bad in ("", 3, ["a"]):
+        data["episodes"][0]["condition"] = bad
+        with pytest.raises(ValueError, match=r"episodes\[0\]\.condition"):
+            Suite.from_dict(data)
