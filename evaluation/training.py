@@ -43,6 +43,7 @@ from handover_gym.detectors.fileio import atomic_write, read_regular_file
 from handover_gym.evaluation.metrics import summarise
 from handover_gym.evaluation.runner import PolicySpec, package_versions, read_results, run_suite
 from handover_gym.evaluation.suites import load_suite
+from handover_gym.evaluation.sweep import import_tune, load_sweep, run_sweep
 from handover_gym.policies.learned import LearnedPolicy, gate_stop
 from handover_gym.policies.policy_file import (
     DEFAULT_ACTIVATION,
@@ -239,7 +240,74 @@ def _parser() -> argparse.ArgumentParser:
         "--eval-suite", default="quick", help="suite for the card's evaluation score ('' skips)"
     )
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument(
+        "--sweep",
+        default=None,
+        metavar="FILE",
+        help="run the grid of a sweep file (JSON, see handover_gym.evaluation.sweep) as Ray "
+        "Tune trials, one training each; --out is then a folder (default "
+        "runs/sweeps/<name>); the options the file sets are refused beside it",
+    )
+    p.add_argument(
+        "--address",
+        default=None,
+        help="with --sweep: address of an existing Ray cluster ('auto', 'ray://head:10001'); "
+        "default: a local Ray started for the sweep",
+    )
     return p
+
+
+#: Single-run options that a sweep file sets: refused beside ``--sweep`` (argparse dests).
+SWEEP_SETS = (
+    "algo",
+    "timesteps",
+    "n_envs",
+    "envs",
+    "seed",
+    "detector",
+    "env_kwargs",
+    "net_arch",
+    "stop_gate",
+    "set",
+    "checkpoint_freq",
+    "checkpoint_dir",
+    "tensorboard",
+    "eval_suite",
+)
+
+
+def _given(parser: argparse.ArgumentParser, raw: list[str], dests: tuple[str, ...]) -> list[str]:
+    """Which of ``dests`` the command line gives (a default value given explicitly counts):
+    argparse leaves alone an attribute the namespace holds already, so None stays None."""
+    probe = parser.parse_args(raw, namespace=argparse.Namespace(**dict.fromkeys(dests)))
+    return [d for d in dests if getattr(probe, d) is not None]
+
+
+def _main_sweep(parser: argparse.ArgumentParser, args: argparse.Namespace, raw: list[str]) -> int:
+    """``--sweep FILE``: validate, run the trials on Ray Tune, print the table's place."""
+    conflicts = _given(parser, raw, SWEEP_SETS)
+    try:
+        if conflicts:
+            options = ", ".join("--" + d.replace("_", "-") for d in conflicts)
+            raise ValueError(f"--sweep sets {options} from the file: leave them out")
+        sweep = load_sweep(args.sweep, ALGO_CLASSES, DEFAULTS)
+        out = Path(args.out) if _given(parser, raw, ("out",)) else Path("runs/sweeps") / sweep.name
+        if out.suffix == ".zip":
+            raise ValueError(f"--out with --sweep is a folder, got {str(out)!r}")
+        import_tune()
+        start = time.perf_counter()
+        rows = run_sweep(sweep, out, train, address=args.address, verbose=int(not args.no_progress))
+    except (ValueError, ImportError) as err:
+        message = " ".join(str(err).split())
+        print(f"handover-gym train-policy: error: {message}", file=sys.stderr)
+        return 2
+    failed = [r.trial for r in rows if r.error is not None]
+    print(
+        f"{len(rows)} trials in {time.perf_counter() - start:.1f} s; table: "
+        f"{out / 'trials.md'} and {out / 'trials.json'}"
+        + (f"; failed: {', '.join(failed)}" if failed else "")
+    )
+    return 1 if failed else 0
 
 
 def _hyperparameters(algo: str, overrides: list[str]) -> dict[str, Any]:
@@ -408,7 +476,13 @@ def evaluate(zip_path: str | Path, suite_name: str) -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``handover-gym train-policy``."""
     raw = list(sys.argv[1:] if argv is None else argv)
-    args = _parser().parse_args(raw)
+    parser = _parser()
+    args = parser.parse_args(raw)
+    if args.sweep is not None:
+        return _main_sweep(parser, args, raw)
+    if args.address is not None:
+        print("handover-gym train-policy: error: --address needs --sweep", file=sys.stderr)
+        return 2
     try:
         env_kwargs = json.loads(args.env_kwargs)
         if not isinstance(env_kwargs, dict):
