@@ -8,9 +8,15 @@ file per policy under ``runs/<suite>/``, the leaderboard (``leaderboard.md``,
 ``leaderboard.json``) and plots, and prints the leaderboard. Running it again resumes
 unfinished results files.
 
+With ``--heldout`` the same policies then play the held-out conditions suite
+(``heldout-v1``, or the suite named after the flag) into ``<out>/<heldout suite>/``, and the
+main leaderboard gets the generalisation table (issue 10: each policy on each condition
+against its targets; :func:`handover_gym.evaluation.report.generalisation_rows`).
+
 Examples::
 
     handover-gym benchmark --quick
+    handover-gym benchmark --heldout        # standard-v1, then heldout-v1: generalisation table
     handover-gym benchmark --suite collisions-v1 --policies detector-trigger oracle
     handover-gym benchmark --policies "detector-trigger:threshold=0.7,consecutive=3"
     handover-gym benchmark --suite my_suite.json --workers 2 --out results/
@@ -49,6 +55,8 @@ DEFAULT_POLICIES: tuple[str, ...] = (
 #: ``info["truth"]`` keys they read (``required_truth``): the sensor-limited oracle needs
 #: ``load_share``, which HandOver-v1 reports and HandOver-v0 does not.
 TRUTH_DEFAULTS: tuple[str, ...] = ("sensor-oracle",)
+#: The held-out conditions suite ``--heldout`` plays by default.
+HELDOUT_SUITE = "heldout-v1"
 
 
 def env_truth_keys(suite: Suite) -> frozenset[str]:
@@ -134,6 +142,16 @@ def _parser() -> argparse.ArgumentParser:
         help="address of an existing Ray cluster ('auto', 'ray://head:10001'); only with "
         "--backend ray (default: start a local Ray with --workers CPUs)",
     )
+    p.add_argument(
+        "--heldout",
+        nargs="?",
+        const=HELDOUT_SUITE,
+        default=None,
+        metavar="SUITE",
+        help=f"after the main suite, play the held-out conditions suite (default "
+        f"{HELDOUT_SUITE}) with the same policies and add the generalisation table to the "
+        "leaderboard",
+    )
     p.add_argument("--out", default="runs", help="output folder (default runs/)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--no-plots", action="store_true", help="skip the plots")
@@ -187,8 +205,11 @@ def main(argv: list[str] | None = None) -> int:
             return _error(str(err))
     try:
         suite = load_suite(QUICK_SUITE if args.quick else (args.suite or DEFAULT_SUITE))
+        heldout = load_suite(args.heldout) if args.heldout else None
     except ValueError as err:
         return _error(str(err))
+    if heldout is not None and heldout.name == suite.name:
+        return _error(f"--heldout {heldout.name!r} is the main suite itself")
     truth_keys: frozenset[str] | None = None
     try:
         if args.policies is None:
@@ -217,31 +238,38 @@ def main(argv: list[str] | None = None) -> int:
         return _error(f"the same policy is listed twice: {labels}")
     out_dir = Path(args.out) / suite.name
     paths = {spec.label: out_dir / f"{spec.label}.jsonl" for spec in specs}
+    plan = [(suite, paths)]
+    if heldout is not None:
+        held_dir = Path(args.out) / heldout.name
+        plan.append((heldout, {spec.label: held_dir / f"{spec.label}.jsonl" for spec in specs}))
     try:
-        for spec in specs:
-            check_results_file(paths[spec.label], suite, spec)
+        for run_suite_, run_paths in plan:
+            for spec in specs:
+                check_results_file(run_paths[spec.label], run_suite_, spec)
     except (ResultsMismatch, ValueError) as err:
         return _error(str(err))
 
     timings: dict[str, dict[str, Any]] = {}
     start = time.perf_counter()
     try:
-        for spec in specs:
-            summary = run_suite(
-                suite,
-                spec,
-                paths[spec.label],
-                workers=args.workers,
-                progress=not args.no_progress,
-                backend=args.backend,
-                address=args.address,
-            )
-            timings[spec.label] = {
-                "played": summary.n_played,
-                "resumed": summary.n_resumed,
-                "wall_time": round(summary.wall_time, 3),
-                "episodes_per_second": round(summary.episodes_per_second, 3),
-            }
+        for run_suite_, run_paths in plan:
+            for spec in specs:
+                summary = run_suite(
+                    run_suite_,
+                    spec,
+                    run_paths[spec.label],
+                    workers=args.workers,
+                    progress=not args.no_progress,
+                    backend=args.backend,
+                    address=args.address,
+                )
+                key = spec.label if run_suite_ is suite else f"{run_suite_.name}/{spec.label}"
+                timings[key] = {
+                    "played": summary.n_played,
+                    "resumed": summary.n_resumed,
+                    "wall_time": round(summary.wall_time, 3),
+                    "episodes_per_second": round(summary.episodes_per_second, 3),
+                }
     except KeyboardInterrupt:
         print(
             "\ninterrupted: results so far are kept; run the same command to resume.",
@@ -253,7 +281,24 @@ def main(argv: list[str] | None = None) -> int:
     runs = report.load_runs(list(paths.values()))
     rows = report.leaderboard(runs)
     title = f"{suite.name} (version {suite.version}, {len(suite)} episodes)"
-    md = report.write_leaderboard(rows, out_dir, title, runs)
+    generalisation = None
+    held_title = ""
+    if heldout is not None:
+        held_runs = report.load_runs(list(plan[1][1].values()))
+        generalisation = report.generalisation_rows(held_runs, report.episode_conditions(heldout))
+        held_title = (
+            f"Generalisation: {heldout.name} (version {heldout.version}, {len(heldout)} episodes)"
+        )
+        # the held-out suite's own leaderboard, beside its results files
+        report.write_leaderboard(
+            report.leaderboard(held_runs),
+            plan[1][1][specs[0].label].parent,
+            held_title.removeprefix("Generalisation: "),
+            held_runs,
+            generalisation,
+            held_title,
+        )
+    md = report.write_leaderboard(rows, out_dir, title, runs, generalisation, held_title)
     (out_dir / "timings.json").write_text(
         json.dumps(
             {

@@ -8,6 +8,11 @@
   of the load at release, and the collision reaction scored to the arm at rest (with the stop
   command's delay and the travel after the hit beside it); the sensor-limited oracle is
   flagged as the wrist-sensor bound.
+- :func:`generalisation_rows` / :func:`generalisation_markdown`: the generalisation table of
+  issue 10, each policy on each held-out condition of a conditions suite (``heldout-v1``:
+  a fast partner with two rings, a slow one with none, each orientation) with success,
+  firm grasps handed over, false-positive release, false negatives and the median release
+  delay from first contact, marked against :data:`GENERALISATION_TARGETS`.
 - Plots (matplotlib, drawn on :class:`matplotlib.figure.Figure` so no GUI backend is used):
   outcome rates per policy and behaviour (:func:`plot_outcomes`), release-delay
   distributions (:func:`plot_release_delays`), reaction-delay CDF
@@ -33,8 +38,10 @@ import numpy as np
 from handover_gym.envs.calibration import load_kth, measure_kth
 from handover_gym.evaluation.metrics import (
     HALF_SHARE,
+    HANDOVER_BEHAVIOURS,
     OUTCOMES,
     EpisodeResult,
+    Rate,
     Summary,
     summarise,
 )
@@ -304,15 +311,197 @@ def target_check(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     }
 
 
+# -- generalisation ---------------------------------------------------------------------------
+#: Issue 10's targets on HandOver-v1, by policy name (a label's part before ``_``):
+#: ``handed_over`` is the share of obstacle-free firm grasps handed over, ``success`` the
+#: benchmark's success over all episodes, ``false_positive_release`` its rate (at most), and
+#: ``release_delay_from_contact`` the median release delay from first contact (s, at most).
+#: The detector-trigger policy is the LAAS paper's robot (mean reaction 0.37 s, hence 0.45 s);
+#: the learned one is held to the KTH human giver (0.31 s).
+GENERALISATION_TARGETS: dict[str, dict[str, float]] = {
+    "detector-trigger": {
+        "handed_over": 0.95,
+        "false_positive_release": 0.01,
+        "release_delay_from_contact": 0.45,
+    },
+    "learned": {
+        "success": 0.97,
+        "false_positive_release": 0.01,
+        "release_delay_from_contact": 0.31,
+    },
+}
+#: Target metrics that are upper bounds (the others are lower bounds).
+_AT_MOST = frozenset({"false_positive_release", "release_delay_from_contact"})
+#: How the table's note names each target metric.
+_TARGET_NAMES = {
+    "success": "success",
+    "handed_over": "firm grasps handed over",
+    "false_positive_release": "false-positive releases",
+    "release_delay_from_contact": "median release delay from first contact",
+}
+#: Condition of the rows that pool every condition of a policy.
+ALL_CONDITIONS = "all"
+
+
+def episode_conditions(suite: Any) -> dict[int, str]:
+    """``{episode index: condition}`` of a suite (:class:`~handover_gym.evaluation.suites.Suite`).
+
+    An episode without a ``condition`` is named after its narrowing
+    (``"speeds=fast,rings=2"``), or ``"all"`` when it narrows nothing.
+    """
+    out: dict[int, str] = {}
+    for i, episode in enumerate(suite.episodes):
+        name = episode.condition
+        if name is None:
+            kwargs = suite.episode_env_kwargs(i)
+            parts = [
+                f"{k}={'/'.join(str(v) for v in kwargs[k])}"
+                for k in sorted(kwargs)
+                if k not in ("behaviours", "obstacles") and isinstance(kwargs[k], list)
+            ]
+            name = ",".join(parts) or ALL_CONDITIONS
+        out[i] = name
+    return out
+
+
+def _target_marks(policy: str, values: Mapping[str, float | None]) -> dict[str, bool]:
+    """``{metric: met}`` for the targets of ``policy`` (empty when it has none); a value that
+    could not be measured (``None``) does not meet its target."""
+    targets = GENERALISATION_TARGETS.get(policy.split("_")[0], {})
+    marks = {}
+    for metric, bound in targets.items():
+        value = values.get(metric)
+        if value is None:
+            marks[metric] = False
+        elif metric in _AT_MOST:
+            marks[metric] = value <= bound
+        else:
+            marks[metric] = value >= bound
+    return marks
+
+
+def generalisation_rows(
+    runs: Mapping[str, Sequence[EpisodeResult]], conditions: Mapping[int, str]
+) -> list[dict[str, Any]]:
+    """One row per policy and held-out condition (plus one pooling all of a policy's
+    conditions, condition :data:`ALL_CONDITIONS`), scored by :func:`summarise` and marked
+    against :data:`GENERALISATION_TARGETS`.
+
+    Parameters
+    ----------
+    runs : mapping
+        ``{policy label: results}`` of a conditions suite (``heldout-v1``).
+    conditions : mapping
+        ``{episode index: condition name}`` (:func:`episode_conditions`).
+
+    Returns
+    -------
+    list of dict
+        ``policy``, ``condition``, ``n``, the rates ``success``, ``handed_over`` (of the
+        obstacle-free firm grasps; ``handed_over_n`` of them), ``false_positive_release``,
+        ``false_negative`` (of the secure grasps), ``release_delay_from_contact`` (median, s;
+        ``None`` without load-transfer truth or releases), and ``targets``
+        (``{metric: met}``, empty for a policy without targets).
+    """
+    order = list(dict.fromkeys(conditions[i] for i in sorted(conditions)))
+    rows: list[dict[str, Any]] = []
+    for label, results in runs.items():
+        missing = sorted({r.episode_index for r in results} - set(conditions))
+        if missing:
+            raise ValueError(f"{label}: episodes {missing[:5]} have no condition")
+        groups = {c: [r for r in results if conditions[r.episode_index] == c] for c in order}
+        groups[ALL_CONDITIONS] = list(results)
+        for condition, group in groups.items():
+            if not group:
+                continue
+            s = summarise(group)
+            firm = [r for r in group if r.behaviour in HANDOVER_BEHAVIOURS and not r.collided]
+            handed = Rate.of(r.outcome == "handed_over" for r in firm)
+            values = {
+                "success": _num(s.success.rate),
+                "handed_over": _num(handed.rate),
+                "false_positive_release": _num(s.false_positive_release.rate),
+                "false_negative": _num(s.false_negative.rate),
+                "release_delay_from_contact": _num(s.release_delay_from_contact.median),
+            }
+            rows.append(
+                {
+                    "policy": label,
+                    "condition": condition,
+                    "n": s.n,
+                    **values,
+                    "handed_over_n": handed.n,
+                    "false_negative_n": s.false_negative.n,
+                    "targets": _target_marks(label, values),
+                }
+            )
+    return rows
+
+
+def generalisation_markdown(rows: Sequence[Mapping[str, Any]], title: str = "") -> str:
+    """Markdown table of :func:`generalisation_rows`, targets marked ✓ (met) / ✗ (not met)."""
+    head = (
+        "| policy | condition | n | success % | firm grasps handed over % "
+        "| false-pos. release % | false neg. % | release delay from first contact median (s) "
+        "| targets met |"
+    )
+    lines = [f"### {title}", ""] if title else []
+    lines += [head, "|" + " --- |" * 9]
+
+    def cell(row: Mapping[str, Any], metric: str, text: str) -> str:
+        met = row["targets"].get(metric)
+        return text if met is None else f"{text} {'✓' if met else '✗'}"
+
+    def pct(value: float | None, n: int | None = None) -> str:
+        if value is None or n == 0:
+            return "–"
+        return f"{100 * value:.1f}"
+
+    for row in rows:
+        marks = row["targets"]
+        met = f"{sum(marks.values())}/{len(marks)}" if marks else "–"
+        lines.append(
+            f"| {row['policy']} | {row['condition']} | {row['n']} "
+            f"| {cell(row, 'success', pct(row['success']))} "
+            f"| {cell(row, 'handed_over', pct(row['handed_over'], row['handed_over_n']))} "
+            f"| {cell(row, 'false_positive_release', pct(row['false_positive_release']))} "
+            f"| {pct(row['false_negative'], row['false_negative_n'])} "
+            f"| {cell(row, 'release_delay_from_contact', _sec(row['release_delay_from_contact']))} "
+            f"| {met} |"
+        )
+    targets = "; ".join(
+        f"{name}: "
+        + ", ".join(
+            f"{_TARGET_NAMES[metric]} {'<=' if metric in _AT_MOST else '>='} "
+            + (f"{bound:.2f} s" if metric == "release_delay_from_contact" else f"{100 * bound:g} %")
+            for metric, bound in targets.items()
+        )
+        for name, targets in GENERALISATION_TARGETS.items()
+    )
+    lines += [
+        "",
+        f"Targets (issue 10) — {targets}. Firm grasps handed over: obstacle-free firm grasps "
+        "ending handed over; false negatives: of the episodes with a secure grasp; the "
+        "release delay from first contact counts every release at or after it. Other "
+        "policies have no targets (–).",
+    ]
+    return "\n".join(lines)
+
+
 def write_leaderboard(
     rows: Sequence[Mapping[str, Any]],
     out_dir: str | Path,
     title: str,
     runs: Mapping[str, Sequence[EpisodeResult]] | None = None,
+    generalisation: Sequence[Mapping[str, Any]] | None = None,
+    generalisation_title: str = "",
 ) -> Path:
     """Write ``leaderboard.md`` and ``leaderboard.json`` into ``out_dir``; return the .md.
 
-    With ``runs``, the markdown also gets success and false-positive release per behaviour.
+    With ``runs``, the markdown also gets success and false-positive release per behaviour;
+    with ``generalisation`` (:func:`generalisation_rows` of a held-out conditions suite) the
+    generalisation table under ``generalisation_title``, and the JSON a ``generalisation``
+    entry. Without them both files are what they always were.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -321,8 +510,16 @@ def write_leaderboard(
     if runs:
         text += "\n\n" + behaviour_table(runs, "success")
         text += "\n\n" + behaviour_table(runs, "false_positive_release")
+    if generalisation:
+        text += "\n\n" + generalisation_markdown(generalisation, generalisation_title)
     md.write_text(text + "\n")
     payload: dict[str, Any] = {"title": title, "rows": list(rows), "targets": target_check(rows)}
+    if generalisation:
+        payload["generalisation"] = {
+            "title": generalisation_title,
+            "targets": GENERALISATION_TARGETS,
+            "rows": list(generalisation),
+        }
     try:
         payload["human"] = human_release_delay()
     except (OSError, ValueError):
