@@ -235,10 +235,16 @@ def write_figures(res: dict[str, Any], out: Path) -> None:
     plt.close(fig)
 
 
-def markdown(res: dict[str, Any]) -> str:
+def markdown(res: dict[str, Any], command: str | None = None) -> str:
     """The report's Markdown text (tables beside the paper's figures) for :func:`run_study`'s
-    results."""
+    results; ``command`` is the one that made it (default: the generic form)."""
     d = res["dataset"]
+    made_by = (
+        f"Made by `{command}`"
+        if command
+        else "Made by `handover-gym detector-report --out DIR` (add `--source synthetic` or "
+        "`--dataset PATH` for other data)"
+    )
     t1, t2 = res["table1"], res["table2"]
     p1, p2 = PAPER["table1_error_pct"], PAPER["table2"]
     lines = [
@@ -250,8 +256,7 @@ def markdown(res: dict[str, Any]) -> str:
         "+ level-5 subband (2 x 32) = 77 features; RVM with RBF kernel (gamma='scale'), "
         "no further feature scaling.",
         "",
-        "Made by `handover-gym detector-report --out DIR` (add `--source synthetic` or "
-        "`--dataset PATH` for other data); the env code that recorded the windows has digest "
+        f"{made_by}; the env code that recorded the windows has digest "
         f"`{d.get('env_source_sha256') or '-'}` (see `results.json` for the package versions).",
         "",
         "## Table 1: error by feature set",

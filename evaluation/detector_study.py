@@ -1,10 +1,22 @@
-"""``handover-gym detector-report --out DIR``: reproduce the LAAS detector study.
+"""``handover-gym detector-report --out DIR``: the LAAS detector study, on HandOver-v1 data.
 
-On a window dataset (recorded from HandOver-v0 by default, or ``--dataset`` / ``--source
-synthetic``) it runs :func:`~handover_gym.detectors.report.run_study` (the paper's pipeline,
-its ablations and our baselines) and writes ``DIR/report.md``, ``DIR/results.json`` and the
-figures (see :mod:`handover_gym.detectors.report`). One BLAS thread, so the fit times are
-comparable between runs.
+By default it records the in-loop HandOver-v1 recordings the bundled model is trained on
+(:mod:`handover_gym.evaluation.detector_loop`, the defaults and seed of ``train-detector``,
+:data:`~handover_gym.evaluation.detector_train.LOOP_DEFAULTS`), then writes ``DIR/report.md``,
+``DIR/results.json`` and the figures with
+
+1. **the paper's tables on v1 data**: :func:`~handover_gym.detectors.report.run_study` (the
+   paper's exact pipeline, ``make_paper_detector``: Table 1 ablations, Table 2 RVM vs SVM and
+   our baselines, Figs. 13-14, the confusion matrix) on the paper's split sizes, 213 training
+   and 80 test windows per class sampled from the recordings' training and held-out episodes;
+2. **the detector in the loop** (:mod:`handover_gym.evaluation.detector_inloop`): per-decision
+   precision and recall on the held-out episodes and the detector-trigger policy's outcomes on
+   held-out seeded episodes, for each candidate of the family, the baselines (SVM, kNN, force
+   threshold) and the bundled model file.
+
+``--dataset`` / ``--source synthetic`` / ``--protocol paper`` run part 1 only on a window
+dataset (the paper's window protocol on HandOver-v0, or synthetic signals), as before. One
+BLAS thread, so the fit times are comparable between runs.
 
 Example::
 
@@ -15,45 +27,163 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import shlex
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 from threadpoolctl import threadpool_limits
 
 from handover_gym.detectors.dataset import load_dataset
+from handover_gym.detectors.fileio import atomic_write
 from handover_gym.detectors.report import PAPER, markdown, run_study, write_figures
 
 from .detector_data import add_dataset_arguments, make_dataset
+from .detector_train import LOOP_DEFAULTS
 
 __all__ = ["main"]
+
+#: Windows per class of the paper's split (639 training, 240 test windows).
+PAPER_SPLIT = (213, 80)
+
+
+def _json_ready(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, float | np.floating):
+        return None if not math.isfinite(float(value)) else float(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+def _inloop(args: argparse.Namespace, data: Any) -> tuple[str, dict[str, Any]]:
+    from handover_gym.detectors import load_detector
+    from handover_gym.detectors.model_io import load_spec
+    from handover_gym.detectors.pipeline import make_paper_detector
+
+    from . import detector_inloop as il
+    from .detector_loop import COLLISION_HOLD, GRASP_SHARE
+
+    seeds = list(il.TRIGGER_SEEDS[: args.trigger_episodes])
+    estimators = {n: make_paper_detector(**kw) for n, kw in il.CANDIDATES.items()}
+    estimators.update({n: make() for n, make in il.BASELINES.items()})
+    table = il.compare(
+        data,
+        estimators,
+        per_class=args.per_class,
+        trigger_seeds=seeds,
+        sample_seed=args.loop_seed,
+        progress=not args.no_progress,
+    )
+    bundled = load_detector("wpt-rvm")
+    card = load_spec("wpt-rvm").metadata
+    trig = il.trigger_scores(bundled, seeds, progress=not args.no_progress, desc="wpt-rvm file")
+    trig.pop("rows")
+    table["bundled wpt-rvm (model file)"] = {
+        "fit_seconds": float(card.get("fit_seconds") or float("nan")),
+        "n_train": None,
+        "window_accuracy": float(card.get("test_accuracy") or float("nan")),
+        "n_test_windows": card.get("n_test_windows"),
+        "decisions": il.decision_scores(data, bundled, "test"),
+        "trigger": trig,
+        "n_vectors": len(bundled.spec.relevance_vectors),
+    }
+    meta = {
+        "command": args.command,
+        "n_train_episodes": sum(ep.part == "train" for ep in data.episodes),
+        "n_test_episodes": sum(ep.part == "test" for ep in data.episodes),
+        "n_trigger": len(seeds),
+        "per_class": args.per_class,
+        "trigger_seeds": (seeds[0], seeds[-1]),
+        "grasp_share": GRASP_SHARE,
+        "collision_hold": COLLISION_HOLD,
+        "bundled_variant": card.get("variant"),
+    }
+    text = il.markdown(table, chosen=card.get("variant"), meta=meta)
+    results = {
+        name: {k: v for k, v in row.items() if k not in ("estimator", "trigger_rows")}
+        for name, row in table.items()
+    }
+    return text, {"meta": meta, "detectors": results}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``handover-gym detector-report``."""
+    raw = list(sys.argv[1:] if argv is None else argv)
     parser = argparse.ArgumentParser(
         prog="handover-gym detector-report",
-        description="Reproduce the LAAS detector study (Tables 1-2, Figs. 13-14).",
+        description="The LAAS detector study (Tables 1-2, Figs. 13-14) on HandOver-v1 data, "
+        "and the detector in the loop.",
     )
     parser.add_argument("--out", required=True, help="output directory")
-    parser.add_argument("--dataset", help="window dataset (.npz/.json); default: make one")
+    parser.add_argument(
+        "--protocol",
+        choices=("loop", "paper"),
+        default="loop",
+        help="loop (default): HandOver-v1 recordings and the in-loop study; paper: the paper's "
+        "window protocol (HandOver-v0 or synthetic), tables only",
+    )
+    parser.add_argument("--loop-dataset", help="saved loop recordings instead of recording")
+    for name in ("train_episodes", "test_episodes", "per_class", "trigger_episodes"):
+        parser.add_argument(
+            "--" + name.replace("_", "-"), type=int, default=LOOP_DEFAULTS[name], metavar="N"
+        )
+    parser.add_argument("--loop-seed", type=int, default=LOOP_DEFAULTS["seed"])
+    parser.add_argument("--dataset", help="window dataset (.npz/.json): paper tables only")
     add_dataset_arguments(parser)
     parser.add_argument("--quick", action="store_true", help="shorter subband sweep")
-    args = parser.parse_args(list(argv) if argv is not None else None)
+    parser.add_argument("--no-progress", action="store_true")
+    args = parser.parse_args(raw)
+    args.command = shlex.join(["handover-gym", "detector-report", *raw])
     out = Path(args.out)
     t_start = time.perf_counter()
+    paper_only = args.protocol == "paper" or bool(args.dataset) or args.source != "env"
     try:
+        for name in ("train_episodes", "test_episodes", "per_class", "trigger_episodes"):
+            if getattr(args, name) < 1:
+                raise ValueError(f"--{name.replace('_', '-')} must be >= 1")
         out.mkdir(parents=True, exist_ok=True)
-        if args.dataset:
-            data = load_dataset(args.dataset)
+        loop_text, loop_res = "", None
+        if paper_only:
+            if args.dataset:
+                data = load_dataset(args.dataset)
+            else:
+                data = make_dataset(
+                    args.source, args.train_per_class, args.test_per_class, args.seed
+                )
         else:
-            data = make_dataset(args.source, args.train_per_class, args.test_per_class, args.seed)
+            from .detector_loop import load_loop_dataset, record_loop_dataset
+
+            loop = (
+                load_loop_dataset(args.loop_dataset)
+                if args.loop_dataset
+                else record_loop_dataset(
+                    args.train_episodes,
+                    args.test_episodes,
+                    seed=args.loop_seed,
+                    progress=not args.no_progress,
+                )
+            )
+            data = loop.paired(*PAPER_SPLIT, rng=args.loop_seed)
+            loop_text, loop_res = _inloop(args, loop)
         with threadpool_limits(limits=1):
             res = run_study(data, quick=args.quick)
         write_figures(res, out)
-        (out / "report.md").write_text(markdown(res))
-        (out / "results.json").write_text(json.dumps({"ours": res, "paper": PAPER}, indent=1))
+        text = markdown(res, command=args.command)
+        if loop_text:
+            text = text.rstrip("\n") + "\n\n" + loop_text
+        atomic_write(out / "report.md", text.encode())
+        doc = {"ours": res, "paper": PAPER}
+        if loop_res is not None:
+            doc["inloop"] = loop_res
+        atomic_write(out / "results.json", json.dumps(_json_ready(doc), indent=1).encode())
     except (ValueError, OSError) as exc:
         print(f"handover-gym detector-report: {exc}", file=sys.stderr)
         return 2

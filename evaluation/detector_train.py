@@ -1,17 +1,27 @@
 """``handover-gym train-detector``: rebuild the bundled WPT-RVM model from scratch.
 
-Makes the dataset (:mod:`handover_gym.evaluation.detector_data`, seeded), fits
-:func:`~handover_gym.detectors.pipeline.make_paper_detector` on the 639 training windows
-(:func:`~handover_gym.detectors.train.fit_paper_model`), prints the test accuracy and writes
-the model (default: the bundled ``detectors/models/wpt-rvm.npz`` + ``.json``). The same seed
-and library versions give the same files byte for byte (no time stamps in them).
+Two protocols:
+
+* ``--protocol loop`` (default; the bundled ``detectors/models/wpt-rvm``): records HandOver-v1
+  episodes in the streaming loop (:mod:`handover_gym.evaluation.detector_loop`, seeded, split
+  by scenario seed), fits every candidate of the LAAS family
+  (:data:`~handover_gym.evaluation.detector_inloop.CANDIDATES`) on the same class-balanced
+  training windows, scores each in the loop on held-out recordings and held-out trigger
+  episodes, keeps the one :func:`~handover_gym.evaluation.detector_inloop.choose` picks, and
+  writes it with a card that says what it is, how it was chosen (the whole selection table)
+  and how long training took;
+* ``--protocol paper``: the paper's window protocol on HandOver-v0 recordings
+  (:mod:`handover_gym.evaluation.detector_data`), the paper pipeline fitted on the 639 training
+  windows (:func:`~handover_gym.detectors.train.fit_paper_model`).
+
+The same seed and library versions give the same ``.npz`` byte for byte; the ``.json`` card
+differs between runs only in its ``training_seconds`` / ``fit_seconds``.
 
 Examples::
 
-    handover-gym train-detector                      # HandOver-v0 recordings, seed 0
-    handover-gym train-detector --source synthetic --out /tmp/wpt-rvm
-    handover-gym train-detector --dataset data/detector-dataset.npz
-    handover-gym train-detector --save-dataset /tmp/ds   # keep the recordings for the report
+    handover-gym train-detector                      # the bundled model (loop protocol)
+    handover-gym train-detector --loop-dataset data/loop.npz --out /tmp/wpt-rvm
+    handover-gym train-detector --protocol paper --source synthetic --out /tmp/paper-rvm
 
 While the scene code is developed, recordings (and so the model) change with it: the model's
 metadata records ``env_source_sha256`` of the code that made its data.
@@ -20,26 +30,155 @@ metadata records ``env_source_sha256`` of the code that made its data.
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
+import time
 from collections.abc import Sequence
+from typing import Any
 
-from handover_gym.detectors.dataset import WindowDataset, load_dataset, save_dataset
+from handover_gym.detectors.dataset import WindowDataset, data_hash, load_dataset, save_dataset
 from handover_gym.detectors.model_io import save_detector
+from handover_gym.detectors.pipeline import make_paper_detector
 from handover_gym.detectors.train import BUNDLED_STEM, fit_paper_model, model_metadata
 
 from .detector_data import add_dataset_arguments, make_dataset
 
-__all__ = ["main", "rebuild_command"]
+__all__ = ["LOOP_DEFAULTS", "main", "rebuild_command", "train_loop_model"]
+
+#: Defaults of the loop protocol: recorded episodes, training windows per class, held-out
+#: trigger episodes used for the choice, the seed of everything.
+LOOP_DEFAULTS: dict[str, int] = {
+    "train_episodes": 240,
+    "test_episodes": 120,
+    "per_class": 213,
+    "trigger_episodes": 100,
+    "seed": 0,
+}
 
 
 def rebuild_command(args: argparse.Namespace, data: WindowDataset) -> str:
-    """The command that remakes this model from scratch (a cached dataset made by
+    """The command that remakes a paper-protocol model from scratch (a cached dataset made by
     ``make-dataset`` with a seed is remade by that seed; its hash is in the metadata)."""
     source = data.meta.get("source", args.source) if args.dataset else args.source
     seed = data.meta.get("seed", args.seed) if args.dataset else args.seed
     if source in ("env", "synthetic") and seed is not None:
-        return f"handover-gym train-detector --source {source} --seed {seed}"
-    return f"handover-gym train-detector --dataset {args.dataset}"
+        return f"handover-gym train-detector --protocol paper --source {source} --seed {seed}"
+    return f"handover-gym train-detector --protocol paper --dataset {args.dataset}"
+
+
+def train_loop_model(
+    *,
+    loop_dataset: str | None = None,
+    train_episodes: int = LOOP_DEFAULTS["train_episodes"],
+    test_episodes: int = LOOP_DEFAULTS["test_episodes"],
+    per_class: int = LOOP_DEFAULTS["per_class"],
+    trigger_episodes: int = LOOP_DEFAULTS["trigger_episodes"],
+    seed: int = LOOP_DEFAULTS["seed"],
+    candidates: Sequence[str] | None = None,
+    save_loop: str | None = None,
+    progress: bool = True,
+) -> tuple[Any, dict[str, Any], dict[str, dict[str, Any]]]:
+    """Record (or load), fit the candidates, choose; return (pipeline, card metadata, table).
+
+    Parameters
+    ----------
+    loop_dataset : str, optional
+        A saved loop dataset (``make-dataset --protocol loop``) instead of recording one.
+    train_episodes, test_episodes : int
+        Episodes recorded per part when recording.
+    per_class : int
+        Training windows per class.
+    trigger_episodes : int
+        Held-out trigger episodes per candidate
+        (:data:`~handover_gym.evaluation.detector_inloop.TRIGGER_SEEDS`).
+    seed : int
+        Seed of the recordings and the window sample.
+    candidates : sequence of str, optional
+        Names from :data:`~handover_gym.evaluation.detector_inloop.CANDIDATES` (all by default).
+    save_loop : str, optional
+        Also write the recordings here.
+    progress : bool, default True
+
+    Returns
+    -------
+    pipeline : sklearn.pipeline.Pipeline
+        The chosen candidate, fitted.
+    metadata : dict
+        What goes into the model card.
+    table : dict
+        :func:`~handover_gym.evaluation.detector_inloop.compare`'s result.
+    """
+    from .detector_inloop import CANDIDATES, TRIGGER_SEEDS, choose, compare
+    from .detector_loop import load_loop_dataset, record_loop_dataset, save_loop_dataset
+
+    t_start = time.perf_counter()
+    names = list(candidates or CANDIDATES)
+    unknown = [n for n in names if n not in CANDIDATES]
+    if unknown:
+        raise ValueError(f"unknown candidate(s) {unknown}; known: {list(CANDIDATES)}")
+    if loop_dataset:
+        data = load_loop_dataset(loop_dataset)
+    else:
+        data = record_loop_dataset(train_episodes, test_episodes, seed=seed, progress=progress)
+        if save_loop:
+            save_loop_dataset(save_loop, data)
+    seeds = list(TRIGGER_SEEDS[:trigger_episodes])
+    table = compare(
+        data,
+        {n: make_paper_detector(**CANDIDATES[n]) for n in names},
+        per_class=per_class,
+        trigger_seeds=seeds,
+        sample_seed=seed,
+        progress=progress,
+    )
+    chosen = choose(table)
+    best = table[chosen]
+    train = data.windows("train", per_class=per_class, rng=seed)
+    meta: dict[str, Any] = {
+        "variant": chosen,
+        "variant_arguments": CANDIDATES[chosen],
+        "protocol": "loop",
+        "how_chosen": (
+            "evaluation.detector_inloop.choose: most issue-10 trigger targets met on held-out "
+            f"HandOver-v1 trigger episodes (seeds {seeds[0]}-{seeds[-1]}), then the higher "
+            "per-decision macro recall on the held-out loop recordings, then fewer false-positive "
+            "releases, then the shorter median delay; no bundled suite is used"
+        ),
+        "selection": {
+            name: {
+                "window_accuracy": row["window_accuracy"],
+                "macro_recall": row["decisions"]["macro_recall"],
+                "n_relevance_vectors": row["n_vectors"],
+                "trigger": {k: v for k, v in row["trigger"].items() if k != "outcomes"},
+            }
+            for name, row in table.items()
+        },
+        "dataset": {
+            **{k: data.meta.get(k) for k in ("protocol", "env_id", "env_source_sha256", "seed")},
+            "counts": data.meta.get("counts"),
+            "n_train_windows": len(train.labels),
+            "per_class": per_class,
+            "training_data_sha256": data_hash(train.windows, train.labels),
+        },
+        "test_accuracy": best["window_accuracy"],
+        "n_test_windows": best["n_test_windows"],
+        "n_relevance_vectors": best["n_vectors"],
+        "fit_seconds": round(best["fit_seconds"], 2),
+        "training_seconds": round(time.perf_counter() - t_start, 1),
+    }
+    return best["estimator"], meta, table
+
+
+def _loop_command(args: argparse.Namespace) -> str:
+    parts = ["handover-gym", "train-detector"]
+    if args.loop_dataset:
+        parts += ["--loop-dataset", args.loop_dataset]
+    else:
+        parts += ["--train-episodes", str(args.train_episodes)]
+        parts += ["--test-episodes", str(args.test_episodes)]
+    parts += ["--per-class", str(args.per_class), "--trigger-episodes", str(args.trigger_episodes)]
+    parts += ["--loop-seed", str(args.loop_seed)]
+    return shlex.join(parts)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -48,20 +187,66 @@ def main(argv: Sequence[str] | None = None) -> int:
         prog="handover-gym train-detector",
         description="Rebuild the WPT-RVM detector model from scratch (reproducibly).",
     )
-    add_dataset_arguments(parser)
-    parser.add_argument("--dataset", help="use this dataset (.npz/.json) instead of making one")
+    parser.add_argument(
+        "--protocol",
+        choices=("loop", "paper"),
+        default="loop",
+        help="loop (default, the bundled model): HandOver-v1 in the streaming loop; paper: the "
+        "paper's window protocol on HandOver-v0",
+    )
     parser.add_argument("--out", default=str(BUNDLED_STEM), help="model stem (.npz/.json)")
-    parser.add_argument("--save-dataset", help="also write the dataset used (.npz/.json)")
+    loop = parser.add_argument_group("loop protocol")
+    loop.add_argument("--loop-dataset", help="saved loop recordings instead of recording")
+    loop.add_argument("--save-loop-dataset", help="also write the loop recordings here")
+    for name in ("train_episodes", "test_episodes", "per_class", "trigger_episodes"):
+        loop.add_argument(
+            "--" + name.replace("_", "-"), type=int, default=LOOP_DEFAULTS[name], metavar="N"
+        )
+    loop.add_argument("--loop-seed", type=int, default=LOOP_DEFAULTS["seed"])
+    loop.add_argument("--no-progress", action="store_true")
+    paper = parser.add_argument_group("paper protocol")
+    add_dataset_arguments(paper)
+    paper.add_argument("--dataset", help="use this dataset (.npz/.json) instead of making one")
+    paper.add_argument("--save-dataset", help="also write the dataset used (.npz/.json)")
     args = parser.parse_args(list(argv) if argv is not None else None)
     try:
+        if args.protocol == "loop":
+            for name in ("train_episodes", "test_episodes", "per_class", "trigger_episodes"):
+                if getattr(args, name) < 1:
+                    raise ValueError(f"--{name.replace('_', '-')} must be >= 1")
+            pipe, meta, _ = train_loop_model(
+                loop_dataset=args.loop_dataset,
+                train_episodes=args.train_episodes,
+                test_episodes=args.test_episodes,
+                per_class=args.per_class,
+                trigger_episodes=args.trigger_episodes,
+                seed=args.loop_seed,
+                save_loop=args.save_loop_dataset,
+                progress=not args.no_progress,
+            )
+            meta["rebuild"] = _loop_command(args)
+            path = save_detector(pipe, args.out, metadata=meta)
+            acc = meta["test_accuracy"]
+            print(
+                f"wrote {path}: {meta['variant']}, {meta['n_relevance_vectors']} relevance "
+                f"vectors, held-out window accuracy {acc:.4f}, trained in "
+                f"{meta['training_seconds']} s"
+            )
+            return 0
         if args.dataset:
             data = load_dataset(args.dataset)
         else:
             data = make_dataset(args.source, args.train_per_class, args.test_per_class, args.seed)
         if args.save_dataset:
             save_dataset(args.save_dataset, data)
+        t = time.perf_counter()
         pipe, summary = fit_paper_model(data)
         meta = model_metadata(data, summary, rebuild_command(args, data))
+        meta.update(
+            protocol="paper",
+            fit_seconds=summary["fit_seconds"],
+            training_seconds=round(time.perf_counter() - t, 1),
+        )
         path = save_detector(pipe, args.out, metadata=meta)
     except (ValueError, OSError) as exc:
         print(f"handover-gym train-detector: {exc}", file=sys.stderr)

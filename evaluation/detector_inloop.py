@@ -1,0 +1,421 @@
+"""The detector where it acts: in-loop scores of the WPT family and its baselines on HandOver-v1.
+
+Issue 10's study, on recordings made by :mod:`handover_gym.evaluation.detector_loop` (every
+decision window of seeded HandOver-v1 episodes, labelled from the ground truth, split by
+scenario seed):
+
+* **candidates** of the LAAS family (:data:`CANDIDATES`): the paper's features (13
+  Fisher-selected relative energies + the level-5 low subband, E + S) and the same with the
+  window's *level* features added (E + S + L: the low subband's range and signed change in
+  newtons and the window's standard deviation, per signal), each fitted with our RVM on a
+  class-balanced sample of training windows;
+* **per-decision scores** (:func:`decision_scores`): precision and recall of each class over
+  every decision of the held-out episodes, the detector replayed in the stream exactly as the
+  env runs it;
+* **trigger outcomes** (:func:`trigger_scores`): the detector-trigger policy (the LAAS robot)
+  driven by each detector on held-out seeded HandOver-v1 episodes (seeds
+  :data:`TRIGGER_SEEDS`, outside every bundled suite), scored with the benchmark's metrics
+  against issue 10's targets (:data:`TRIGGER_TARGETS`);
+* **baselines** with the same features and training windows: an RBF SVM with Platt
+  probabilities (the paper's Table 2 comparison), kNN, and the force threshold on the raw
+  load change.
+
+The bundled ``wpt-rvm`` is the candidate that meets most trigger targets on the held-out
+episodes, ties broken by the per-decision macro recall (:func:`choose`); the rule and the table
+it was chosen from go into its model card.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from sklearn.metrics import precision_recall_fscore_support
+from sklearn.neighbors import KNeighborsClassifier
+from sklearn.pipeline import Pipeline
+from threadpoolctl import threadpool_limits
+
+import handover_gym.envs  # noqa: F401  (registers the ids)
+from handover_gym.detectors import DETECTOR_CLASSES
+from handover_gym.detectors.baselines import ForceThresholdDetector, SVMDetector
+from handover_gym.detectors.dataset import WindowDataset
+from handover_gym.detectors.features import windows_to_channels
+from handover_gym.detectors.pipeline import make_paper_detector
+from handover_gym.detectors.rvm import RVMClassifier
+from handover_gym.detectors.streaming import StreamingDetector
+from handover_gym.detectors.window_stream import WindowStreamingDetector
+from handover_gym.evaluation.detector_loop import LOOP_ENV_ID, LoopDataset, replay
+from handover_gym.evaluation.metrics import EpisodeResult, summarise
+from handover_gym.evaluation.runner import run_episode
+from handover_gym.policies.scripted import DetectorTriggerPolicy
+
+__all__ = [
+    "BASELINES",
+    "CANDIDATES",
+    "TRIGGER_SEEDS",
+    "TRIGGER_TARGETS",
+    "as_streaming",
+    "choose",
+    "decision_scores",
+    "fit_detector",
+    "trigger_scores",
+]
+
+#: The WPT-RVM candidates: name -> :func:`make_paper_detector` arguments.
+CANDIDATES: dict[str, dict[str, Any]] = {
+    "E+S (paper)": {},
+    "E+S+L": {"use_level": True},
+    "E+S+L, standardised": {"use_level": True, "scale": "standard"},
+}
+#: Baselines on the same windows: name -> factory of an unfitted estimator.
+BASELINES: dict[str, Callable[[], Any]] = {
+    "SVM (E+S+L)": lambda: make_paper_detector(
+        use_level=True, classifier=SVMDetector(probability=True, random_state=0)
+    ),
+    "kNN (E+S+L)": lambda: make_paper_detector(
+        use_level=True,
+        scale="standard",
+        classifier=KNeighborsClassifier(n_neighbors=5),
+    ),
+    "force threshold": lambda: ForceThresholdDetector(),
+}
+#: Seeds of the held-out trigger episodes (the env's whole sampler): outside every bundled
+#: suite (100000+ standard, 200000+ others), the heldout suite (300000+), the sensitivity
+#: study (400000+) and the loop recordings.
+TRIGGER_SEEDS = range(500_000, 500_000 + 10_000)
+#: Issue 10's targets for the detector-trigger policy on standard-v1 (fractions, s).
+TRIGGER_TARGETS: dict[str, tuple[str, float]] = {
+    "firm_handed_over": (">=", 0.95),
+    "false_positive_release": ("<=", 0.01),
+    "median_delay_from_contact_s": ("<=", 0.45),
+    "collision_stopped": (">=", 0.95),
+}
+
+
+def fit_detector(estimator: Any, train: WindowDataset) -> tuple[Any, float]:
+    """Fit ``estimator`` on the training part of ``train`` (one BLAS thread); (estimator, s)."""
+    w, y = train.part("train")
+    if len(y) == 0:
+        raise ValueError("no training windows")
+    X = windows_to_channels(w)
+    t = time.perf_counter()
+    with threadpool_limits(limits=1):
+        estimator.fit(X, y)
+    return estimator, time.perf_counter() - t
+
+
+def _is_rvm_pipeline(estimator: Any) -> bool:
+    return isinstance(estimator, Pipeline) and isinstance(
+        estimator.named_steps.get("clf"), RVMClassifier
+    )
+
+
+def as_streaming(estimator: Any) -> Any:
+    """The streaming detector of a fitted estimator: the compiled WPT-RVM plan for an RVM
+    pipeline, the generic window wrapper for anything else."""
+    if _is_rvm_pipeline(estimator):
+        return StreamingDetector.from_pipeline(estimator)
+    return WindowStreamingDetector(estimator)
+
+
+def decision_scores(data: LoopDataset, detector: Any, part: str = "test") -> dict[str, Any]:
+    """Per-decision precision, recall, F1 and support of each class on ``part``'s episodes.
+
+    Parameters
+    ----------
+    data : LoopDataset
+    detector : streaming detector
+    part : {"train", "test"}
+
+    Returns
+    -------
+    dict
+        ``per_class`` {class: {precision, recall, f1, support}}, ``macro_recall``,
+        ``n_decisions``, ``confusion`` (rows true, columns predicted, DETECTOR_CLASSES order).
+    """
+    res = replay(data, detector, part=part)
+    y_true, y_pred = np.asarray(res.y_true), np.asarray(res.y_pred)
+    labels = list(DETECTOR_CLASSES)
+    p, r, f, s = precision_recall_fscore_support(y_true, y_pred, labels=labels, zero_division=0.0)
+    confusion = [[int(np.sum((y_true == a) & (y_pred == b))) for b in labels] for a in labels]
+    return {
+        "per_class": {
+            c: {
+                "precision": float(p[i]),
+                "recall": float(r[i]),
+                "f1": float(f[i]),
+                "support": int(s[i]),
+            }
+            for i, c in enumerate(labels)
+        },
+        "macro_recall": float(np.mean(r)),
+        "n_decisions": len(y_true),
+        "confusion": confusion,
+    }
+
+
+def _trigger_summary(rows: Sequence[EpisodeResult]) -> dict[str, Any]:
+    s = summarise(rows)
+    firm = [r for r in rows if r.behaviour == "firm_grasp" and r.scenario.get("obstacle") == "none"]
+    handed = sum(r.outcome == "handed_over" for r in firm)
+    delay = s.release_delay_from_contact
+    out = {
+        "n": s.n,
+        "success": s.success.rate,
+        "firm_obstacle_free": len(firm),
+        "firm_handed_over": handed / len(firm) if firm else float("nan"),
+        "false_positive_release": s.false_positive_release.rate,
+        "false_negative": s.false_negative.rate,
+        "median_delay_from_contact_s": delay.median if delay.n else float("nan"),
+        "collision_stopped": s.collision_stopped.rate,
+        "n_collisions": s.collision_stopped.n,
+        "outcomes": dict(s.outcomes),
+    }
+    out["targets_met"] = {k: meets(k, out[k]) for k in TRIGGER_TARGETS}
+    return out
+
+
+def meets(key: str, value: float) -> bool:
+    """Whether ``value`` meets the trigger target ``key`` (NaN never does)."""
+    op, bound = TRIGGER_TARGETS[key]
+    if not np.isfinite(value):
+        return False
+    return bool(value >= bound) if op == ">=" else bool(value <= bound)
+
+
+def trigger_scores(
+    detector: Any,
+    seeds: Iterable[int],
+    *,
+    policy_kwargs: Mapping[str, Any] | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
+    progress: bool = False,
+    desc: str = "trigger",
+) -> dict[str, Any]:
+    """Outcomes of the detector-trigger policy driven by ``detector`` on seeded v1 episodes.
+
+    Parameters
+    ----------
+    detector : streaming detector
+        Copied by the env (never shared).
+    seeds : iterable of int
+        ``reset`` seeds (the env's whole sampler unless ``env_kwargs`` narrows it).
+    policy_kwargs : mapping, optional
+        :class:`DetectorTriggerPolicy` arguments (its defaults otherwise).
+    env_kwargs : mapping, optional
+        Further HandOver-v1 arguments.
+    progress : bool, default False
+    desc : str
+        Progress-bar label.
+
+    Returns
+    -------
+    dict
+        Success, obstacle-free firm grasps handed over, false-positive and false-negative
+        rates, median release delay from first contact, collisions stopped, outcomes and
+        ``targets_met``; ``rows`` holds the episode results.
+    """
+    from tqdm import tqdm
+
+    seeds = [int(s) for s in seeds]
+    env = gym.make(LOOP_ENV_ID, detector=detector, **dict(env_kwargs or {}))
+    policy = DetectorTriggerPolicy(**dict(policy_kwargs or {}))
+    rows = []
+    try:
+        for i, seed in enumerate(tqdm(seeds, desc=desc, disable=not progress or None)):
+            rows.append(run_episode(env, policy, seed, episode_index=i))
+    finally:
+        env.close()
+    out = _trigger_summary(rows)
+    out["rows"] = rows
+    return out
+
+
+def choose(table: Mapping[str, Mapping[str, Any]]) -> str:
+    """The candidate that meets most trigger targets; ties: the higher per-decision macro
+    recall, then the lower false-positive rate, then the shorter median delay."""
+
+    def key(name: str) -> tuple[float, ...]:
+        row = table[name]
+        trig = row["trigger"]
+        delay = trig["median_delay_from_contact_s"]
+        return (
+            -sum(trig["targets_met"].values()),
+            -row["decisions"]["macro_recall"],
+            trig["false_positive_release"],
+            delay if np.isfinite(delay) else np.inf,
+        )
+
+    if not table:
+        raise ValueError("no candidates to choose from")
+    return min(table, key=key)
+
+
+def compare(
+    data: LoopDataset,
+    estimators: Mapping[str, Any],
+    *,
+    per_class: int | None,
+    trigger_seeds: Sequence[int],
+    policy_kwargs: Mapping[str, Any] | None = None,
+    sample_seed: int = 0,
+    progress: bool = True,
+) -> dict[str, dict[str, Any]]:
+    """Fit each estimator on the same balanced training windows, then score it in the loop.
+
+    Parameters
+    ----------
+    data : LoopDataset
+        In-loop recordings (train and test episodes).
+    estimators : mapping of str to estimator
+        Unfitted estimators on :func:`windows_to_channels` rows.
+    per_class : int or None
+        Training windows per class (sampled without replacement; None: all).
+    trigger_seeds : sequence of int
+        Held-out seeds of the trigger episodes.
+    policy_kwargs : mapping, optional
+        Detector-trigger policy arguments.
+    sample_seed : int, default 0
+        Seed of the training-window sample.
+    progress : bool, default True
+
+    Returns
+    -------
+    dict
+        name -> {"estimator", "fit_seconds", "n_train", "window_accuracy" (held-out windows
+        of the test episodes, balanced like the training sample), "decisions"
+        (:func:`decision_scores`), "trigger" (:func:`trigger_scores` without rows),
+        "n_vectors" (relevance / support vectors when the classifier has them)}.
+    """
+    train = data.windows("train", per_class=per_class, rng=sample_seed)
+    test = data.windows("test", per_class=per_class, rng=sample_seed + 1)
+    X_te = windows_to_channels(test.windows)
+    out: dict[str, dict[str, Any]] = {}
+    for name, est in estimators.items():
+        fitted, fit_s = fit_detector(est, train)
+        with threadpool_limits(limits=1):
+            acc = float(np.mean(fitted.predict(X_te) == test.labels))
+        det = as_streaming(fitted)
+        trig = trigger_scores(
+            det, trigger_seeds, policy_kwargs=policy_kwargs, progress=progress, desc=name
+        )
+        rows = trig.pop("rows")
+        out[name] = {
+            "estimator": fitted,
+            "fit_seconds": fit_s,
+            "n_train": len(train.labels),
+            "window_accuracy": acc,
+            "n_test_windows": len(test.labels),
+            "decisions": decision_scores(data, det, "test"),
+            "trigger": trig,
+            "trigger_rows": rows,
+            "n_vectors": _n_vectors(fitted),
+        }
+    return out
+
+
+def _n_vectors(estimator: Any) -> int | None:
+    clf = estimator.named_steps.get("clf") if isinstance(estimator, Pipeline) else estimator
+    if isinstance(clf, RVMClassifier):
+        return len(clf.relevance_vectors_)
+    if isinstance(clf, SVMDetector):
+        return clf.n_support_vectors_
+    return None
+
+
+def _pct(x: float) -> str:
+    return "–" if not np.isfinite(x) else f"{100 * x:.1f}"
+
+
+def _mark(trig: Mapping[str, Any], key: str) -> str:
+    return "met" if trig["targets_met"][key] else "**not met**"
+
+
+def markdown(
+    table: Mapping[str, Mapping[str, Any]],
+    *,
+    chosen: str | None,
+    meta: Mapping[str, Any],
+) -> str:
+    """The in-loop section of the detector report (markdown).
+
+    Parameters
+    ----------
+    table : mapping
+        :func:`compare`'s result (candidates and baselines).
+    chosen : str or None
+        The bundled candidate's name (marked), if any.
+    meta : mapping
+        ``command``, ``n_train_episodes``, ``n_test_episodes``, ``n_trigger``, ``per_class``,
+        ``trigger_seeds`` (first, last), label constants, ``policy`` arguments.
+    """
+    lines = [
+        "## In the loop: HandOver-v1 (issue 10)",
+        "",
+        f"Recordings: {meta['n_train_episodes']} training and {meta['n_test_episodes']} "
+        "held-out episodes of HandOver-v1 recorded in the streaming loop "
+        "(`evaluation/detector_loop.py`: every 50 Hz decision window labelled from the ground "
+        f"truth: *grasp* from the later of the secure grasp and the partner carrying "
+        f"{100 * meta['grasp_share']:.0f} % of the weight, *collision* for "
+        f"{meta['collision_hold']:.2f} s after an impact, *noise* otherwise; the robot tracks, "
+        "stops and retracts; sensor noise, bias and partner timing and force randomised; split "
+        "by scenario seed). Every detector is fitted on the same "
+        f"{meta['per_class']} training windows per class.",
+        "",
+        "### Per-decision scores on the held-out episodes",
+        "",
+        "| detector | windows acc. % | decisions | grasp P / R % | collision P / R % | "
+        "noise P / R % | vectors | fit (s) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, row in table.items():
+        d = row["decisions"]["per_class"]
+        label = f"**{name}** (bundled)" if name == chosen else name
+        pr = " | ".join(
+            f"{100 * d[c]['precision']:.1f} / {100 * d[c]['recall']:.1f}"
+            for c in ("grasp", "collision", "noise")
+        )
+        vec = "–" if row["n_vectors"] is None else str(row["n_vectors"])
+        lines.append(
+            f"| {label} | {100 * row['window_accuracy']:.1f} | "
+            f"{row['decisions']['n_decisions']} | {pr} | {vec} | {row['fit_seconds']:.2f} |"
+        )
+    first, last = meta["trigger_seeds"]
+    lines += [
+        "",
+        "### The detector-trigger policy with each detector",
+        "",
+        f"{meta['n_trigger']} held-out HandOver-v1 episodes (seeds {first}-{last}, the env's "
+        f"whole sampler, outside every suite); policy `detector-trigger` "
+        f"{meta.get('policy') or '(defaults)'}. Targets (issue 10): obstacle-free firm grasps "
+        "handed over >= 95 %, false-positive releases <= 1 %, median release delay from first "
+        "contact <= 0.45 s, collisions stopped >= 95 %.",
+        "",
+        "| detector | success % | firm grasps handed over % | false-pos. release % | "
+        "false neg. % | median delay from contact (s) | collisions stopped % |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, row in table.items():
+        t = row["trigger"]
+        label = f"**{name}** (bundled)" if name == chosen else name
+        delay = t["median_delay_from_contact_s"]
+        lines.append(
+            f"| {label} | {_pct(t['success'])} | {_pct(t['firm_handed_over'])} "
+            f"({_mark(t, 'firm_handed_over')}) | {_pct(t['false_positive_release'])} "
+            f"({_mark(t, 'false_positive_release')}) | {_pct(t['false_negative'])} | "
+            f"{'–' if not np.isfinite(delay) else f'{delay:.3f}'} "
+            f"({_mark(t, 'median_delay_from_contact_s')}) | {_pct(t['collision_stopped'])} "
+            f"({_mark(t, 'collision_stopped')}, n={t['n_collisions']}) |"
+        )
+    if chosen is not None:
+        lines += [
+            "",
+            f"Bundled `wpt-rvm`: **{chosen}** (:func:`choose`: most trigger targets met, then "
+            "the higher per-decision macro recall, then fewer false positives, then the shorter "
+            "delay; on the held-out recordings and trigger seeds, never on a suite).",
+        ]
+    lines += ["", f"Made by `{meta['command']}`.", ""]
+    return "\n".join(lines)
