@@ -124,6 +124,11 @@ _RESERVED = frozenset(
         "tensorboard_log",
         "policy_kwargs",
         "_init_setup_model",
+        # classes and their arguments: not JSON values
+        "rollout_buffer_class",
+        "rollout_buffer_kwargs",
+        "replay_buffer_class",
+        "replay_buffer_kwargs",
     }
 )
 _REQUIRED = ("format", "algo", "timesteps", "grid")
@@ -150,7 +155,8 @@ def hyperparameter_names(algorithm: type) -> frozenset[str]:
     """Keyword arguments of an SB3 algorithm class that a sweep may set.
 
     Everything its constructor takes except what ``train`` sets itself (policy, env, seed,
-    device, verbosity, TensorBoard folder, ``policy_kwargs``: ``net_arch`` is its own key).
+    device, verbosity, TensorBoard folder, ``policy_kwargs``: ``net_arch`` is its own key) and
+    the buffer classes and their arguments, which are no JSON values.
 
     Parameters
     ----------
