@@ -16,10 +16,16 @@ disjoint episodes; every episode seed is drawn from ``numpy.random.default_rng(s
 stored with its scenario in the metadata, with :func:`env_code_digest` of the code that made
 the recordings.
 
+``--protocol loop`` records HandOver-v1 episodes instead, with every decision of the env's
+streaming detector labelled from the ground truth (:mod:`handover_gym.evaluation.detector_loop`);
+``paper`` (the default) is the protocol above, which the paper-table commands use.
+
 Examples::
 
     handover-gym make-dataset --out data/detector-dataset            # 639 + 240 windows
     handover-gym make-dataset --source synthetic --out /tmp/synthetic
+    handover-gym make-dataset --protocol loop --train-episodes 200 --test-episodes 100 \\
+        --out data/loop-dataset
 """
 
 from __future__ import annotations
@@ -44,6 +50,7 @@ from handover_gym.detectors.dataset import (
 )
 from handover_gym.detectors.fileio import code_digest, package_versions
 from handover_gym.envs.spaces import Action
+from handover_gym.evaluation import detector_loop
 
 __all__ = [
     "COLLISION_LAG",
@@ -331,11 +338,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``handover-gym make-dataset``: record labelled windows and write ``.npz`` + ``.json``."""
     parser = argparse.ArgumentParser(
         prog="handover-gym make-dataset",
-        description="Record labelled force/torque windows from HandOver-v0 (or synthetic ones).",
+        description="Record labelled force/torque windows from HandOver-v0 with the paper's "
+        "protocol (or synthetic ones), or whole HandOver-v1 episodes with every streaming "
+        "decision labelled (--protocol loop).",
     )
     parser.add_argument("--out", default="detector-dataset", help="output stem (.npz/.json)")
+    parser.add_argument(
+        "--protocol",
+        choices=("paper", "loop"),
+        default="paper",
+        help="paper: HandOver-v0 windows (Tables 1-2); loop: HandOver-v1 decisions in the loop",
+    )
     add_dataset_arguments(parser)
+    loop = parser.add_argument_group("--protocol loop")
+    loop.add_argument("--train-episodes", type=_non_negative, default=200, metavar="N")
+    loop.add_argument("--test-episodes", type=_non_negative, default=100, metavar="N")
+    loop.add_argument(
+        "--no-randomise",
+        action="store_true",
+        help="record the env's nominal scenarios (no domain randomisation)",
+    )
     args = parser.parse_args(list(argv) if argv is not None else None)
+    if args.protocol == "loop":
+        return _main_loop(parser, args)
     data = make_dataset(args.source, args.train_per_class, args.test_per_class, args.seed)
     try:
         path = save_dataset(args.out, data)
@@ -343,4 +368,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"handover-gym make-dataset: cannot write {args.out}: {exc}", file=sys.stderr)
         return 2
     print(f"wrote {path} ({len(data.labels)} windows)")
+    return 0
+
+
+def _main_loop(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """``make-dataset --protocol loop``: record, write, print the decisions per label/part."""
+    if args.source != "env":
+        parser.error("--protocol loop records the env; --source synthetic does not apply")
+    if args.train_episodes + args.test_episodes < 1:
+        parser.error("--protocol loop needs at least one episode (--train-episodes N)")
+    ds = detector_loop.record_loop_dataset(
+        args.train_episodes, args.test_episodes, args.seed, randomise=not args.no_randomise
+    )
+    try:
+        path = detector_loop.save_loop_dataset(args.out, ds)
+    except OSError as exc:
+        print(f"handover-gym make-dataset: cannot write {args.out}: {exc}", file=sys.stderr)
+        return 2
+    n = ds.meta["n_episodes"]
+    print(f"wrote {path} ({n['train']} train + {n['test']} test episodes)")
+    labels = (*CLASSES, "ignored")
+    print(f"{'part':<6}" + "".join(f"{c:>11}" for c in labels))
+    for part, counts in ds.meta["counts"].items():
+        print(f"{part:<6}" + "".join(f"{counts[c]:>11}" for c in labels))
     return 0

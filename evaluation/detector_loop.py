@@ -676,11 +676,13 @@ class LoopDataset:
         per_class_train: int | None,
         per_class_test: int | None,
         rng: np.random.Generator | int | None = 0,
+        classes: Sequence[str] = DETECTOR_CLASSES,
     ) -> WindowDataset:
-        """One :class:`WindowDataset` with the train part's windows, then the test part's."""
+        """One :class:`WindowDataset` with the train part's windows, then the test part's
+        (:meth:`windows` of each, drawn with one generator)."""
         gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
-        tr = self.windows("train", per_class_train, gen)
-        te = self.windows("test", per_class_test, gen)
+        tr = self.windows("train", per_class_train, gen, classes)
+        te = self.windows("test", per_class_test, gen, classes)
         arrays = {k: np.concatenate([tr.arrays[k], te.arrays[k]]) for k in tr.arrays}
         meta = {**tr.meta, "part": "both", "per_class": [per_class_train, per_class_test]}
         return WindowDataset(
