@@ -90,6 +90,7 @@ from typing import Any, NamedTuple
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
+from tqdm import tqdm
 
 import handover_gym.envs  # noqa: F401  (registers the envs)
 from handover_gym.detectors import DETECTOR_CLASSES
@@ -360,7 +361,7 @@ def randomise_scenario(
     counts = np.r_[np.full(3, BIAS_COUNTS[0]), np.full(3, BIAS_COUNTS[1])]
     for redraws in range(MAX_REDRAWS):
         lo, hi = np.log(NOISE_STD_FACTOR)
-        d = {
+        d: dict[str, Any] = {
             "noise_std_factor": float(np.exp(rng.uniform(lo, hi))),
             "bias": [float(b) for b in rng.uniform(-1.0, 1.0, 6) * counts * res],
             "grip_rise_factor": float(rng.uniform(*TIMING_FACTOR)),
@@ -736,8 +737,6 @@ def record_loop_dataset(
     ValueError
         Negative or zero counts, or a ``detector`` in ``env_kwargs``.
     """
-    from tqdm import tqdm
-
     n_tr, n_te = int(n_train_episodes), int(n_test_episodes)
     if n_tr < 0 or n_te < 0 or n_tr + n_te < 1:
         raise ValueError(
@@ -909,7 +908,9 @@ def save_loop_dataset(path: str | os.PathLike[str], ds: LoopDataset) -> Path:
     atomically, without pickles; return the npz path."""
     arrays: dict[str, NDArray[Any]] = {}
     for key in _PER_EPISODE:
-        parts = [np.asarray(getattr(ep, key), dtype=_DTYPES[key]) for ep in ds.episodes]
+        parts: list[NDArray[Any]] = [
+            np.asarray(getattr(ep, key), dtype=_DTYPES[key]) for ep in ds.episodes
+        ]
         lengths = [len(p) for p in parts]
         arrays[key] = np.concatenate(parts) if parts else np.zeros(0, dtype=_DTYPES[key])
         arrays[f"{key}_offsets"] = np.r_[0, np.cumsum(lengths, dtype=np.int64)].astype(np.int64)

@@ -6,12 +6,14 @@ import dataclasses
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 from handover_gym.detectors import DETECTOR_CLASSES, load_detector
+from handover_gym.detectors import dataset as wds
 from handover_gym.envs.scenario import MAX_PEAK_GRIP, Scenario, draw_scenario
 from handover_gym.envs.sensor import MINI45_RESOLUTION
 from handover_gym.envs.spaces import Action
@@ -20,7 +22,11 @@ from handover_gym.evaluation import detector_loop as dl
 from handover_gym.evaluation.suites import BUILTIN_SUITES, load_suite
 
 #: Short firm-grasp episodes (3.6 s: the grasp comes at ~2-3 s) keep the tests fast.
-FIRM = {"behaviours": ["firm_grasp"], "obstacles": ["none"], "max_episode_steps": 180}
+FIRM: dict[str, Any] = {
+    "behaviours": ["firm_grasp"],
+    "obstacles": ["none"],
+    "max_episode_steps": 180,
+}
 
 
 @pytest.fixture(scope="module")
@@ -119,7 +125,7 @@ def test_recording_robot_stops_retracts_and_releases() -> None:
 
 def test_randomised_scenarios_stay_in_range_and_physical() -> None:
     env = gym.make(dl.LOOP_ENV_ID)
-    dist = env.unwrapped.distribution
+    dist = env.unwrapped.distribution  # type: ignore[attr-defined]
     env.close()
     for seed in range(40):
         nominal = draw_scenario(seed, dist)
@@ -150,7 +156,7 @@ def test_randomised_scenarios_stay_in_range_and_physical() -> None:
 def test_randomisation_redraws_refused_combinations() -> None:
     """A firm grasp whose grip barely holds: a weaker draw is refused and drawn again."""
     env = gym.make(dl.LOOP_ENV_ID, behaviours=["firm_grasp"])
-    nominal = draw_scenario(1, env.unwrapped.distribution)
+    nominal = draw_scenario(1, env.unwrapped.distribution)  # type: ignore[attr-defined]
     env.close()
     assert nominal.forces is not None
     ratio = 0.51  # peak grip per pad / weight: 2 x 0.51 >= 1 holds, 0.8 x that does not
@@ -202,7 +208,7 @@ def test_recorded_episodes(firm: dl.LoopDataset) -> None:
 
 
 def test_randomise_false_plays_the_envs_own_draw() -> None:
-    kw = {"behaviours": ["none"], "max_episode_steps": 60}
+    kw: dict[str, Any] = {"behaviours": ["none"], "max_episode_steps": 60}
     ds = dl.record_loop_dataset(1, 0, seed=1, randomise=False, progress=False, env_kwargs=kw)
     ep = ds.episodes[0]
     env = gym.make(dl.LOOP_ENV_ID, **kw)
@@ -212,7 +218,7 @@ def test_randomise_false_plays_the_envs_own_draw() -> None:
     assert set(ep.labels) == {"noise"} and len(ep.labels) == (1200 - 1040) // 20 + 1
 
 
-def test_windows_and_paired(firm: dl.LoopDataset) -> None:
+def test_windows_and_paired(firm: dl.LoopDataset, tmp_path: Path) -> None:
     w = firm.windows("train", None)
     n_labelled = sum(int(np.sum(ep.labels != "")) for ep in firm.episodes if ep.part == "train")
     assert w.windows.shape == (n_labelled, 1024, 6) and w.windows.dtype == np.float64
@@ -237,6 +243,9 @@ def test_windows_and_paired(firm: dl.LoopDataset) -> None:
     assert both.split.tolist().count("train") == 4 and both.split.tolist().count("test") == 2
     parts = [firm.episodes[e].part for e in both.arrays["episode"]]
     assert parts == both.split.tolist()
+    back = wds.load_dataset(wds.save_dataset(tmp_path / "windows", both))  # the paper's format
+    np.testing.assert_array_equal(back.windows, both.windows)
+    np.testing.assert_array_equal(back.arrays["decision"], both.arrays["decision"])
 
 
 def test_save_load_round_trip_and_corrupt_files(firm: dl.LoopDataset, tmp_path: Path) -> None:
