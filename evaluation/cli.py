@@ -44,6 +44,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "handover_gym.evaluation.detector_study",
         "reproduce the LAAS detector study (Tables 1-2, Figs. 13-14)",
     ),
+    "detector-sensitivity": (
+        "handover_gym.evaluation.sensitivity",
+        "in-loop scores of a policy as sensor, partner and object move off the nominal",
+    ),
     "train-policy": (
         "handover_gym.evaluation.training",
         "train a release policy with stable-baselines3",
