@@ -59,7 +59,11 @@ says so).
    ignored (``""``) until the window starts after the release's end
    (``info["release_end_time"]``, the pads lost the object), then the rules below go on;
 2. ``grasp`` from ``t_grasp = max(secure_grasp_time, first time load_share >= GRASP_SHARE)``
-   on, until the release command (:data:`GRASP_SHARE`);
+   on, until the release command (:data:`GRASP_SHARE`), for at most :data:`GRASP_HORIZON` s:
+   later decisions of a grasp the robot has not answered (the partner tugs, then gives up)
+   are ignored (``""``). They are grasps too, but a robot should have let go long before, and
+   a never-releasing episode gives up to 250 of them against 3-20 for an answered one: kept,
+   they would make the class mostly the tug, not the load transfer the detector must see;
 3. ``collision`` for decisions within :data:`COLLISION_HOLD` s after any collision time
    (``truth["collision_times"]``: obstacle hits and the partner's bump);
 4. ``noise`` otherwise: nobody touching, free motion, tracking, stopping, retracting, weak
@@ -105,6 +109,7 @@ from handover_gym.envs.spaces import Action
 __all__ = [
     "BIAS_COUNTS",
     "COLLISION_HOLD",
+    "GRASP_HORIZON",
     "GRASP_SHARE",
     "GRIP_FORCE_FACTOR",
     "HOP",
@@ -150,6 +155,10 @@ GRASP_SHARE = 0.25
 #: Decisions this long after a collision (s) are *collision* (ten 50 Hz decisions): the impact
 #: is in the window's most recent fifth, and the LAAS robot stopped within 0.2 s at best.
 COLLISION_HOLD = 0.2
+#: Longest stretch (s) of decisions labelled ``grasp`` after ``t_grasp`` (later ones of an
+#: unanswered grasp are ignored). One second covers the rest of the load transfer (the KTH
+#: taker carries 90 % of the load 0.49 s after the grip began) and the start of the tug.
+GRASP_HORIZON = 1.0
 #: Sample rate of the wrench stream (Hz): one sample per 1 ms physics step.
 SAMPLE_RATE_HZ = 1000.0
 #: Window length (samples) and samples between decisions of the env's streaming detector
@@ -267,6 +276,7 @@ def label_decisions(
         labels[(idx >= ci) & (idx < ci + COLLISION_HOLD * SAMPLE_RATE_HZ)] = "collision"
     gi, ri, ei = _index(grasp_time, t0), _index(release_time, t0), _index(release_end_time, t0)
     labels[(idx >= gi) & (idx <= ri)] = "grasp"
+    labels[(idx > gi + GRASP_HORIZON * SAMPLE_RATE_HZ) & (idx <= ri)] = IGNORED
     labels[(idx > ri) & (idx - (window - 1) <= ei)] = IGNORED
     return labels
 
@@ -780,6 +790,7 @@ def _constants() -> dict[str, Any]:
     return {
         "grasp_share": GRASP_SHARE,
         "collision_hold_s": COLLISION_HOLD,
+        "grasp_horizon_s": GRASP_HORIZON,
         "sample_rate_hz": SAMPLE_RATE_HZ,
         "window": WINDOW,
         "hop": HOP,

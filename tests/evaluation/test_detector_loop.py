@@ -74,8 +74,10 @@ def test_label_rules() -> None:
     assert set(y[grasp]) == {"grasp"} and set(y[ignored]) == {""}
     assert y[np.flatnonzero(grasp)[0] - 1] == "collision"  # grasp overrides the hit's hold
     assert set(y[t > 2.45 + 1.023 + 1e-9]) == {"noise"}
-    # a grasp never released stays a grasp to the end
-    assert set(lab(grasp_time=2.0)[t >= 2.0]) == {"grasp"}
+    # a grasp never released is a grasp for GRASP_HORIZON s, then ignored (the tug)
+    y = lab(grasp_time=2.0)
+    within = (t >= 2.0 - 1e-9) & (t <= 2.0 + dl.GRASP_HORIZON + 1e-9)
+    assert set(y[within]) == {"grasp"} and set(y[t > 2.0 + dl.GRASP_HORIZON + 1e-9]) == {""}
 
 
 def test_grasp_time_is_the_later_of_secure_and_share() -> None:
