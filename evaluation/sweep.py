@@ -59,7 +59,9 @@ Output under ``--out``: ``trial_0000/policy.zip`` (+ its card ``policy.json``, w
 Ray is started on demand as the runner's ``backend="ray"`` does (a local Ray with
 ``max_concurrent`` CPUs, or as many as the machine has, no dashboard) and shut down at the end;
 with an ``address`` an existing cluster is joined (its nodes need handover-gym installed and
-the same paths: ``--out`` must be on storage every node sees).
+the same paths: ``--out`` must be on storage every node sees). The trials run in the driver's
+working folder, not in Tune's per-trial one (``RAY_CHDIR_TO_TRIAL_DIR=0`` unless set), so a
+relative path in the file (a suite, a detector model) means what it means on the command line.
 
 This module takes the training function and the algorithms from its caller
 (:mod:`handover_gym.evaluation.training`), so the two do not import each other; it imports Ray
@@ -145,6 +147,8 @@ _OPTIONAL = (
     "hyperparameters",
     "max_concurrent",
 )
+#: Tune's switch for moving each trial into its own working folder (default on).
+_CHDIR_VAR = "RAY_CHDIR_TO_TRIAL_DIR"
 _NAME = re.compile(r"^[A-Za-z0-9._-]{1,100}$")
 
 #: ``train(**kwargs) -> Path`` of the policy zip (:func:`handover_gym.evaluation.training.train`).
@@ -585,6 +589,11 @@ def run_sweep(
         raise ValueError(f"--out {str(folder)!r} holds a sweep already; give another folder")
     folder.mkdir(parents=True, exist_ok=True)
     cpus = num_cpus or sweep.max_concurrent or os.cpu_count() or 1
+    chdir = os.environ.get(_CHDIR_VAR)
+    # trials run in the driver's working folder (Tune's default moves each into its own), so
+    # a relative path in the file means what it means on the command line; Tune passes the
+    # variable on to the trials
+    os.environ[_CHDIR_VAR] = "0" if chdir is None else chdir
     started = _start_ray(ray, cpus, address)
     try:
         trainable = tune.with_resources(
@@ -629,5 +638,7 @@ def run_sweep(
     finally:
         if started:
             ray.shutdown()
+        if chdir is None:
+            os.environ.pop(_CHDIR_VAR, None)
     write_table(rows, sweep, folder)
     return sort_trials(rows)

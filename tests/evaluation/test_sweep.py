@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -236,10 +237,22 @@ def test_cli_without_ray_says_how_to_install_it(
 
 
 # -- a real sweep ---------------------------------------------------------------------------
+def train_noting_the_folder(**kwargs: Any) -> Path:
+    """``train``, then the trial's working folder written beside its policy."""
+    path = train(**kwargs)
+    (path.parent / "cwd.txt").write_text(os.getcwd())
+    return path
+
+
 @pytest.mark.slow  # ~40 s: a local Ray, two PPO trainings of 256 steps, 2 episodes each
 @pytest.mark.skipif(not HAVE_TUNE, reason=f"Ray Tune is not installed ({TUNE_INSTALL_HINT})")
-def test_two_trial_sweep_on_a_local_ray_writes_the_table_of_its_trials(tmp_path: Path) -> None:
+def test_two_trial_sweep_on_a_local_ray_writes_the_table_of_its_trials(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     import ray
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("RAY_CHDIR_TO_TRIAL_DIR", raising=False)
 
     quick = load_suite(QUICK_SUITE)
     suite = tmp_path / "two.json"
@@ -256,8 +269,15 @@ def test_two_trial_sweep_on_a_local_ray_writes_the_table_of_its_trials(tmp_path:
         )
     )
     out = tmp_path / "sweep"
-    got = run_sweep(s, out, train, num_cpus=2)
+    from ray import cloudpickle  # this test module is no importable module in Ray's workers
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    try:
+        got = run_sweep(s, out, train_noting_the_folder, num_cpus=2)
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
     assert not ray.is_initialized()  # the Ray started for the sweep is shut down
+    assert "RAY_CHDIR_TO_TRIAL_DIR" not in os.environ  # set for the trials only
     assert sorted(r.trial for r in got) == ["trial_0000", "trial_0001"]
     assert all(r.error is None for r in got) and got == sort_trials(got)
     table = json.loads((out / "trials.json").read_text())
@@ -278,6 +298,7 @@ def test_two_trial_sweep_on_a_local_ray_writes_the_table_of_its_trials(tmp_path:
             ev["median_release_delay"],
         )
         assert r.training_time_s == card["training_time_s"]
+        assert (out / r.trial / "cwd.txt").read_text() == str(tmp_path)  # not Tune's folder
     assert (out / "ray" / "tiny").is_dir()  # Tune's own records, under --out
     with pytest.raises(ValueError, match="holds a sweep already"):
         run_sweep(s, out, train, num_cpus=2)
