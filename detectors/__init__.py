@@ -25,6 +25,7 @@ __all__ = [
     "RVMClassifier",
     "StreamingDetector",
     "WPTFeatures",
+    "WindowStreamingDetector",
     "load_detector",
     "make_paper_detector",
     "save_detector",
@@ -43,6 +44,7 @@ _WHERE = {
     "load_detector": "model_io",
     "save_detector": "model_io",
     "make_paper_detector": "pipeline",
+    "WindowStreamingDetector": "window_stream",
 }
 
 
