@@ -226,7 +226,11 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a hyper-parameter (JSON value), repeatable",
     )
-    p.add_argument("--out", default="runs/policies/release.zip", help="output .zip path")
+    p.add_argument(
+        "--out",
+        default="runs/policies/release.zip",
+        help="output .zip path (with --sweep: the sweep folder, default runs/sweeps/<name>)",
+    )
     p.add_argument(
         "--checkpoint-freq", type=int, default=20_000, help="checkpoint every N steps (0: off)"
     )
@@ -245,8 +249,8 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         metavar="FILE",
         help="run the grid of a sweep file (JSON, see handover_gym.evaluation.sweep) as Ray "
-        "Tune trials, one training each; --out is then a folder (default "
-        "runs/sweeps/<name>); the options the file sets are refused beside it",
+        "Tune trials, one training each, and write a table of the trials; the options the "
+        "file sets are refused beside it",
     )
     p.add_argument(
         "--address",
