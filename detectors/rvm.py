@@ -33,12 +33,15 @@ cross-validation.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Generator, Sequence
+from dataclasses import dataclass, replace
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import LinAlgError, cho_solve, cholesky, solve_triangular
+from scipy.linalg import LinAlgError
+from scipy.linalg.blas import dtrsm
+from scipy.linalg.lapack import dpotrf, dpotrs
 from scipy.special import expit, log_expit
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.exceptions import ConvergenceWarning
@@ -47,7 +50,14 @@ from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 from threadpoolctl import threadpool_limits
 
-__all__ = ["BinaryRVMResult", "RVMClassifier", "fit_binary_rvm", "kernel_matrix", "resolve_gamma"]
+__all__ = [
+    "BinaryRVMResult",
+    "RVMClassifier",
+    "fit_binary_rvm",
+    "fit_binary_rvms",
+    "kernel_matrix",
+    "resolve_gamma",
+]
 
 _Float = NDArray[np.float64]
 
@@ -140,53 +150,322 @@ class BinaryRVMResult:
 
 def _cholesky(H: _Float) -> _Float:
     """Lower Cholesky factor, with growing jitter if H is numerically not positive definite."""
+    L, info = dpotrf(H, lower=1, clean=1)
+    if info == 0:
+        return np.asarray(L)
     jitter = 0.0
     scale = float(np.mean(np.diag(H))) or 1.0
+    eye = np.eye(H.shape[0])
     for _ in range(8):
-        try:
-            return np.asarray(
-                cholesky(H + jitter * np.eye(H.shape[0]), lower=True, check_finite=False)
-            )
-        except LinAlgError:
-            jitter = scale * 1e-10 if jitter == 0.0 else jitter * 100.0
+        jitter = scale * 1e-10 if jitter == 0.0 else jitter * 100.0
+        L, info = dpotrf(H + jitter * eye, lower=1, clean=1)
+        if info == 0:
+            return np.asarray(L)
     raise LinAlgError("Hessian is not positive definite even with jitter")
+
+
+class _Mode(NamedTuple):
+    """Posterior mode of one binary problem on its active rows (see :func:`_mode_rows`).
+
+    Everything but ``w`` and ``L`` depends on the weights only through f = w @ PaT, so an
+    add (new weight 0) or a re-estimation (alpha only) leaves it valid for the next search.
+    """
+
+    w: _Float  # weights of the active rows, (k,)
+    f: _Float  # latent values w @ PaT at the mode, (n,)
+    y: _Float  # sigma(f), (n,)
+    b: _Float  # y (1 - y), the IRLS weights, (n,)
+    BPT: _Float  # active rows times b, (k, n)
+    HB: _Float  # BPT @ PaT.T: the Hessian without the prior, (k, k)
+    L: _Float  # lower Cholesky factor of HB + diag(alpha), (k, k)
+    loglik: float  # log p(t | w) = sum(t f - log(1 + e^f))
+
+
+def _log_likelihood(t: _Float, f: _Float) -> float:
+    """Bernoulli log likelihood sum(t f - log(1 + e^f)) of targets ``t`` at logits ``f``."""
+    return float(t @ f + np.sum(log_expit(-f)))
+
+
+def _mode_rows(
+    PaT: _Float,
+    t: _Float,
+    alpha: _Float,
+    w: _Float,
+    max_iter: int,
+    tol: float,
+    start: _Mode | None = None,
+) -> _Mode:
+    """IRLS / Newton for the mode of p(w | t, alpha), basis given as rows ``PaT`` (k, n).
+
+    Newton steps with step halving until the objective stops falling; stops when a step
+    changes no weight by more than ``tol * (1 + max|w|)``. The Hessian and its Cholesky
+    factor are then evaluated at the final ``w``. ``start`` (optional) holds the
+    weight-independent quantities at ``w`` already (f, y, b, BPT, HB, loglik) so that the
+    first step does not recompute them; only its ``w``, ``L`` are ignored.
+    """
+    diag = np.diag_indices(PaT.shape[0])
+    if start is None:
+        f = w @ PaT
+        y = expit(f)
+        b = y * (1.0 - y)
+        BPT = PaT * b
+        HB = BPT @ PaT.T
+        loglik = _log_likelihood(t, f)
+    else:
+        f, y, b, BPT, HB, loglik = start.f, start.y, start.b, start.BPT, start.HB, start.loglik
+    obj = loglik - 0.5 * float((alpha * w) @ w)
+    for _ in range(max_iter):
+        grad = PaT @ (t - y) - alpha * w
+        H = HB.copy()
+        H[diag] += alpha
+        step = dpotrs(_cholesky(H), grad, lower=1)[0]
+        lr = 1.0
+        while True:
+            w_new = w + lr * step
+            f_new = w_new @ PaT
+            loglik_new = _log_likelihood(t, f_new)
+            obj_new = loglik_new - 0.5 * float((alpha * w_new) @ w_new)
+            if obj_new >= obj - 1e-12 * abs(obj) or lr < 1e-6:
+                break
+            lr *= 0.5
+        converged = np.max(np.abs(lr * step)) < tol * (1.0 + np.max(np.abs(w)))
+        w, f, obj, loglik = w_new, f_new, obj_new, loglik_new
+        y = expit(f)
+        b = y * (1.0 - y)
+        BPT = PaT * b
+        HB = BPT @ PaT.T
+        if converged:
+            break
+    H = HB.copy()
+    H[diag] += alpha
+    return _Mode(w, f, y, b, BPT, HB, _cholesky(H), loglik)
 
 
 def _posterior_mode(
     Phi_a: _Float, t: _Float, alpha: _Float, w: _Float, max_iter: int, tol: float
 ) -> tuple[_Float, _Float, _Float]:
     """IRLS / Newton for the mode of p(w | t, alpha); returns (w, y, lower Cholesky of H)."""
+    m = _mode_rows(np.ascontiguousarray(Phi_a.T), t, alpha, w, max_iter, tol)
+    return m.w, m.y, m.L
 
-    def objective(f: _Float, w_: _Float) -> float:
-        return float(np.sum(t * f + log_expit(-f)) - 0.5 * np.sum(alpha * w_ * w_))
 
-    f = Phi_a @ w
-    obj = objective(f, w)
-    for _ in range(max_iter):
-        y = expit(f)
-        b = y * (1.0 - y)
-        grad = Phi_a.T @ (t - y) - alpha * w
-        H = Phi_a.T @ (b[:, None] * Phi_a)
-        H[np.diag_indices_from(H)] += alpha
-        L = _cholesky(H)
-        step = cho_solve((L, True), grad, check_finite=False)
-        lr = 1.0
-        while True:
-            w_new = w + lr * step
-            f_new = Phi_a @ w_new
-            obj_new = objective(f_new, w_new)
-            if obj_new >= obj - 1e-12 * abs(obj) or lr < 1e-6:
-                break
-            lr *= 0.5
-        converged = np.max(np.abs(lr * step)) < tol * (1.0 + np.max(np.abs(w)))
-        w, f, obj = w_new, f_new, obj_new
-        if converged:
+# One request of a binary fit to the shared basis: rows R (r, n) and IRLS weights b (n,);
+# the answer is (R @ P, b @ P**2), both over all m basis columns.
+_Request = tuple[_Float, _Float]
+_Answer = tuple[_Float, _Float]
+
+
+def _binary_rvm_steps(
+    PT: _Float,
+    t: _Float,
+    jitter: _Float,
+    max_iter: int,
+    tol: float,
+    alpha_max: float,
+    irls_max_iter: int,
+    min_gain: float,
+    patience: int,
+    plateau_tol: float,
+) -> Generator[_Request, _Answer, BinaryRVMResult]:
+    """The iterations of :func:`fit_binary_rvm` on the unit-norm basis rows ``PT`` (m, n).
+
+    A generator so that several binary problems on the same basis share each pass over it:
+    it yields ``(R, b)`` and expects ``(R @ P, b @ P**2)`` back (P = PT.T), where the first
+    rows of R are L^-1 P_A^T B (L the Cholesky factor of the Hessian of the active set A)
+    and the last row is t - y. Returns the :class:`BinaryRVMResult` (unit-norm weights).
+    """
+    m = PT.shape[0]
+    # Start from the bias with a weak prior; the greedy steps then add the kernel columns.
+    a_idx = np.zeros(1, dtype=np.intp)
+    alpha = np.full(m, np.inf)
+    alpha[0] = 1e-6
+    w = np.zeros(1)
+    converged = False
+    n_iter = 0
+    history: list[float] = []  # Laplace log marginal likelihood per iteration
+    start: _Mode | None = None  # what the last mode search leaves valid for the next
+    for n_iter in range(1, max_iter + 1):  # noqa: B007 - used after the loop
+        k = a_idx.size
+        alpha_a = alpha[a_idx]
+        mode = _mode_rows(PT[a_idx], t, alpha_a, w, irls_max_iter, 1e-8, start)
+        w = mode.w
+        history.append(
+            mode.loglik
+            - 0.5 * float((alpha_a * w) @ w)
+            - float(np.sum(np.log(np.diag(mode.L))))
+            + 0.5 * float(np.sum(np.log(alpha_a)))
+        )
+        R = np.empty((k + 1, t.size))
+        # L^-1 P_A^T B, as the right-side solve X L^T = B P_A (X = its transpose)
+        R[:k] = dtrsm(1.0, mode.L, mode.BPT.T, side=1, lower=1, trans_a=1).T
+        R[k] = t - mode.y
+        G, S0 = yield R, mode.b
+        start = mode
+        Z = G[:k]
+        S = S0 - np.einsum("ij,ij->j", Z, Z)
+        Q = G[k]
+        S = np.maximum(S, 1e-300)
+        in_a = np.isfinite(alpha)
+        s = S.copy()
+        q = Q.copy()
+        al = alpha[in_a]
+        # alpha > S holds for an active basis (S = alpha s / (alpha + s)); guard rounding
+        denom = np.maximum(al - S[in_a], 1e-12 * al)
+        s[in_a] = al * S[in_a] / denom
+        q[in_a] = al * Q[in_a] / denom
+        theta = q * q - s
+
+        gain = np.full(m, -np.inf)
+        # add
+        add = (~in_a) & (theta > 0)
+        Qa2 = Q[add] ** 2
+        gain[add] = 0.5 * ((Qa2 - S[add]) / S[add] + np.log(S[add] / Qa2))
+        # re-estimate
+        re = in_a & (theta > 0)
+        alpha_new = np.full(m, np.inf)
+        alpha_new[re] = s[re] ** 2 / theta[re]
+        re_prune = re & (alpha_new > alpha_max)
+        re_prune[0] = False
+        re = re & ~re_prune
+        delta = 1.0 / alpha_new[re] - 1.0 / alpha[re]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g = 0.5 * (Q[re] ** 2 * delta / (S[re] * delta + 1.0) - np.log1p(S[re] * delta))
+        gain[re] = np.nan_to_num(g, nan=0.0)
+        # delete (the bias never)
+        dele = (in_a & (theta <= 0)) | re_prune
+        dele[0] = False
+        if k > 1:
+            ad = alpha[dele]
+            ratio = np.minimum(S[dele] / ad, 1.0 - 1e-12)
+            gain[dele] = 0.5 * (Q[dele] ** 2 / (S[dele] - ad) - np.log1p(-ratio))
+        else:
+            dele[:] = False
+
+        dlog = np.abs(np.log(alpha_new[re]) - np.log(alpha[re]))
+        if not add.any() and not dele.any() and (dlog.size == 0 or dlog.max() < tol):
+            converged = True
             break
-    y = expit(f)
-    b = y * (1.0 - y)
-    H = Phi_a.T @ (b[:, None] * Phi_a)
-    H[np.diag_indices_from(H)] += alpha
-    return w, y, _cholesky(H)
+        best = int(np.argmax(gain + jitter))
+        if not np.isfinite(gain[best]) or gain[best] < min_gain:
+            converged = True
+            break
+        if len(history) > patience and history[-1] - history[-1 - patience] < plateau_tol:
+            # cycling between re-estimations under the moving Laplace approximation: the
+            # approximate evidence has stopped improving
+            converged = True
+            break
+        if add[best]:
+            alpha[best] = s[best] ** 2 / theta[best]
+            pos = int(np.searchsorted(a_idx, best))
+            a_idx = np.insert(a_idx, pos, best)
+            w = np.insert(w, pos, 0.0)
+            # f, y, b unchanged (new weight 0): extend BPT and HB by the new row
+            p_new = PT[best]
+            bp_new = p_new * mode.b
+            h_new = mode.BPT @ p_new
+            HB = np.insert(np.insert(mode.HB, pos, h_new, axis=0), pos, 0.0, axis=1)
+            HB[:, pos] = np.insert(h_new, pos, bp_new @ p_new)
+            start = mode._replace(BPT=np.insert(mode.BPT, pos, bp_new, axis=0), HB=HB)
+        elif dele[best]:
+            pos = int(np.searchsorted(a_idx, best))
+            a_idx = np.delete(a_idx, pos)
+            w = np.delete(w, pos)
+            alpha[best] = np.inf
+            start = None  # f changes with the removed weight
+        else:
+            alpha[best] = alpha_new[best]  # f, y, b, HB unchanged
+    if not converged:
+        w = _mode_rows(PT[a_idx], t, alpha[a_idx], w, irls_max_iter, 1e-8, start).w
+    return BinaryRVMResult(
+        active=a_idx, weights=w, alpha=alpha[a_idx].copy(), n_iter=n_iter, converged=converged
+    )
+
+
+def fit_binary_rvms(
+    Phi: _Float,
+    targets: Sequence[_Float],
+    max_iter: int = 1000,
+    tol: float = 1e-3,
+    alpha_max: float = 1e9,
+    irls_max_iter: int = 50,
+    rng: np.random.Generator | None = None,
+    min_gain: float = 1e-6,
+    patience: int = 20,
+    plateau_tol: float = 1e-3,
+) -> list[BinaryRVMResult]:
+    """Several binary RVMs on one basis, run side by side so they share each pass over it.
+
+    Each problem runs exactly as :func:`fit_binary_rvm` would alone (same iterations, same
+    result up to rounding); per iteration, the products of all the unfinished problems with
+    the (n, m) basis are done as one matrix product, which reads the basis once instead of
+    once per problem.
+
+    Parameters
+    ----------
+    Phi : ndarray, shape (n_samples, n_basis)
+        Basis matrix shared by the problems (column 0: the bias).
+    targets : sequence of ndarray, shape (n_samples,)
+        One 0/1 target vector per problem.
+    max_iter, tol, alpha_max, irls_max_iter, rng, min_gain, patience, plateau_tol
+        As in :func:`fit_binary_rvm`; ``rng`` draws the tie-breaking jitter of the problems
+        in order.
+
+    Returns
+    -------
+    list of BinaryRVMResult
+        One per target, in order.
+
+    Examples
+    --------
+    >>> x = np.linspace(-3, 3, 40)
+    >>> Phi = np.c_[np.ones(40), np.exp(-(x[:, None] - x[None, :]) ** 2)]
+    >>> a, b = fit_binary_rvms(Phi, [(x > 0).astype(float), (x < -1).astype(float)])
+    >>> a.converged and b.converged, bool(a.active[0] == 0 and b.active[0] == 0)
+    (True, True)
+    """
+    m = Phi.shape[1]
+    scales = np.sqrt(np.sum(Phi * Phi, axis=0))
+    scales[scales == 0] = 1.0
+    P = np.ascontiguousarray(Phi / scales)
+    PT = np.ascontiguousarray(P.T)  # row access to the active basis functions
+    P2 = P * P
+    rng = np.random.default_rng(0) if rng is None else rng
+    steps = [
+        _binary_rvm_steps(
+            PT,
+            np.asarray(t, dtype=np.float64),
+            np.asarray(rng.uniform(0.0, 1e-12, size=m), dtype=np.float64),  # tie breaking only
+            max_iter,
+            tol,
+            alpha_max,
+            irls_max_iter,
+            min_gain,
+            patience,
+            plateau_tol,
+        )
+        for t in targets
+    ]
+    results: list[BinaryRVMResult | None] = [None] * len(steps)
+    pending = {i: next(gen) for i, gen in enumerate(steps)}  # max_iter >= 1: a first request
+    while pending:
+        order = list(pending)
+        rows = [pending[i][0] for i in order]
+        G = np.vstack(rows) @ P if len(rows) > 1 else rows[0] @ P
+        S0 = np.vstack([pending[i][1] for i in order]) @ P2
+        start = 0
+        for j, i in enumerate(order):
+            stop = start + rows[j].shape[0]
+            try:
+                pending[i] = steps[i].send((G[start:stop], S0[j]))
+            except StopIteration as done:
+                results[i] = done.value
+                del pending[i]
+            start = stop
+    out = []
+    for r in results:
+        assert r is not None
+        out.append(replace(r, weights=r.weights / scales[r.active]))
+    return out
 
 
 def fit_binary_rvm(
@@ -202,6 +481,11 @@ def fit_binary_rvm(
     plateau_tol: float = 1e-3,
 ) -> BinaryRVMResult:
     """Sequential sparse Bayesian logistic regression on a given basis (Tipping & Faul 2003).
+
+    Each iteration finds the posterior mode for the active set (IRLS, Laplace approximation),
+    computes the sparsity and quality factors S, Q of every basis function in one product
+    with the basis, and takes the single action (add, re-estimate or delete one alpha) that
+    raises the approximate log marginal likelihood most.
 
     Parameters
     ----------
@@ -240,111 +524,18 @@ def fit_binary_rvm(
     >>> res.converged, bool(res.active[0] == 0), len(res.active) < 10
     (True, True, True)
     """
-    m = Phi.shape[1]
-    scales = np.sqrt(np.sum(Phi * Phi, axis=0))
-    scales[scales == 0] = 1.0
-    P = Phi / scales
-    PT = np.ascontiguousarray(P.T)  # row access for the (m, n) products below
-    P2T = PT * PT
-    rng = np.random.default_rng(0) if rng is None else rng
-    jitter = rng.uniform(0.0, 1e-12, size=m)  # tie breaking only
-
-    # Start from the bias with a weak prior; the greedy steps then add the kernel columns.
-    active: list[int] = [0]
-    alpha = np.full(m, np.inf)
-    alpha[0] = 1e-6
-    w = np.zeros(1)
-    converged = False
-    n_iter = 0
-    history: list[float] = []  # Laplace log marginal likelihood per iteration
-    for n_iter in range(1, max_iter + 1):  # noqa: B007 - used after the loop
-        a_idx = np.asarray(active, dtype=np.intp)
-        Pa = P[:, a_idx]
-        w, y, L = _posterior_mode(Pa, t, alpha[a_idx], w, irls_max_iter, 1e-8)
-        f = Pa @ w
-        history.append(
-            float(np.sum(t * f + log_expit(-f)))
-            - 0.5 * float(np.sum(alpha[a_idx] * w * w))
-            - float(np.sum(np.log(np.diag(L))))
-            + 0.5 * float(np.sum(np.log(alpha[a_idx])))
-        )
-        b = y * (1.0 - y)
-        C = PT @ (b[:, None] * Pa)  # (m, |A|)
-        Z = solve_triangular(L, C.T, lower=True, check_finite=False)
-        S = P2T @ b - np.sum(Z * Z, axis=0)
-        Q = PT @ (t - y)
-        S = np.maximum(S, 1e-300)
-        in_a = np.isfinite(alpha)
-        s = S.copy()
-        q = Q.copy()
-        al = alpha[in_a]
-        # alpha > S holds for an active basis (S = alpha s / (alpha + s)); guard rounding
-        denom = np.maximum(al - S[in_a], 1e-12 * al)
-        s[in_a] = al * S[in_a] / denom
-        q[in_a] = al * Q[in_a] / denom
-        theta = q * q - s
-
-        gain = np.full(m, -np.inf)
-        # add
-        add = (~in_a) & (theta > 0)
-        Qa2 = Q[add] ** 2
-        gain[add] = 0.5 * ((Qa2 - S[add]) / S[add] + np.log(S[add] / Qa2))
-        # re-estimate
-        re = in_a & (theta > 0)
-        alpha_new = np.full(m, np.inf)
-        alpha_new[re] = s[re] ** 2 / theta[re]
-        re_prune = re & (alpha_new > alpha_max)
-        re_prune[0] = False
-        re = re & ~re_prune
-        delta = 1.0 / alpha_new[re] - 1.0 / alpha[re]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            g = 0.5 * (Q[re] ** 2 * delta / (S[re] * delta + 1.0) - np.log1p(S[re] * delta))
-        gain[re] = np.nan_to_num(g, nan=0.0)
-        # delete (the bias never)
-        dele = (in_a & (theta <= 0)) | re_prune
-        dele[0] = False
-        if len(active) > 1:
-            ad = alpha[dele]
-            ratio = np.minimum(S[dele] / ad, 1.0 - 1e-12)
-            gain[dele] = 0.5 * (Q[dele] ** 2 / (S[dele] - ad) - np.log1p(-ratio))
-        else:
-            dele[:] = False
-
-        dlog = np.abs(np.log(alpha_new[re]) - np.log(alpha[re]))
-        if not add.any() and not dele.any() and (dlog.size == 0 or dlog.max() < tol):
-            converged = True
-            break
-        best = int(np.argmax(gain + jitter))
-        if not np.isfinite(gain[best]) or gain[best] < min_gain:
-            converged = True
-            break
-        if len(history) > patience and history[-1] - history[-1 - patience] < plateau_tol:
-            # cycling between re-estimations under the moving Laplace approximation: the
-            # approximate evidence has stopped improving
-            converged = True
-            break
-        if add[best]:
-            alpha[best] = s[best] ** 2 / theta[best]
-            pos = int(np.searchsorted(a_idx, best))
-            active.insert(pos, best)
-            w = np.insert(w, pos, 0.0)
-        elif dele[best]:
-            pos = active.index(best)
-            active.pop(pos)
-            w = np.delete(w, pos)
-            alpha[best] = np.inf
-        else:
-            alpha[best] = alpha_new[best]
-    a_idx = np.asarray(active, dtype=np.intp)
-    if not converged:
-        w, y, L = _posterior_mode(P[:, a_idx], t, alpha[a_idx], w, irls_max_iter, 1e-8)
-    return BinaryRVMResult(
-        active=a_idx,
-        weights=w / scales[a_idx],
-        alpha=alpha[a_idx].copy(),
-        n_iter=n_iter,
-        converged=converged,
-    )
+    return fit_binary_rvms(
+        Phi,
+        [t],
+        max_iter=max_iter,
+        tol=tol,
+        alpha_max=alpha_max,
+        irls_max_iter=irls_max_iter,
+        rng=rng,
+        min_gain=min_gain,
+        patience=patience,
+        plateau_tol=plateau_tol,
+    )[0]
 
 
 class RVMClassifier(ClassifierMixin, BaseEstimator):
@@ -449,17 +640,14 @@ class RVMClassifier(ClassifierMixin, BaseEstimator):
         positives = [1] if self.classes_.size == 2 else list(range(self.classes_.size))
         # Small dense products: BLAS threads only add overhead (and contend on shared cores).
         with threadpool_limits(limits=1):
-            results = [
-                fit_binary_rvm(
-                    Phi,
-                    (y_idx == k).astype(np.float64),
-                    max_iter=int(self.max_iter),
-                    tol=float(self.tol),
-                    alpha_max=float(self.alpha_max),
-                    rng=rng,
-                )
-                for k in positives
-            ]
+            results = fit_binary_rvms(
+                Phi,
+                [(y_idx == k).astype(np.float64) for k in positives],
+                max_iter=int(self.max_iter),
+                tol=float(self.tol),
+                alpha_max=float(self.alpha_max),
+                rng=rng,
+            )
         used = np.unique(np.concatenate([r.active[r.active > 0] - 1 for r in results]))
         self.relevance_indices_ = used.astype(np.intp)
         self.relevance_vectors_ = Xv[used].copy()
