@@ -244,7 +244,7 @@ def train_noting_the_folder(**kwargs: Any) -> Path:
     return path
 
 
-@pytest.mark.slow  # ~40 s: a local Ray, two PPO trainings of 256 steps, 2 episodes each
+@pytest.mark.slow  # ~45-60 s: a local Ray, two PPO trainings of 256 steps, 2 episodes each
 @pytest.mark.skipif(not HAVE_TUNE, reason=f"Ray Tune is not installed ({TUNE_INSTALL_HINT})")
 def test_two_trial_sweep_on_a_local_ray_writes_the_table_of_its_trials(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
@@ -300,5 +300,14 @@ def test_two_trial_sweep_on_a_local_ray_writes_the_table_of_its_trials(
         assert r.training_time_s == card["training_time_s"]
         assert (out / r.trial / "cwd.txt").read_text() == str(tmp_path)  # not Tune's folder
     assert (out / "ray" / "tiny").is_dir()  # Tune's own records, under --out
+    # a trial is the single run of its arguments: the same weights, trained in this process
+    direct = train(
+        **{**s.trial_kwargs(1), "eval_suite": None},
+        out=tmp_path / "direct.zip",
+        checkpoint_freq=0,
+        progress=False,
+    )
+    trial_card = json.loads(card_path(out / "trial_0001" / "policy.zip").read_text())
+    assert json.loads(card_path(direct).read_text())["weights"] == trial_card["weights"]
     with pytest.raises(ValueError, match="holds a sweep already"):
         run_sweep(s, out, train, num_cpus=2)
