@@ -9,6 +9,11 @@ of the force and torque signals F = |Fx + Fy + Fz| and T = |Tx + Ty + Tz| with
 * the first (lowest-frequency) node of one level, level 5 (32 values per 1024-sample signal),
   scaled to [0, 1].
 
+Both groups are blind to amplitude (a 0.3 N wiggle and a 5 N load transfer can look alike), so
+an optional third group, the *level features* (:func:`level_features`, ours, not the paper's),
+adds :data:`N_LEVEL_FEATURES` amplitude values per signal: the range and the change of the
+low subband expressed as a local mean in signal units, and the window's standard deviation.
+
 The packet transform uses ``mode="periodization"``: with a window length divisible by
 ``2**maxlevel`` every level halves the sizes exactly and, the wavelet being orthogonal, the
 energy is preserved (the energies of one level sum to e_0). Other lengths follow PyWavelets'
@@ -27,8 +32,12 @@ import pywt
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
+    "LEVEL_FEATURE_NAMES",
+    "N_LEVEL_FEATURES",
     "effective_maxlevel",
     "force_torque_signals",
+    "level_features",
+    "level_interior",
     "low_subband",
     "node_paths",
     "relative_energy",
@@ -38,6 +47,11 @@ __all__ = [
 ]
 
 Order = Literal["natural", "freq"]
+
+#: Level features per signal (:func:`level_features`): range, change, standard deviation.
+N_LEVEL_FEATURES = 3
+#: Their names, in output order.
+LEVEL_FEATURE_NAMES: tuple[str, ...] = ("range", "change", "std")
 
 
 def _wavelet(wavelet: str | pywt.Wavelet) -> pywt.Wavelet:
@@ -322,6 +336,153 @@ def low_subband(
     """
     node = wpt_levels(x, wavelet, level)[-1][0]
     return scale_unit(node) if scale else node
+
+
+def _approx_support(wavelet: pywt.Wavelet) -> tuple[int, int]:
+    """(offset, taps) of one periodized ``pywt.dwt`` approximation step away from the ends.
+
+    Coefficient ``i`` of the approximation of an even-length signal ``x`` is a fixed filter
+    applied to ``x[2 i + offset + t]``, ``t < taps`` (indices modulo the length): measured on
+    impulses of a signal long enough for the middle coefficients not to wrap.
+    """
+    length = 8 * wavelet.dec_len
+    a = pywt.dwt(np.eye(length), wavelet, mode="periodization", axis=-1)[0]  # (input, coef)
+    i = length // 4
+    support = np.flatnonzero(a[:, i])
+    return int(support[0]) - 2 * i, int(support[-1] - support[0]) + 1
+
+
+def level_interior(
+    n_samples: int, wavelet: str | pywt.Wavelet = "db4", level: int = 5
+) -> tuple[int, int]:
+    """Coefficients ``[start, stop)`` of the level-``level`` low subband free of boundary effects.
+
+    :func:`wpt_levels` uses ``mode="periodization"``: the window is treated as one period of a
+    periodic signal, so coefficients near either end mix the window's last samples with its
+    first ones (and an odd length is extended by repeating its last sample). A coefficient is
+    *interior* when, at every level of the approximation cascade, the filter reads only genuine
+    samples without wrapping: it then equals the coefficient of the same signal on an infinite
+    line. For ``db4`` (8 taps; coefficient ``i`` of a step reads inputs ``2i - 3 .. 2i + 4``)
+    and a 1024-sample window this drops 2 coefficients at the start and 2 at the end of level 1,
+    and 3 at each end from level 2 on (level 5: coefficients 3..28 of 32 are kept).
+
+    Parameters
+    ----------
+    n_samples : int
+        Window length.
+    wavelet : str or pywt.Wavelet, default "db4"
+        Orthogonal discrete wavelet.
+    level : int, default 5
+        Level of the approximation (the first packet node of that level), >= 1.
+
+    Returns
+    -------
+    (int, int)
+        ``start`` and ``stop`` indices into that node's coefficients.
+
+    Raises
+    ------
+    ValueError
+        If ``level < 1`` or no coefficient is free of boundary effects (a window too short for
+        the wavelet at that level).
+
+    Examples
+    --------
+    >>> level_interior(1024, "db4", 5), level_interior(1024, "db4", 1)
+    ((3, 29), (2, 510))
+    >>> level_interior(7, "haar", 2)  # odd length: the last coefficient reads the extension
+    (0, 1)
+    """
+    w = _wavelet(wavelet)
+    if isinstance(level, bool) or not isinstance(level, int | np.integer) or level < 1:
+        raise ValueError(f"level must be an integer >= 1, got {level!r}")
+    offset, taps = _approx_support(w)
+    length, start, stop = int(n_samples), 0, int(n_samples)
+    for _ in range(int(level)):
+        # coefficient i reads inputs 2i + offset .. 2i + offset + taps - 1 of the previous level
+        start = max(0, -((offset - start) // 2))  # ceil((start - offset) / 2)
+        stop = (stop - offset - taps) // 2 + 1
+        length = (length + 1) // 2  # pywt's periodization output length, ceil(length / 2)
+        stop = min(stop, length)
+        if stop <= start:
+            raise ValueError(
+                f"a window of {n_samples} sample(s) has no level-{level} low-subband coefficient "
+                f"free of boundary effects with wavelet {w.name!r}; use a longer window, a "
+                "lower subband level or a shorter wavelet"
+            )
+    return start, stop
+
+
+def _level_block(
+    windows: NDArray[np.float64], approx: NDArray[np.float64], level: int, interior: tuple[int, int]
+) -> NDArray[np.float64]:
+    """Level features of stacked windows (..., n) from their level-``level`` approximations."""
+    s = approx[..., interior[0] : interior[1]] * 2.0 ** (-level / 2)  # local mean, signal units
+    out = np.empty((*windows.shape[:-1], N_LEVEL_FEATURES))
+    out[..., 0] = np.log1p(s.max(axis=-1) - s.min(axis=-1))
+    out[..., 1] = np.arcsinh(s[..., -1] - s[..., 0])
+    out[..., 2] = np.log1p(windows.std(axis=-1))
+    return out
+
+
+def level_features(
+    x: ArrayLike, level: int = 5, wavelet: str | pywt.Wavelet = "db4"
+) -> NDArray[np.float64]:
+    """Amplitude ("level") features of one window, in signal units: range, change, spread.
+
+    S is the window's low subband at ``level`` divided by ``2**(level / 2)``: with an
+    orthogonal wavelet the approximation filter sums to ``2**(level / 2)``, so S is a local
+    weighted mean of the signal (weights summing to 1, some negative), in its unit (N for F,
+    N·m for T), one value per ``2**level`` samples. Only the interior coefficients
+    (:func:`level_interior`) are used, so the periodization's wrap-around (the window's end
+    mixed with its start) never fakes a change.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        The window (finite samples).
+    level : int, default 5
+        Level of the low subband (capped by the window length like :func:`low_subband`).
+    wavelet : str or pywt.Wavelet, default "db4"
+        Orthogonal discrete wavelet.
+
+    Returns
+    -------
+    ndarray, shape (N_LEVEL_FEATURES,) = (3,)
+        ``log1p(max(S) - min(S))`` (log1p of a range in signal units),
+        ``asinh(S[-1] - S[0])`` (signed change of the local mean from the first to the last
+        interior coefficient, asinh of signal units: about linear below 1, logarithmic above)
+        and ``log1p(std(x))`` (log1p of the window's standard deviation, signal units).
+
+    Raises
+    ------
+    ValueError
+        As :func:`wpt_levels`, or a window without interior coefficients
+        (:func:`level_interior`).
+
+    Examples
+    --------
+    A 5 N load step in the middle of a 1024-sample window, and a 0.3 N sine wiggle:
+
+    >>> step = np.r_[np.zeros(512), np.full(512, 5.0)]
+    >>> r, c, sd = level_features(step)
+    >>> round(float(np.expm1(r)), 2), round(float(np.sinh(c)), 2), round(float(np.expm1(sd)), 2)
+    (5.74, 5.0, 2.5)
+    >>> r, c, sd = level_features(0.3 * np.sin(np.arange(1024) / 20))
+    >>> round(float(np.expm1(r)), 2), round(float(np.expm1(sd)), 2)
+    (0.58, 0.21)
+    >>> level_features(np.full(1024, 7.0))  # a steady load: no range, no change, no spread
+    array([0., 0., 0.])
+
+    The range of the step is 5.74 N, not 5 N: the ``db4`` approximation filter has negative
+    taps and overshoots a step by about 15 % on each side.
+    """
+    arr = _window(x)
+    w = _wavelet(wavelet)
+    lev = effective_maxlevel(arr.size, w, level)
+    interior = level_interior(arr.size, w, lev)
+    approx = _wpt_batch(arr, w, lev)[-1][0]
+    return _level_block(arr, approx, lev, interior)
 
 
 def force_torque_signals(wrench: ArrayLike, per_axis: bool = False) -> NDArray[np.float64]:

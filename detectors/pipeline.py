@@ -16,6 +16,13 @@ subband values lie in [0, 1]), so neither does the default pipeline (``scale=Non
 width defaults to ``gamma="scale"`` = 1 / (77 * X.var()). ``scale="standard"`` or ``"minmax"``
 adds a scaler before the classifier (on our simulated recordings standardising did slightly
 worse than the raw features).
+
+``use_level=True`` (ours, not the paper's; off by default) adds a third branch, ``level``: three
+amplitude features per signal (:func:`~handover_gym.detectors.features.level_features`: range
+and change of the level-``subband_level`` local mean, and the window's standard deviation, in
+log1p / asinh of N or N·m), 2 x 3 = 6 more features, because the paper's energies and scaled
+subband cannot tell a 0.3 N wiggle from a 5 N load transfer. These are not in [0, 1]: consider
+``scale="standard"`` with them.
 """
 
 from __future__ import annotations
@@ -54,6 +61,7 @@ def make_paper_detector(
     subband_level: int = 5,
     use_energy: bool = True,
     use_subband: bool = True,
+    use_level: bool = False,
     scale: Literal["standard", "minmax"] | None = None,
     classifier: BaseEstimator | None = None,
     gamma: float | str = "scale",
@@ -74,6 +82,9 @@ def make_paper_detector(
         Level of the low subband (32 values per 1024-sample signal).
     use_energy, use_subband : bool, default True
         Feature groups (the paper's Table 1 ablation: E only, S only, E + S).
+    use_level : bool, default False
+        Add the level features (3 per signal, read off the level-``subband_level`` low subband
+        and the window; see the module docstring). At least one group must be on.
     scale : {"standard", "minmax"} or None, default None
         Scaling of the concatenated features before the classifier (``None``: as in the
         paper, the ``scale`` step is ``"passthrough"``).
@@ -87,8 +98,10 @@ def make_paper_detector(
     Returns
     -------
     sklearn.pipeline.Pipeline
-        Steps ``features`` (a FeatureUnion of ``energy`` = WPTFeatures + FisherSelector and
-        ``subband`` = WPTFeatures; a disabled group is ``"drop"``), ``scale`` and ``clf``.
+        Steps ``features`` (a FeatureUnion of ``energy`` = WPTFeatures + FisherSelector,
+        ``subband`` = WPTFeatures and ``level`` = WPTFeatures(use_level=True), in that order;
+        a disabled group is ``"drop"``), ``scale`` and ``clf``. Features are
+        ``[selected energies, subbands, level features]``.
 
     Examples
     --------
@@ -97,9 +110,13 @@ def make_paper_detector(
     ['features', 'scale', 'clf']
     >>> pipe.named_steps["features"].transformer_list[0][1][-1].k
     13
+    >>> [name for name, _ in pipe.named_steps["features"].transformer_list]
+    ['energy', 'subband', 'level']
+    >>> make_paper_detector().named_steps["features"].transformer_list[2][1]  # off by default
+    'drop'
     """
-    if not (use_energy or use_subband):
-        raise ValueError("at least one of use_energy and use_subband must be True")
+    if not (use_energy or use_subband or use_level):
+        raise ValueError("at least one of use_energy, use_subband and use_level must be True")
     energy: Any = (
         Pipeline(
             [
@@ -132,6 +149,19 @@ def make_paper_detector(
         if use_subband
         else "drop"
     )
+    level: Any = (
+        WPTFeatures(
+            n_channels=n_channels,
+            wavelet=wavelet,
+            maxlevel=maxlevel,
+            subband_level=subband_level,
+            use_energy=False,
+            use_subband=False,
+            use_level=True,
+        )
+        if use_level
+        else "drop"
+    )
     scaler: Any
     if scale == "standard":
         scaler = StandardScaler()
@@ -144,7 +174,10 @@ def make_paper_detector(
     clf = RVMClassifier(kernel="rbf", gamma=gamma) if classifier is None else classifier
     pipe = Pipeline(
         [
-            ("features", FeatureUnion([("energy", energy), ("subband", subband)])),
+            (
+                "features",
+                FeatureUnion([("energy", energy), ("subband", subband), ("level", level)]),
+            ),
             ("scale", scaler),
             ("clf", clf),
         ]

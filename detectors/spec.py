@@ -1,9 +1,10 @@
 """The immutable WPT-RVM model: :class:`DetectorSpec` (plain numbers and arrays) and its extraction.
 
 A spec is what a model file holds (:mod:`handover_gym.detectors.model_io`): the window and
-wavelet settings, the selected energies, the feature scaling and the RVM's relevance vectors and
-weights. It is frozen and its arrays are read-only, so one spec can back any number of
-:class:`~handover_gym.detectors.streaming.StreamingDetector` objects.
+wavelet settings, the selected energies, the subband and level-feature settings, the feature
+scaling and the RVM's relevance vectors and weights. It is frozen and its arrays are read-only,
+so one spec can back any number of :class:`~handover_gym.detectors.streaming.StreamingDetector`
+objects.
 :func:`spec_from_pipeline` takes one out of a fitted
 :func:`~handover_gym.detectors.pipeline.make_paper_detector` pipeline.
 """
@@ -21,7 +22,7 @@ from sklearn.pipeline import FeatureUnion, Pipeline
 from sklearn.preprocessing import MinMaxScaler, StandardScaler
 
 from . import DETECTOR_CLASSES  # defined once, in the package
-from .features import _wavelet, _wpt_batch
+from .features import N_LEVEL_FEATURES, _wavelet, _wpt_batch, level_interior
 from .rvm import RVMClassifier
 from .transformers import FisherSelector, WPTFeatures
 
@@ -77,6 +78,13 @@ class DetectorSpec:
     sample_rate_hz : float
     metadata : dict
         Free-form provenance (training data hash, versions...).
+    n_level : int, default 0
+        Level features per channel (0 or
+        :data:`~handover_gym.detectors.features.N_LEVEL_FEATURES`), last in the feature vector:
+        ``[selected energies, n_channels x subband, n_channels x n_level]``.
+    level_subband_level : int, default 0
+        Level of the low subband the level features read (0 without level features; the
+        ``subband_level`` of the pipeline's ``level`` branch).
     """
 
     n_samples: int
@@ -96,6 +104,8 @@ class DetectorSpec:
     classes: tuple[str, ...]
     sample_rate_hz: float = 1000.0
     metadata: dict[str, Any] = field(default_factory=dict)
+    n_level: int = 0
+    level_subband_level: int = 0
 
     def __post_init__(self) -> None:
         # private read-only copies: the spec never changes and never aliases a fitted estimator
@@ -125,7 +135,9 @@ class DetectorSpec:
     @property
     def n_features(self) -> int:
         """Classifier input size."""
-        return int(self.energy_indices.size + self.n_channels * self.subband_length)
+        return int(
+            self.energy_indices.size + self.n_channels * (self.subband_length + self.n_level)
+        )
 
     def validate(self) -> None:
         """Check shapes and values; raise ``ValueError`` naming the first inconsistency.
@@ -138,7 +150,21 @@ class DetectorSpec:
         if not (math.isfinite(self.sample_rate_hz) and self.sample_rate_hz > 0):
             raise ValueError(f"sample_rate_hz must be positive, got {self.sample_rate_hz!r}")
         max_level = int(math.log2(self.n_samples))
-        for name in ("maxlevel", "subband_level"):
+        for name in ("maxlevel", "subband_level", "n_level", "level_subband_level"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer):
+                raise ValueError(f"{name} must be an integer, got {value!r}")
+        if self.n_level not in (0, N_LEVEL_FEATURES):
+            raise ValueError(
+                f"n_level must be 0 or {N_LEVEL_FEATURES} (level features per channel), "
+                f"got {self.n_level!r}"
+            )
+        if (self.n_level == 0) != (self.level_subband_level == 0):
+            raise ValueError(
+                f"level_subband_level={self.level_subband_level!r} and n_level={self.n_level!r} "
+                "disagree: both 0 (no level features) or both positive"
+            )
+        for name in ("maxlevel", "subband_level", "level_subband_level"):
             if not 0 <= getattr(self, name) <= max_level:
                 raise ValueError(
                     f"{name} must be in [0, {max_level}] for {self.n_samples} samples, "
@@ -154,6 +180,8 @@ class DetectorSpec:
             raise ValueError(f"unknown kernel {self.kernel!r}")
         if not (math.isfinite(self.gamma) and self.gamma > 0):
             raise ValueError(f"gamma must be a positive number, got {self.gamma!r}")
+        if self.n_level:
+            level_interior(self.n_samples, self.wavelet, self.level_subband_level)
         if (
             self.maxlevel < 0
             or self.subband_level < 0
@@ -214,8 +242,10 @@ def spec_from_pipeline(
     Parameters
     ----------
     pipeline : sklearn.pipeline.Pipeline
-        Fitted; steps ``features`` (FeatureUnion of ``energy`` = WPTFeatures + FisherSelector and
-        ``subband`` = WPTFeatures, either may be ``"drop"``), ``scale``, ``clf`` (a fitted
+        Fitted; steps ``features`` (FeatureUnion of ``energy`` = WPTFeatures + FisherSelector,
+        ``subband`` = WPTFeatures and, optionally, ``level`` = WPTFeatures(use_level=True) only;
+        any may be ``"drop"``; pipelines made before the ``level`` branch existed have two
+        branches), ``scale``, ``clf`` (a fitted
         :class:`~handover_gym.detectors.rvm.RVMClassifier`).
     signals : {"FT", "axes"}, default "FT"
         How the rows were made from the wrench.
@@ -248,9 +278,12 @@ def spec_from_pipeline(
     if not isinstance(union, FeatureUnion):
         raise ValueError("the features step must be a FeatureUnion")
     parts = dict(union.transformer_list)
-    if [n for n, _ in union.transformer_list] != ["energy", "subband"]:
-        raise ValueError("the feature union must list 'energy' then 'subband'")
-    energy, subband = parts["energy"], parts["subband"]
+    if [n for n, _ in union.transformer_list] not in (
+        ["energy", "subband"],
+        ["energy", "subband", "level"],
+    ):
+        raise ValueError("the feature union must list 'energy', 'subband' (then 'level')")
+    energy, subband, level = parts["energy"], parts["subband"], parts.get("level", "drop")
     maxlevel, subband_level = 0, 0
     indices = np.zeros(0, dtype=np.intp)
     ref: WPTFeatures | None = None
@@ -271,7 +304,26 @@ def spec_from_pipeline(
         ):
             raise ValueError("energy and subband branches disagree on wavelet or window")
         ref = subband
-    assert ref is not None
+    n_level, level_level = 0, 0
+    if level != "drop":
+        if (
+            not isinstance(level, WPTFeatures)
+            or level.use_energy
+            or level.use_subband
+            or not level.use_level
+        ):
+            raise ValueError("the level branch must be WPTFeatures(use_level=True) only")
+        if ref is not None and (
+            ref.wavelet != level.wavelet
+            or ref.n_samples_ != level.n_samples_
+            or ref.n_channels != level.n_channels
+        ):
+            raise ValueError("the level branch disagrees with the others on wavelet or window")
+        n_level = level.n_level_features_ // int(level.n_channels)
+        level_level = level.subband_level_
+        ref = level
+    if ref is None:
+        raise ValueError("the feature union has no branch left (all 'drop')")
     n_features = int(clf.n_features_in_)
     offset, scale = _affine(scaler, n_features)
     spec = DetectorSpec(
@@ -291,6 +343,12 @@ def spec_from_pipeline(
         intercept=np.asarray(clf.intercept_, dtype=np.float64),
         classes=tuple(str(c) for c in clf.classes_),
         sample_rate_hz=float(sample_rate_hz),
+        n_level=int(n_level),
+        level_subband_level=int(level_level),
     )
+    if spec.n_features != n_features:
+        raise ValueError(
+            f"the classifier takes {n_features} features, the feature union makes {spec.n_features}"
+        )
     spec.validate()
     return spec

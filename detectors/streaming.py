@@ -46,6 +46,9 @@ from .wavelet_plan import DetectorPlan, compile_plan
 __all__ = ["DetectorSpec", "StreamingDetector", "spec_from_pipeline"]
 
 _Float = NDArray[np.float64]
+#: (6, 2) 0/1 matrix: wrench samples @ it = (Fx + Fy + Fz, Tx + Ty + Tz) in one product.
+_FT_SUMS = np.repeat(np.eye(2), 3, axis=0)
+_FT_SUMS.setflags(write=False)
 
 
 class StreamingDetector:
@@ -211,37 +214,40 @@ class StreamingDetector:
         arr = np.asarray(samples, dtype=np.float64)
         if arr.ndim != 2 or arr.shape[1] != 6:
             raise ValueError(f"expected samples of shape (n, 6), got {arr.shape}")
-        if arr.shape[0] == 0:
+        total = arr.shape[0]
+        if total == 0:
             return []
-        if not np.isfinite(arr).all():
-            raise ValueError("wrench contains NaN or inf samples")
         if s.signals == "axes":
             sig = arr.T
         else:  # F = |Fx + Fy + Fz|, T = |Tx + Ty + Tz| (features.force_torque_signals)
-            sig = np.abs(arr.reshape(-1, 2, 3).sum(axis=2)).T
-        n, total = s.n_samples, arr.shape[0]
+            sig = np.abs(arr @ _FT_SUMS).T
+        # NaN or inf anywhere in the samples makes the F/T sums NaN or inf (0 * inf is NaN)
+        if not np.isfinite(sig).all():
+            raise ValueError("wrench contains NaN or inf samples")
+        n, hop = s.n_samples, self.hop
         buf = self._buf
         if self._count == 0 and self.warmup == "pad":
-            self._buf[:] = sig[:, :1]
+            buf[:] = sig[:, :1]
         out: list[tuple[float, _Float]] = []
         pos = 0
         while pos < total:
-            k = min(total - pos, self.hop - self._count % self.hop, n)
+            k = min(total - pos, hop - self._count % hop, n)
             p0 = self._pos
             first = min(k, n - p0)  # up to the end of the ring, then wrap to its start
-            buf[:, p0 : p0 + first] = sig[:, pos : pos + first]
-            buf[:, p0 + n : p0 + n + first] = sig[:, pos : pos + first]
+            chunk = sig[:, pos : pos + first]
+            buf[:, p0 : p0 + first] = chunk
+            buf[:, p0 + n : p0 + n + first] = chunk
             if first < k:
-                buf[:, : k - first] = sig[:, pos + first : pos + k]
-                buf[:, n : n + k - first] = sig[:, pos + first : pos + k]
-            self._pos = (p0 + k) % n
+                chunk = sig[:, pos + first : pos + k]
+                buf[:, : k - first] = chunk
+                buf[:, n : n + k - first] = chunk
+            self._pos = p1 = (p0 + k) % n
             self._count += k
             pos += k
-            if self._count % self.hop == 0 and (self.warmup == "pad" or self._count >= n):
-                self._probabilities = self.plan._probabilities(
-                    self._buf[:, self._pos : self._pos + n]
-                )
-                out.append((float(t0 + (pos - 1) * dt), self._probabilities.copy()))
+            if self._count % hop == 0 and (self._count >= n or self.warmup == "pad"):
+                p = self.plan._probabilities(buf[:, p1 : p1 + n])
+                self._probabilities = p
+                out.append((float(t0 + (pos - 1) * dt), p.copy()))
         return out
 
     # -- one decision -----------------------------------------------------------------------

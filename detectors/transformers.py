@@ -19,13 +19,24 @@ from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.multiclass import check_classification_targets
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from .features import _relative, _wavelet, _wpt_batch, effective_maxlevel, node_paths, scale_unit
+from .features import (
+    LEVEL_FEATURE_NAMES,
+    N_LEVEL_FEATURES,
+    _level_block,
+    _relative,
+    _wavelet,
+    _wpt_batch,
+    effective_maxlevel,
+    level_interior,
+    node_paths,
+    scale_unit,
+)
 
 __all__ = ["FisherSelector", "WPTFeatures", "fisher_scores"]
 
 
 class WPTFeatures(TransformerMixin, BaseEstimator):
-    """Wavelet-packet relative energies and the scaled low subband of each channel.
+    """Wavelet-packet relative energies, the scaled low subband and level features per channel.
 
     Parameters
     ----------
@@ -41,6 +52,11 @@ class WPTFeatures(TransformerMixin, BaseEstimator):
         Output the relative energies (levels 1..maxlevel, natural order, per channel).
     use_subband : bool, default True
         Output the low subband of each channel, min-max scaled to [0, 1] per window.
+    use_level : bool, default False
+        Output :data:`~handover_gym.detectors.features.N_LEVEL_FEATURES` amplitude features per
+        channel (:func:`~handover_gym.detectors.features.level_features`, in signal units: N for
+        F, N·m for T), read off the low subband at ``subband_level`` (its interior
+        coefficients) and the window itself.
 
     Attributes
     ----------
@@ -52,12 +68,21 @@ class WPTFeatures(TransformerMixin, BaseEstimator):
         Number of energy columns (first in the output), ``n_channels * (2**(maxlevel_+1) - 2)``.
     n_subband_features_ : int
         Number of subband columns (after the energies).
+    n_level_features_ : int
+        Number of level columns (last), ``n_channels * N_LEVEL_FEATURES`` or 0.
+    level_interior_ : tuple of int
+        Interior low-subband coefficients ``[start, stop)`` the level features read
+        (:func:`~handover_gym.detectors.features.level_interior`; ``(0, 0)`` without them).
     n_features_in_ : int
 
     Notes
     -----
-    Output layout: ``[E(ch0, levels 1..L), E(ch1, ...), ..., S(ch0), S(ch1), ...]``; energies of
-    an all-zero channel are 0 and its subband is 0.
+    Output layout: ``[E(ch0, levels 1..L), E(ch1, ...), ..., S(ch0), S(ch1), ...,
+    L(ch0: range, change, std), L(ch1: ...), ...]``, each group present only when enabled:
+    ``range = log1p(max(S) - min(S))`` and ``change = asinh(S_end - S_start)`` of the channel's
+    low subband as a local mean S in signal units (interior coefficients only), and
+    ``std = log1p(std(x))`` of the channel's window. Energies of an all-zero channel are 0, and
+    so are its subband and level features.
 
     Examples
     --------
@@ -65,6 +90,9 @@ class WPTFeatures(TransformerMixin, BaseEstimator):
     >>> X = rng.normal(size=(4, 2 * 1024))
     >>> WPTFeatures().fit_transform(X).shape  # 2 * 126 energies + 2 * 32 subband values
     (4, 316)
+    >>> lv = WPTFeatures(use_energy=False, use_subband=False, use_level=True).fit(X)
+    >>> lv.transform(X).shape, lv.get_feature_names_out()[:3].tolist()
+    ((4, 6), ['ch0_L_range', 'ch0_L_change', 'ch0_L_std'])
     """
 
     def __init__(
@@ -75,6 +103,7 @@ class WPTFeatures(TransformerMixin, BaseEstimator):
         subband_level: int = 5,
         use_energy: bool = True,
         use_subband: bool = True,
+        use_level: bool = False,
     ) -> None:
         self.n_channels = n_channels
         self.wavelet = wavelet
@@ -82,6 +111,7 @@ class WPTFeatures(TransformerMixin, BaseEstimator):
         self.subband_level = subband_level
         self.use_energy = use_energy
         self.use_subband = use_subband
+        self.use_level = use_level
 
     def _check_params(self, n_features: int) -> tuple[pywt.Wavelet, int]:
         if (
@@ -90,8 +120,8 @@ class WPTFeatures(TransformerMixin, BaseEstimator):
             or self.n_channels < 1
         ):
             raise ValueError(f"n_channels must be a positive integer, got {self.n_channels!r}")
-        if not (self.use_energy or self.use_subband):
-            raise ValueError("at least one of use_energy and use_subband must be True")
+        if not (self.use_energy or self.use_subband or self.use_level):
+            raise ValueError("at least one of use_energy, use_subband and use_level must be True")
         if n_features % self.n_channels:
             raise ValueError(
                 f"{n_features} feature(s) per row is not a multiple of n_channels="
@@ -120,6 +150,10 @@ class WPTFeatures(TransformerMixin, BaseEstimator):
         self.n_energy_features_ = int(self.n_channels) * n_nodes if self.use_energy else 0
         sub_len = _wpt_batch(np.zeros(n), w, self.subband_level_)[-1].shape[-1]
         self.n_subband_features_ = int(self.n_channels) * sub_len if self.use_subband else 0
+        self.level_interior_ = (
+            level_interior(n, w, self.subband_level_) if self.use_level else (0, 0)
+        )
+        self.n_level_features_ = int(self.n_channels) * N_LEVEL_FEATURES if self.use_level else 0
         return self
 
     def transform(self, X: ArrayLike) -> NDArray[np.float64]:
@@ -131,7 +165,7 @@ class WPTFeatures(TransformerMixin, BaseEstimator):
 
         Returns
         -------
-        ndarray, shape (n_windows, n_energy_features_ + n_subband_features_)
+        ndarray, shape (n_windows, n_energy_features_ + n_subband_features_ + n_level_features_)
         """
         check_is_fitted(self)
         Xv = validate_data(self, X, dtype=np.float64, reset=False)
@@ -146,13 +180,16 @@ class WPTFeatures(TransformerMixin, BaseEstimator):
                 [np.sum(lv * lv, axis=-1) for lv in levels[: self.maxlevel_]], axis=-1
             )
             parts.append(_relative(energies, e0).reshape(Xv.shape[0], -1))
+        approx = levels[self.subband_level_ - 1][:, :, 0, :]
         if self.use_subband:
-            sub = scale_unit(levels[self.subband_level_ - 1][:, :, 0, :])
-            parts.append(sub.reshape(Xv.shape[0], -1))
+            parts.append(scale_unit(approx).reshape(Xv.shape[0], -1))
+        if self.use_level:
+            block = _level_block(windows, approx, self.subband_level_, self.level_interior_)
+            parts.append(block.reshape(Xv.shape[0], -1))
         return np.concatenate(parts, axis=1)
 
     def get_feature_names_out(self, input_features: Any = None) -> NDArray[np.object_]:
-        """Names ``ch{c}_E_{path}`` and ``ch{c}_S{level}_{k}``.
+        """Names ``ch{c}_E_{path}``, ``ch{c}_S{level}_{k}`` and ``ch{c}_L_{range,change,std}``.
 
         Parameters
         ----------
@@ -173,6 +210,10 @@ class WPTFeatures(TransformerMixin, BaseEstimator):
                 f"ch{c}_S{self.subband_level_}_{k}"
                 for c in range(int(self.n_channels))
                 for k in range(m)
+            ]
+        if self.use_level:
+            names += [
+                f"ch{c}_L_{f}" for c in range(int(self.n_channels)) for f in LEVEL_FEATURE_NAMES
             ]
         return np.asarray(names, dtype=object)
 

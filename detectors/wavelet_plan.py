@@ -36,23 +36,16 @@ import pywt
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import expit, log_expit
 
-from .features import _wavelet, _wpt_batch
+from .features import N_LEVEL_FEATURES, _wavelet, _wpt_batch, level_interior
 from .spec import DetectorSpec
 
 __all__ = ["METHODS", "DetectorPlan", "compile_plan"]
 
 _Float = NDArray[np.float64]
+_PAD = np.zeros(1)  # the end of the coefficient vector w (see DetectorPlan._build_plan)
+_PAD.setflags(write=False)
 #: Ways to compute the selected features (see the module docstring).
 METHODS: tuple[str, ...] = ("auto", "cascade", "matrix")
-
-
-def _segment_matrix(starts: list[int], n_rows: int) -> _Float:
-    """0/1 matrix summing consecutive row segments beginning at ``starts``."""
-    bounds = [*starts, n_rows]
-    seg = np.zeros((len(starts), n_rows))
-    for i in range(len(starts)):
-        seg[i, bounds[i] : bounds[i + 1]] = 1.0
-    return seg
 
 
 def _circular_pieces(ext: NDArray[np.intp]) -> list[tuple[int, int]]:
@@ -81,17 +74,11 @@ class _Band(NamedTuple):
 
 
 class _DeepOp(NamedTuple):
-    """Stacked operator from one level-``split`` node to its needed descendants."""
+    """Stacked operator from the level-``split`` node ``k0`` of some channels to the union of
+    their needed descendants: ``base[rows] @ op_t`` is (channels, union rows)."""
 
-    row: int
-    op: _Float
-    starts: NDArray[np.intp]
-    segments: _Float
-    e_out: NDArray[np.intp]
-    n_energy_rows: int
-    channel: int
-    sub_start: int
-    sub_out: int
+    rows: NDArray[np.intp] | slice
+    op_t: _Float
 
 
 class DetectorPlan:
@@ -135,15 +122,18 @@ class DetectorPlan:
     def _build_operators(self, split_level: int | None) -> None:
         s = self.spec
         self._w = _wavelet(s.wavelet)
+        self._n_ch = s.n_channels
         self._n_sub = s.subband_length
         self._n_features = s.n_features
         self._n_energy = int(s.energy_indices.size)
+        self._offset = s.scaler_offset
         self._inv_scale = 1.0 / s.scaler_scale
         self._identity_scale = bool(np.all(s.scaler_offset == 0) and np.all(s.scaler_scale == 1))
-        self._rv_term = -s.gamma * np.sum(s.relevance_vectors**2, axis=1)
-        self._rv_2g = np.ascontiguousarray(2.0 * s.gamma * s.relevance_vectors)
+        self._rbf = s.kernel == "rbf"
         self._n_problems = s.coef.shape[0]
-        depth = max(s.maxlevel, s.subband_level)
+        self._gamma = float(s.gamma)
+        self._build_kernel()
+        depth = max(s.maxlevel, s.subband_level, s.level_subband_level)
         # banded operators need shift-equivariance: the window must split evenly to depth
         self._banded = self.method != "cascade" and s.n_samples % 2**depth == 0
         if split_level is not None:
@@ -158,8 +148,34 @@ class DetectorPlan:
             split = min(range(depth + 1), key=self._plan_cost)
         self._build_plan(split)
 
-    def _needed_nodes(self) -> tuple[list[tuple[int, int, int]], list[tuple[int, int, int]]]:
-        """(channel, level, index) of the selected energies (feature order) and subbands."""
+    def _build_kernel(self) -> None:
+        """The kernel and decision as two matrix-vector products on augmented vectors.
+
+        The feature vector is extended to ``z+ = [z, 1, ||z||**2]``; ``_kern_op @ z+`` gives, for
+        an RBF kernel, ``-gamma ||z - rv||**2 = 2 gamma rv.z - gamma ||rv||**2 - gamma ||z||**2``
+        per relevance vector (then ``exp``), or ``rv.z`` for a linear one, and a last entry that
+        is 1 after the kernel (0 before ``exp``, or 1 for the linear kernel), so that
+        ``_decision_op @ kernel = coef @ kernel + intercept``.
+        """
+        s = self.spec
+        rv = s.relevance_vectors
+        n_rv, nf = rv.shape
+        op = np.zeros((n_rv + 1, nf + 2))
+        if self._rbf:
+            op[:n_rv, :nf] = 2.0 * s.gamma * rv
+            op[:n_rv, nf] = -s.gamma * np.sum(rv**2, axis=1)
+            op[:n_rv, nf + 1] = -s.gamma
+            # last row 0: exp(0) = 1 multiplies the intercept
+        else:
+            op[:n_rv, :nf] = rv
+            op[n_rv, nf] = 1.0
+        self._kern_op = op
+        self._decision_op = np.ascontiguousarray(np.hstack([s.coef, s.intercept[:, None]]))
+
+    def _needed_nodes(
+        self,
+    ) -> tuple[list[tuple[int, int, int]], list[tuple[int, int, int]], list[tuple[int, int, int]]]:
+        """(channel, level, index) of the selected energies (feature order), subbands, levels."""
         s = self.spec
         energy = []
         for g in s.energy_indices:
@@ -167,19 +183,21 @@ class DetectorPlan:
             j = int(np.floor(np.log2(node + 2)))  # level of the node-th node (1-based levels)
             energy.append((c, j, node - (2**j - 2)))
         sub = [(c, s.subband_level, 0) for c in range(s.n_channels)] if s.subband_level else []
-        return energy, sub
+        lev = [(c, s.level_subband_level, 0) for c in range(s.n_channels)] if s.n_level else []
+        return energy, sub, lev
 
     def _plan_cost(self, split: int) -> float:
         """Rough cost (µs) of a decision's features when cascading down to level ``split``."""
-        energy, sub = self._needed_nodes()
+        energy, sub, lev = self._needed_nodes()
+        nodes = set(energy) | set(sub) | set(lev)
         n = self.spec.n_samples
         m0 = n >> split
         deep: dict[tuple[int, int], int] = {}
-        for c, j, k in set(energy) | set(sub):
+        for c, j, k in nodes:
             if j > split:
                 key = (c, k >> (j - split))
                 deep[key] = deep.get(key, 0) + (n >> j)
-        levels = {j for _, j, _ in set(energy) | set(sub) if j <= split}
+        levels = {j for _, j, _ in nodes if j <= split}
         if deep:
             levels.add(split)
         levels.discard(0)
@@ -219,25 +237,36 @@ class DetectorPlan:
         return _Band(level=level, nodes=tuple(nodes), ext=ext, length=length, m=m, taps=taps)
 
     def _build_plan(self, split: int) -> None:
-        """Cascade (batched ``pywt.dwt``) down to level ``split``, matrices below it.
+        """Cascade (batched ``pywt.dwt``) or banded operators down to level ``split``, matrices
+        below it, and the index maps of every feature into one coefficient vector.
 
         Level by level, one ``pywt.dwt`` call transforms every (channel, node) row whose
-        descendants are needed. Below ``split``, each needed node's coefficients are a fixed
-        linear map of its level-``split`` ancestor, precomputed as a matrix; the matrices of one
-        ancestor are stacked, so each such ancestor costs one small matrix-vector product.
-        ``split = 0`` is the pure matrix method (operators on the window itself).
+        descendants are needed (or, banded, the needed nodes of a level come straight from the
+        window). Below ``split``, each needed node's coefficients are a fixed linear map of its
+        level-``split`` ancestor, precomputed as a matrix; the matrices of one ancestor are
+        stacked, so each such ancestor costs one small matrix-vector product. ``split = 0`` is
+        the pure matrix method (operators on the window itself).
+
+        All coefficients a decision reads are then laid end to end in one vector ``w``: the
+        needed rows of the levels <= ``split``, then the outputs of the stacked matrices. Every
+        node is a contiguous segment of ``w``, so all energies are one ``np.add.reduceat`` of
+        ``w**2``, and the subbands and level features are gathers with precomputed indices.
         """
         s = self.spec
-        n = s.n_samples
-        energy, sub = self._needed_nodes()
-        needed = list(dict.fromkeys([*energy, *sub]))  # energy nodes first
+        n, n_ch = s.n_samples, s.n_channels
+        energy, sub, lev = self._needed_nodes()
+        needed = list(dict.fromkeys([*energy, *sub, *lev]))  # energy nodes first
         self._split = split
+        lens = [n]  # coefficients per node at each level (pywt's periodization: ceil(len / 2))
+        for _ in range(max((j for _, j, _ in needed), default=0)):
+            lens.append((lens[-1] + 1) // 2)
         # -- the cascade over levels 0..split
         required: set[tuple[int, int, int]] = set()
         for c, j, k in needed:
             for level in range(min(j, split) + 1):
                 required.add((c, level, k >> (j - level)))
-        row_of: dict[tuple[int, int, int], int] = {(c, 0, 0): c for c in range(s.n_channels)}
+        row_of: dict[tuple[int, int, int], int] = {(c, 0, 0): c for c in range(n_ch)}
+        n_rows: dict[int, int] = {0: n_ch}
         self._parents: list[NDArray[np.intp]] = []
         self._bands: list[_Band] = []
         top = max((lv for _, lv, _ in required), default=0)
@@ -253,7 +282,8 @@ class DetectorPlan:
             for j, ks in sorted(direct.items()):
                 band = self._make_band(j, sorted(ks))
                 self._bands.append(band)
-                for c in range(s.n_channels):
+                n_rows[j] = n_ch * len(band.nodes)
+                for c in range(n_ch):
                     for i, k in enumerate(band.nodes):
                         row_of[(c, j, k)] = c * len(band.nodes) + i
             top = 0
@@ -264,90 +294,89 @@ class DetectorPlan:
                 if jj == j and ((c, j + 1, 2 * k) in required or (c, j + 1, 2 * k + 1) in required)
             )
             self._parents.append(np.array([row_of[p] for p in parents], dtype=np.intp))
+            n_rows[j + 1] = 2 * len(parents)
             for i, (c, _, k) in enumerate(parents):
                 row_of[(c, j + 1, 2 * k)] = i
                 row_of[(c, j + 1, 2 * k + 1)] = len(parents) + i
-        # -- shallow energies, read off the cascade
-        self._e_plan: list[tuple[int, NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]] = []
+        # -- w, part 1: the needed rows of the shallow levels (whole arrays when all are needed)
+        offset_of: dict[tuple[int, int, int], int] = {}
+        w_parts: list[tuple[int, NDArray[np.intp] | None]] = []
+        size = 0
         for j in range(1, split + 1):
-            pos = [i for i, (_, jj, _) in enumerate(energy) if jj == j]
-            if pos:
-                rows = np.array([row_of[energy[i]] for i in pos], dtype=np.intp)
-                chans = np.array([energy[i][0] for i in pos], dtype=np.intp)
-                self._e_plan.append((j, np.array(pos, dtype=np.intp), rows, chans))
-        # -- deep nodes: one stacked operator per level-split ancestor
-        m0 = n >> split
+            shallow = [node for node in needed if node[1] == j]
+            if not shallow:
+                continue
+            rows = sorted({row_of[node] for node in shallow})
+            w_parts.append(
+                (j, None if rows == list(range(n_rows[j])) else np.array(rows, dtype=np.intp))
+            )
+            for node in shallow:
+                offset_of[node] = size + rows.index(row_of[node]) * lens[j]
+            size += len(rows) * lens[j]
+        self._w_parts = w_parts
+        # -- w, part 2: deep nodes, one stacked operator per level-split ancestor
+        m0 = lens[split]
         rel_depth = max((j - split for _, j, _ in needed), default=0)
         rel_basis = _wpt_batch(np.eye(m0), self._w, rel_depth) if rel_depth > 0 else []
-        groups: dict[tuple[int, int], list[tuple[int, int, int]]] = {}
-        for node in needed:
-            c, j, k = node
+        # nodes below one level-split ancestor k0, the union over channels: one operator read
+        # once for all channels (a matrix-matrix product) beats one per channel
+        groups: dict[int, dict[tuple[int, int], set[int]]] = {}
+        for c, j, k in needed:
             if j > split:
-                groups.setdefault((c, k >> (j - split)), []).append(node)
-        energy_pos = {node: i for i, node in enumerate(energy)}
-        sub_pos = {node: i for i, node in enumerate(sub)}
+                groups.setdefault(k >> (j - split), {}).setdefault((j, k), set()).add(c)
         self._deep: list[_DeepOp] = []
-        for (c, k0), nodes in sorted(groups.items()):
+        for k0, union in sorted(groups.items()):
+            chans = sorted(set().union(*union.values()))
             blocks: list[_Float] = []
-            starts: list[int] = []
-            e_out: list[int] = []
-            count = n_energy_rows = 0
-            sub_start, sub_out = -1, -1
-            for node in nodes:
-                _, j, k = node
+            starts: dict[tuple[int, int], int] = {}
+            count = 0
+            for j, k in sorted(union):
                 jj = j - split
-                block = rel_basis[jj - 1][:, k - (k0 << jj), :].T
-                if node in energy_pos:
-                    starts.append(count)
-                    e_out.append(energy_pos[node])
-                    n_energy_rows = count + block.shape[0]
-                if node in sub_pos:
-                    sub_start, sub_out = count, sub_pos[node]
+                block = rel_basis[jj - 1][:, k - (k0 << jj), :]  # (m0, rows): already op.T
+                starts[(j, k)] = count
+                count += block.shape[1]
                 blocks.append(block)
-                count += block.shape[0]
+            for (j, k), cs in union.items():
+                for c in cs:
+                    offset_of[(c, j, k)] = size + chans.index(c) * count + starts[(j, k)]
+            size += len(chans) * count
+            rows = [row_of[(c, split, k0)] for c in chans]
+            step = rows[1] - rows[0] if len(rows) > 1 else 1
+            regular = step > 0 and rows == list(range(rows[0], rows[-1] + 1, step))
             self._deep.append(
                 _DeepOp(
-                    row=row_of[(c, split, k0)],
-                    op=np.ascontiguousarray(np.vstack(blocks)),
-                    starts=np.asarray(starts, dtype=np.intp),
-                    segments=_segment_matrix(starts, n_energy_rows),
-                    e_out=np.asarray(e_out, dtype=np.intp),
-                    n_energy_rows=n_energy_rows,
-                    channel=c,
-                    sub_start=sub_start,
-                    sub_out=sub_out,
+                    rows=slice(rows[0], rows[-1] + 1, step)
+                    if regular
+                    else np.array(rows, dtype=np.intp),
+                    op_t=np.ascontiguousarray(np.hstack(blocks)),
                 )
             )
-        # -- shallow subbands, read off the cascade
-        self._s_shallow = [(i, row_of[node]) for i, node in enumerate(sub) if node[1] <= split]
-        # -- the deep outputs concatenated: one segment-sum product for all their energies and
-        #    one vectorised scaling for all their subbands
-        offsets = np.cumsum([0] + [d.op.shape[0] for d in self._deep])
-        total = int(offsets[-1])
-        seg_rows, e_out_all, e_chan_all = [], [], []
-        sub_idx: dict[int, NDArray[np.intp]] = {}
-        for d_op, off in zip(self._deep, offsets[:-1], strict=False):
-            bounds = [*d_op.starts.tolist(), d_op.n_energy_rows]
-            for i, out_pos in enumerate(d_op.e_out.tolist()):
-                row = np.zeros(total)
-                row[off + bounds[i] : off + bounds[i + 1]] = 1.0
-                seg_rows.append(row)
-                e_out_all.append(out_pos)
-                e_chan_all.append(d_op.channel)
-            if d_op.sub_start >= 0:
-                m_sub = self._n_sub
-                sub_idx[d_op.sub_out] = off + d_op.sub_start + np.arange(m_sub, dtype=np.intp)
-        self._seg_all = np.array(seg_rows) if seg_rows else np.zeros((0, total))
-        self._e_out_all = np.asarray(e_out_all, dtype=np.intp)
-        self._e_chan_all = np.asarray(e_chan_all, dtype=np.intp)
-        order = sorted(sub_idx)
-        self._deep_sub_idx = np.array([sub_idx[i] for i in order], dtype=np.intp)
-        # feature slots of the deep subbands (channel order)
-        n_e = s.energy_indices.size
-        slots = [n_e + i * self._n_sub + np.arange(self._n_sub, dtype=np.intp) for i in order]
-        self._deep_sub_slots = np.concatenate(slots) if slots else np.zeros(0, dtype=np.intp)
+        self._w_size = size + 1  # one padding element: every reduceat index is < len(w)
+        # -- energies: (start, stop) pairs of w in feature order; reduceat's even outputs are
+        #    the segment sums (its odd ones, gaps or single elements, are not read)
+        bounds: list[int] = []
+        for node in energy:
+            bounds += [offset_of[node], offset_of[node] + lens[node[1]]]
+        self._e_bounds = np.asarray(bounds, dtype=np.intp)
+        self._e_chan = np.asarray([c for c, _, _ in energy], dtype=np.intp)
+        # -- subbands (all coefficients) and level features (interior ones): gathers from w
+        self._sub_idx = (
+            np.array([offset_of[node] + np.arange(self._n_sub) for node in sub], dtype=np.intp)
+            if sub
+            else None
+        )
+        if lev:
+            a, b = level_interior(n, self._w, s.level_subband_level)
+            self._lev_idx = np.array(
+                [offset_of[node] + np.arange(a, b) for node in lev], dtype=np.intp
+            )
+        else:
+            self._lev_idx = None
+        self._lev_scale = 2.0 ** (-s.level_subband_level / 2)  # coefficients -> local mean
+        self._sub_slot = self._n_energy
+        self._lev_slot = self._n_energy + n_ch * self._n_sub
         # windows are extended circularly for the banded operators by slicing, not gathering
-        self._band_pieces = [_circular_pieces(b.ext) for b in self._bands]
+        self._band_pieces = [tuple(_circular_pieces(b.ext)) for b in self._bands]
 
     # -- one window ------------------------------------------------------------
     def features(self, window: ArrayLike) -> _Float:
@@ -362,6 +391,10 @@ class DetectorPlan:
         ndarray, shape (n_features,)
             Same values (to rounding) and order as the offline pipeline's feature union.
         """
+        x = self._checked(window)
+        return self._features(x)[: self._n_features].copy()
+
+    def _checked(self, window: ArrayLike) -> _Float:
         x = np.asarray(window, dtype=np.float64)
         if x.shape != (self.spec.n_channels, self.spec.n_samples):
             raise ValueError(
@@ -370,21 +403,17 @@ class DetectorPlan:
             )
         if not np.all(np.isfinite(x)):
             raise ValueError("window contains NaN or inf samples")
-        return self._features(x)
+        return x
 
-    def _features(self, x: _Float) -> _Float:
-        feat = np.zeros(self._n_features)
-        m = self._n_sub
-        n_e = self._n_energy
-        e0 = np.einsum("ij,ij->i", x, x)
-        inv_e0 = np.divide(1.0, e0, out=np.zeros_like(e0), where=e0 > 0)  # 0 for a zero window
+    def _coefficients(self, x: _Float) -> _Float:
+        """The vector ``w`` of every coefficient a decision reads (see :meth:`_build_plan`)."""
         levels: dict[int, _Float] = {0: x}
         cur = x
         for j, parents in enumerate(self._parents, start=1):
             a, d = pywt.dwt(cur[parents], self._w, mode="periodization", axis=-1)
             cur = np.concatenate((a, d))
             levels[j] = cur
-        n_ch = x.shape[0]
+        n_ch = self._n_ch
         for band, pieces in zip(self._bands, self._band_pieces, strict=True):
             xe = np.concatenate([x[:, a:b] for a, b in pieces], axis=1)
             st = xe.strides
@@ -397,27 +426,42 @@ class DetectorPlan:
             out = np.ascontiguousarray(view).reshape(-1, band.length) @ band.taps
             k = band.taps.shape[1]
             levels[band.level] = out.reshape(n_ch, band.m, k).transpose(0, 2, 1).reshape(-1, band.m)
-        for j, pos, rows, chans in self._e_plan:
-            v = levels[j][rows]
-            feat[pos] = np.einsum("ij,ij->i", v, v) * inv_e0[chans]
+        parts = [
+            levels[j].reshape(-1) if rows is None else levels[j][rows].reshape(-1)
+            for j, rows in self._w_parts
+        ]
         if self._deep:
             base = levels[self._split]
-            outs = [d_op.op @ base[d_op.row] for d_op in self._deep]
-            allc = outs[0] if len(outs) == 1 else np.concatenate(outs)
-            if self._e_out_all.size:
-                en = self._seg_all @ (allc * allc)
-                feat[self._e_out_all] = en * inv_e0[self._e_chan_all]
-            if self._deep_sub_idx.size:
-                sb = allc[self._deep_sub_idx]
-                lo = sb.min(axis=1, keepdims=True)
-                span = sb.max(axis=1, keepdims=True) - lo
-                inv = np.divide(1.0, span, out=np.zeros_like(span), where=span > 0)
-                feat[self._deep_sub_slots] = ((sb - lo) * inv).reshape(-1)
-        for i, row in self._s_shallow:
-            v = levels[self.spec.subband_level][row]
-            lo = v.min()
-            span = v.max() - lo
-            feat[n_e + i * m : n_e + (i + 1) * m] = (v - lo) / span if span > 0 else 0.0
+            parts += [(base[d_op.rows] @ d_op.op_t).reshape(-1) for d_op in self._deep]
+        parts.append(_PAD)
+        return np.concatenate(parts)
+
+    def _features(self, x: _Float) -> _Float:
+        """Augmented feature vector ``[features, 1, 0]`` of a checked window (see
+        :meth:`_build_kernel`)."""
+        nf = self._n_features
+        feat = np.zeros(nf + 2)
+        feat[nf] = 1.0
+        w = self._coefficients(x)
+        n_e = self._n_energy
+        if n_e:
+            e0 = np.einsum("ij,ij->i", x, x)[self._e_chan]
+            sums = np.add.reduceat(w * w, self._e_bounds)[::2]
+            np.divide(sums, e0, out=feat[:n_e], where=e0 > 0)  # e_b / e_0, 0 if e_0 = 0
+        if self._sub_idx is not None:
+            sb = w[self._sub_idx]
+            lo = np.minimum.reduce(sb, axis=1, keepdims=True)
+            span = np.maximum.reduce(sb, axis=1, keepdims=True) - lo
+            out = feat[self._sub_slot : self._lev_slot].reshape(sb.shape)
+            np.subtract(sb, lo, out=out)  # exactly 0 where the span is 0
+            np.divide(out, span, out=out, where=span > 0)
+        if self._lev_idx is not None:
+            loc = w[self._lev_idx] * self._lev_scale  # local means, signal units
+            out = feat[self._lev_slot : nf].reshape(self._n_ch, N_LEVEL_FEATURES)
+            np.log1p(loc.max(axis=1) - loc.min(axis=1), out=out[:, 0])
+            np.arcsinh(loc[:, -1] - loc[:, 0], out=out[:, 1])
+            dev = x - (np.add.reduce(x, axis=1) / x.shape[1])[:, None]
+            np.log1p(np.sqrt(np.einsum("ij,ij->i", dev, dev) / x.shape[1]), out=out[:, 2])
         return feat
 
     def probabilities(self, window: ArrayLike) -> _Float:
@@ -431,29 +475,34 @@ class DetectorPlan:
         -------
         ndarray, shape (n_classes,)
         """
-        self.features(window)  # validates
-        return self._probabilities(np.asarray(window, dtype=np.float64))
+        return self._probabilities(self._checked(window))
 
     def _probabilities(self, x: _Float) -> _Float:
         """:meth:`probabilities` without the input checks (the streaming buffer's fast path)."""
-        s = self.spec
         z = self._features(x)
+        nf = self._n_features
         if not self._identity_scale:
-            z = (z - s.scaler_offset) * self._inv_scale
-        if s.kernel == "rbf":
-            # -gamma ||z - rv||**2 = -gamma ||rv||**2 + 2 gamma rv.z - gamma ||z||**2 (<= 0 up
-            # to rounding; the offline kernel clamps the distance at 0, a 1e-16 difference)
-            kern = np.exp(self._rv_term + self._rv_2g @ z - s.gamma * float(z @ z))
+            zf = z[:nf]
+            np.subtract(zf, self._offset, out=zf)
+            np.multiply(zf, self._inv_scale, out=zf)
+        if self._rbf:
+            zf = z[:nf]
+            # -gamma ||z - rv||**2 expanded (<= 0 up to rounding; the offline kernel clamps the
+            # distance at 0, a 1e-16 difference)
+            z[nf + 1] = zf @ zf
+            kern = self._kern_op @ z
+            np.exp(kern, out=kern)
         else:
-            kern = s.relevance_vectors @ z
-        f = s.coef @ kern + s.intercept
+            kern = self._kern_op @ z
+        f = self._decision_op @ kern
         if self._n_problems == 1:
             p = float(expit(f[0]))
             return np.array([1.0 - p, p])
         sig = expit(f)
-        total = float(sig.sum())
+        total = sum(sig.tolist())
         if total > 1e-200:
-            return np.asarray(sig / total)
+            sig /= total
+            return sig
         logp = log_expit(f)  # every class very unlikely: normalise in log space
         p = np.exp(logp - logp.max())
         return np.asarray(p / p.sum())

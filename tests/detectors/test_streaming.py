@@ -200,7 +200,7 @@ def test_spec_and_plan_are_immutable(pipe: Pipeline) -> None:
     with pytest.raises(AttributeError, match="immutable"):
         det.plan.method = "matrix"  # type: ignore[misc]
     with pytest.raises(ValueError, match="read-only"):
-        det.plan._deep[0].op[0, 0] = 1.0
+        det.plan._deep[0].op_t[0, 0] = 1.0
     # the spec copies its arrays: the fitted classifier stays writable and independent
     clf = pipe.named_steps["clf"]
     assert clf.coef_.flags.writeable and not np.shares_memory(clf.coef_, det.spec.coef)
