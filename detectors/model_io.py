@@ -1,7 +1,7 @@
 """Versioned, pickle-free WPT-RVM model files: ``<name>.npz`` arrays + ``<name>.json`` metadata.
 
-Format version 1
-----------------
+Format versions 1 and 2
+-----------------------
 ``<name>.npz`` (``numpy.savez``, loaded with ``allow_pickle=False``), float64 / int64 arrays:
 
 =====================  =========================  =============================================
@@ -20,6 +20,14 @@ array                  shape                      meaning
 ``maxlevel``, ``subband_level``, ``sample_rate_hz``, ``n_features``), ``kernel``
 (``name``, ``gamma``), ``classes``, ``shapes`` (of every array), ``npz_sha256`` (ties the two
 files together), ``metadata`` (training data hash, library versions, free provenance).
+
+Version 2 is version 1 plus two ``feature_spec`` entries for the level features
+(:func:`~handover_gym.detectors.features.level_features`): ``n_level`` (per channel, 0 or
+:data:`~handover_gym.detectors.features.N_LEVEL_FEATURES`) and ``level_subband_level``.
+:func:`save_detector` writes the oldest version that holds the model: version 1 without level
+features (so those files stay readable by older versions of this library, which refuse a
+version-2 file with a clear message instead of misreading it), version 2 with them. A
+version-1 file (the bundled ``wpt-rvm`` model) loads with ``n_level = 0``.
 
 Both files are written and read by :mod:`handover_gym.detectors.fileio` (atomic writes, npz
 first; regular files only, sizes checked before reading or decompressing, a JSON that does not
@@ -59,13 +67,18 @@ __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
     "MAX_MODEL_BYTES",
+    "READABLE_VERSIONS",
     "load_detector",
     "load_spec",
     "save_detector",
 ]
 
 FORMAT = "handover-gym-detector"
-FORMAT_VERSION = 1
+#: Latest format version (written for models with level features; 1 otherwise).
+FORMAT_VERSION = 2
+#: Versions this library reads.
+READABLE_VERSIONS: tuple[int, ...] = (1, 2)
+_LEVEL_KEYS = ("n_level", "level_subband_level")
 #: Names resolved to files shipped in ``handover_gym.detectors.models``.
 BUNDLED_MODELS: tuple[str, ...] = ("wpt-rvm",)
 #: Size limit (bytes) of a model file and of its decompressed arrays; the bundled model is
@@ -135,19 +148,22 @@ def save_detector(
     }
     meta_extra = {**spec.metadata, **(metadata or {})}
     meta_extra.setdefault("library_versions", package_versions(MODEL_PACKAGES))
+    feature_spec: dict[str, Any] = {
+        "n_samples": spec.n_samples,
+        "n_channels": spec.n_channels,
+        "signals": spec.signals,
+        "wavelet": spec.wavelet,
+        "maxlevel": spec.maxlevel,
+        "subband_level": spec.subband_level,
+        "sample_rate_hz": spec.sample_rate_hz,
+        "n_features": spec.n_features,
+    }
+    if spec.n_level:
+        feature_spec.update(n_level=spec.n_level, level_subband_level=spec.level_subband_level)
     doc = {
         "format": FORMAT,
-        "format_version": FORMAT_VERSION,
-        "feature_spec": {
-            "n_samples": spec.n_samples,
-            "n_channels": spec.n_channels,
-            "signals": spec.signals,
-            "wavelet": spec.wavelet,
-            "maxlevel": spec.maxlevel,
-            "subband_level": spec.subband_level,
-            "sample_rate_hz": spec.sample_rate_hz,
-            "n_features": spec.n_features,
-        },
+        "format_version": 2 if spec.n_level else 1,
+        "feature_spec": feature_spec,
         "selected_energies": _energy_names(spec),
         "kernel": {"name": spec.kernel, "gamma": spec.gamma},
         "classes": list(spec.classes),
@@ -187,10 +203,11 @@ def _read(name_or_path: str | os.PathLike[str]) -> tuple[DetectorSpec, str]:
             "" if label.startswith("bundled") else f"; bundled models: {', '.join(BUNDLED_MODELS)}"
         )
         raise ValueError(f"{label}: {exc}{hint}") from exc
-    if doc.get("format_version") != FORMAT_VERSION:
+    version = doc.get("format_version")
+    if isinstance(version, bool) or version not in READABLE_VERSIONS:
         raise ValueError(
-            f"{label}: format version {doc.get('format_version')!r} is not supported "
-            f"(this library reads version {FORMAT_VERSION})"
+            f"{label}: format version {version!r} is not supported "
+            f"(this library reads versions {', '.join(map(str, READABLE_VERSIONS))})"
         )
     missing = [k for k in _ARRAYS if k not in arrays]
     if missing:
@@ -212,6 +229,7 @@ def _read(name_or_path: str | os.PathLike[str]) -> tuple[DetectorSpec, str]:
         )
     try:
         fs = doc["feature_spec"]
+        level = _level_fields(fs, version)
         spec = DetectorSpec(
             n_samples=int(fs["n_samples"]),
             n_channels=int(fs["n_channels"]),
@@ -230,6 +248,7 @@ def _read(name_or_path: str | os.PathLike[str]) -> tuple[DetectorSpec, str]:
             classes=tuple(str(c) for c in doc["classes"]),
             sample_rate_hz=float(fs["sample_rate_hz"]),
             metadata=dict(doc.get("metadata", {})),
+            **level,
         )
         spec.validate()
         if doc.get("selected_energies") != _energy_names(spec):
@@ -240,6 +259,28 @@ def _read(name_or_path: str | os.PathLike[str]) -> tuple[DetectorSpec, str]:
         raise ValueError(f"{label}: inconsistent model ({exc})") from exc
     canonical = json.dumps(doc, sort_keys=True, allow_nan=True).encode()
     return spec, f"{doc['npz_sha256']}:{hashlib.sha256(canonical).hexdigest()}"
+
+
+def _level_fields(fs: dict[str, Any], version: int) -> dict[str, int]:
+    """``n_level`` and ``level_subband_level`` of a feature spec (0 in version 1 files).
+
+    Strict: JSON integers only (no floats, strings or booleans), present in version 2 and
+    absent (or 0) in version 1; their ranges are checked by :meth:`DetectorSpec.validate`.
+    """
+    out: dict[str, int] = {}
+    for key in _LEVEL_KEYS:
+        if version == 1:
+            value = fs.get(key, 0)
+        elif key not in fs:
+            raise ValueError(f"format version 2 needs feature_spec[{key!r}]")
+        else:
+            value = fs[key]
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"feature_spec[{key!r}] must be an integer, got {value!r}")
+        out[key] = value
+    if version == 1 and any(out.values()):
+        raise ValueError("level features (n_level > 0) need format version 2")
+    return out
 
 
 def load_spec(name_or_path: str | os.PathLike[str]) -> DetectorSpec:

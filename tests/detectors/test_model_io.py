@@ -45,7 +45,8 @@ def test_round_trip(saved: Path, fitted: tuple[Pipeline, np.ndarray]) -> None:
     for name in (saved.with_suffix(""), saved.with_suffix(".json"), str(saved)):
         assert load_detector(name, rate_hz=100).rate_hz == 100.0
     doc = json.loads(saved.with_suffix(".json").read_text())
-    assert doc["format_version"] == FORMAT_VERSION
+    assert doc["format_version"] == 1  # no level features: the oldest version that holds it
+    assert "n_level" not in doc["feature_spec"]
     assert doc["feature_spec"]["n_features"] == 77 and len(doc["selected_energies"]) == 13
     assert doc["metadata"]["training_data_sha256"] == "abc"
     assert "scikit-learn" in doc["metadata"]["library_versions"]
@@ -250,3 +251,68 @@ def test_fifo_model_file_does_not_hang(saved: Path) -> None:
     os.mkfifo(saved)
     with pytest.raises(ValueError, match="not a regular file"):
         load_detector(saved)
+
+
+@pytest.fixture(scope="module")
+def level_fitted() -> tuple[Pipeline, np.ndarray]:
+    w, y = synthetic_windows(20, rng=4)
+    X = windows_to_channels(w * np.linspace(0.5, 4.0, len(w))[:, None, None])
+    return make_paper_detector(use_level=True).fit(X, y), X
+
+
+@pytest.fixture
+def level_saved(tmp_path: Path, level_fitted: tuple[Pipeline, np.ndarray]) -> Path:
+    return save_detector(level_fitted[0], tmp_path / "lv")
+
+
+def test_level_model_round_trip(
+    level_saved: Path, level_fitted: tuple[Pipeline, np.ndarray]
+) -> None:
+    pipe, X = level_fitted
+    doc = json.loads(level_saved.with_suffix(".json").read_text())
+    assert doc["format_version"] == FORMAT_VERSION == 2
+    assert doc["feature_spec"]["n_level"] == 3 and doc["feature_spec"]["level_subband_level"] == 5
+    assert doc["feature_spec"]["n_features"] == 83
+    spec = load_spec(level_saved)
+    assert spec.n_level == 3 and spec.level_subband_level == 5 and spec.n_features == 83
+    det = load_detector(level_saved)
+    got = np.array([det.decide(x.reshape(2, 1024)) for x in X[:8]])
+    np.testing.assert_allclose(got, pipe.predict_proba(X[:8]), rtol=0, atol=1e-12)
+
+
+def test_files_without_level_fields_load_as_no_level_features(saved: Path) -> None:
+    bundled = load_spec("wpt-rvm")  # written before level features existed
+    doc = json.loads(model_io.model_files("wpt-rvm")[1].read_text())
+    assert doc["format_version"] == 1 and "n_level" not in doc["feature_spec"]
+    assert bundled.n_level == 0 and bundled.level_subband_level == 0 and bundled.n_features == 77
+    assert load_spec(saved).n_level == 0
+    _edit_json(saved, format_version=2)  # version 2 must say it
+    with pytest.raises(ValueError, match="version 2 needs feature_spec"):
+        load_spec(saved)
+
+
+@pytest.mark.parametrize(
+    ("changes", "match"),
+    [
+        ({"n_level": 7}, "n_level must be 0 or 3"),
+        ({"n_level": -3}, "n_level must be 0 or 3"),
+        ({"n_level": 3.5}, "must be an integer"),
+        ({"n_level": "3"}, "must be an integer"),
+        ({"n_level": True}, "must be an integer"),
+        ({"level_subband_level": 0}, "disagree"),
+        ({"level_subband_level": 99}, "level_subband_level must be in"),
+        ({"level_subband_level": -1}, "level_subband_level must be in"),
+    ],
+)
+def test_hostile_level_fields_are_refused(level_saved: Path, changes: dict, match: str) -> None:
+    doc = json.loads(level_saved.with_suffix(".json").read_text())
+    doc["feature_spec"].update(changes)
+    level_saved.with_suffix(".json").write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match=match):
+        load_detector(level_saved)
+
+
+def test_level_fields_in_a_version_1_file_are_refused(level_saved: Path) -> None:
+    _edit_json(level_saved, format_version=1)
+    with pytest.raises(ValueError, match="need format version 2"):
+        load_spec(level_saved)
