@@ -268,7 +268,9 @@ FACTORS: dict[str, Factor] = {
         ),
         Factor(
             "grip_force",
-            "the partner's peak grip (ratio to the weight) times the drawn one",
+            "the partner's peak grip (ratio to the weight) times the drawn one; the peak per "
+            f"pad stays capped at {MAX_PEAK_GRIP:g} N (what the simulated fingers reach), so "
+            "a strong grip on a heavy object may not change",
             "x",
             (0.7, 1.0, 1.3),
             1.0,
@@ -619,6 +621,7 @@ def plot(payload: Mapping[str, Any], path: str | Path) -> Path:
         ("false_negative", "false neg.", "C1"),
         ("bumps_stopped", "bumps stopped", "C0"),
     )
+    twins: list[Any] = []
     for ax, name in zip(axes, names, strict=False):
         block = payload["factors"][name]
         x = [lv["level"] for lv in block["levels"]]
@@ -635,6 +638,7 @@ def plot(payload: Mapping[str, Any], path: str | Path) -> Path:
             for lv in block["levels"]
         ]
         twin = ax.twinx()
+        twins.append(twin)
         twin.plot(x, delay, "s--", color="k", label="median delay from contact (s)")
         twin.set_ylabel("delay (s)")
         nominal = [lv["level"] for lv in block["levels"] if lv["nominal"]]
@@ -647,7 +651,14 @@ def plot(payload: Mapping[str, Any], path: str | Path) -> Path:
     for ax in axes[len(names) :]:
         ax.set_visible(False)
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncols=4, fontsize="small")
+    extra, extra_labels = twins[0].get_legend_handles_labels() if twins else ([], [])
+    fig.legend(
+        handles + extra,
+        labels + extra_labels,
+        loc="outside lower center",
+        ncols=5,
+        fontsize="small",
+    )
     fig.savefig(path, dpi=110)
     return Path(path)
 
