@@ -383,7 +383,7 @@ HELDOUT_SEED0 = 800_000
 HELDOUT_CONDITIONS: dict[str, dict[str, list[Any]]] = {
     "fast+2rings": {"speeds": ["fast"], "rings": [2]},
     "slow+0rings": {"speeds": ["slow"], "rings": [0]},
-    **{o: {"orientations": [o]} for o in NARROWING["orientations"][0]},
+    **{str(o): {"orientations": [o]} for o in NARROWING["orientations"][0]},
 }
 #: Episodes per partner behaviour in each held-out condition (no obstacles): firm grasps
 #: weigh most, they carry the hand-over targets.
