@@ -71,6 +71,8 @@ class _Band(NamedTuple):
     length: int
     m: int
     taps: _Float
+    block: int
+    block_taps: _Float
 
 
 class _DeepOp(NamedTuple):
@@ -234,7 +236,28 @@ class DetectorPlan:
         ref = np.einsum("i,ikm->km", probe, basis[:, nodes, :])
         if not np.allclose(view @ taps, ref.T, rtol=0, atol=1e-10 * np.abs(ref).max()):
             raise AssertionError("banded wavelet-packet operator is not shift-equivariant")
-        return _Band(level=level, nodes=tuple(nodes), ext=ext, length=length, m=m, taps=taps)
+        # blocks of P consecutive coefficients share one row of samples (P * stride + L - stride
+        # wide): P times fewer overlapping rows to copy for a product P times wider (P ~ L / 2
+        # strides was fastest for db4 at levels 1-6 on 1024 samples)
+        block = 1
+        while 2 * block <= max(1.0, length / (2 * stride)) * 1.5 and m % (2 * block) == 0:
+            block *= 2
+        width = block * stride + length - stride
+        block_taps = np.zeros((width, block * len(nodes)))
+        for p in range(block):
+            block_taps[p * stride : p * stride + length, p * len(nodes) : (p + 1) * len(nodes)] = (
+                taps
+            )
+        return _Band(
+            level=level,
+            nodes=tuple(nodes),
+            ext=ext,
+            length=length,
+            m=m,
+            taps=taps,
+            block=block,
+            block_taps=block_taps,
+        )
 
     def _build_plan(self, split: int) -> None:
         """Cascade (batched ``pywt.dwt``) or banded operators down to level ``split``, matrices
@@ -417,14 +440,15 @@ class DetectorPlan:
         for band, pieces in zip(self._bands, self._band_pieces, strict=True):
             xe = np.concatenate([x[:, a:b] for a, b in pieces], axis=1)
             st = xe.strides
+            bt = band.block_taps
             view = np.ndarray(
-                (n_ch, band.m, band.length),
+                (n_ch, band.m // band.block, bt.shape[0]),
                 dtype=np.float64,
                 buffer=xe,
-                strides=(st[0], st[1] << band.level, st[1]),
-            )  # the strided windows of the FIR filter (a view, like as_strided but cheaper)
-            out = np.ascontiguousarray(view).reshape(-1, band.length) @ band.taps
-            k = band.taps.shape[1]
+                strides=(st[0], (st[1] * band.block) << band.level, st[1]),
+            )  # the (overlapping) sample rows of the FIR blocks (a view, like as_strided)
+            out = np.ascontiguousarray(view) @ bt  # (n_ch, m / P, P * nodes)
+            k = len(band.nodes)
             levels[band.level] = out.reshape(n_ch, band.m, k).transpose(0, 2, 1).reshape(-1, band.m)
         parts = [
             levels[j].reshape(-1) if rows is None else levels[j][rows].reshape(-1)
