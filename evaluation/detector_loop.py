@@ -618,7 +618,7 @@ class LoopDataset:
     def windows(
         self,
         part: str,
-        per_class: int | None = None,
+        per_class: int | Mapping[str, int] | None = None,
         rng: np.random.Generator | int | None = 0,
         classes: Sequence[str] = DETECTOR_CLASSES,
     ) -> WindowDataset:
@@ -627,9 +627,9 @@ class LoopDataset:
         Parameters
         ----------
         part : {"train", "test"}
-        per_class : int, optional
-            Windows per class, sampled without replacement; None: every decision (mind the
-            memory: 48 KB per window).
+        per_class : int or mapping of str to int, optional
+            Windows per class (or per class name), sampled without replacement; None: every
+            decision (mind the memory: 48 KB per window).
         rng : numpy.random.Generator, int or None, default 0
         classes : sequence of str, default ``DETECTOR_CLASSES``
 
@@ -651,17 +651,23 @@ class LoopDataset:
         gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         ep_ids, dec_ids, labels = self._candidates(part, classes)
         if per_class is not None:
-            if int(per_class) < 0:
-                raise ValueError(f"per_class must be None or >= 0, got {per_class!r}")
+            counts = (
+                {c: per_class.get(c, 0) for c in classes}
+                if isinstance(per_class, Mapping)
+                else dict.fromkeys(classes, per_class)
+            )
             chosen = []
             for c in classes:
+                k = counts[c]
+                if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 0:
+                    raise ValueError(f"per_class must be None or >= 0, got {per_class!r}")
                 pool = np.flatnonzero(labels == c)
-                if pool.size < per_class:
+                if pool.size < k:
                     raise ValueError(
                         f"the {part} part has {pool.size} {c!r} decisions, fewer than "
                         f"per_class={per_class}"
                     )
-                chosen.append(np.sort(gen.choice(pool, size=int(per_class), replace=False)))
+                chosen.append(np.sort(gen.choice(pool, size=int(k), replace=False)))
             sel = np.concatenate(chosen) if chosen else np.zeros(0, np.int64)
             ep_ids, dec_ids, labels = ep_ids[sel], dec_ids[sel], labels[sel]
         out = np.empty((len(labels), WINDOW, 6), dtype=np.float64)
