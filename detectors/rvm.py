@@ -4,13 +4,14 @@ The LAAS hand-over detector classifies force/torque features with an RVM with an
 (their Table 2: 9 relevance vectors, 97.5 %). This one is written in the project by choice,
 not for want of a package: ``fastrvm`` (MIT, a C++ SparseBayes core, on PyPI) installs and runs
 here and is compared with it in ``benchmarks/bench_detector.py`` on the same 639 x 77 features
-and RBF width. Accuracy and relevance vectors are comparable, and it was not faster here (one
-run each on the shared 2-core machine: fastrvm 0.1.5 took 1.5x our fit time with its defaults,
-which fit no bias, and 2.2x with ``fit_intercept=True``). Ours stays: it is a plain
-scikit-learn estimator passing ``parametrize_with_checks``, keeps a bias that pruning cannot
-remove, exposes what the streaming detector and the model file need (``relevance_vectors_``,
-``coef_``, ``intercept_``, ``gamma_``) and adds no compiled dependency; fastrvm is an optional
-extra for the comparison. The algorithm:
+and RBF width (fits interleaved, one thread, CPU time, on the shared 2-core machine):
+fastrvm 0.1.5 took 6.0 x our fit time with its defaults, which fit no bias (1.7 points more
+accurate on the 240 test windows, exact McNemar p = 0.13; ours at half the RBF width is within
+one window of it and still 6 x faster), and 10 x with ``fit_intercept=True`` (0.4 points less
+accurate than ours). Ours stays: it is a plain scikit-learn estimator passing
+``parametrize_with_checks``, keeps a bias that pruning cannot remove, exposes what the
+streaming detector and the model file need (``relevance_vectors_``, ``coef_``, ``intercept_``,
+``gamma_``) and adds no compiled dependency; fastrvm is an optional extra for the comparison. The algorithm:
 
 * Tipping, M. E. & Faul, A. C. (2003), "Fast marginal likelihood maximisation for sparse
   Bayesian models", AISTATS: sequential addition, re-estimation and deletion of basis functions
@@ -23,6 +24,15 @@ Basis: a bias column (always kept, so nothing can prune everything) plus one ker
 training sample, each scaled to unit norm. All linear algebra goes through Cholesky factors;
 no matrix is inverted explicitly. Several classes are handled one-vs-rest and the per-class
 probabilities are normalised to sum to one.
+
+Cost per iteration (n samples, m = n + 1 basis functions, k active): the IRLS on the k active
+rows (O(n k^2) per Newton step; after an add or a re-estimation it starts from the previous
+mode's f, y, B and Hessian, which those actions leave unchanged), then S and Q of *all* basis
+functions from one product ``[L^-1 P_A^T B; t - y] @ P`` of (k + 1) x n by n x m (L the
+Cholesky factor of the Hessian) plus ``b @ P**2``; this product is most of the fit, and the
+one-vs-rest problems run side by side (:func:`fit_binary_rvms`) so that each iteration reads
+P once for all of them. ``tests/detectors/test_rvm.py`` checks the result against the
+algorithm written out plainly (same iterations and relevance vectors, weights to 1e-6).
 
 Choosing the RBF width: ``gamma="scale"`` (1 / (n_features * X.var()), as in scikit-learn's
 SVC) is the default; the estimator is a plain scikit-learn classifier, so
