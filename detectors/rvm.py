@@ -11,7 +11,8 @@ one window of it and still 6 x faster), and 10 x with ``fit_intercept=True`` (0.
 accurate than ours). Ours stays: it is a plain scikit-learn estimator passing
 ``parametrize_with_checks``, keeps a bias that pruning cannot remove, exposes what the
 streaming detector and the model file need (``relevance_vectors_``, ``coef_``, ``intercept_``,
-``gamma_``) and adds no compiled dependency; fastrvm is an optional extra for the comparison. The algorithm:
+``gamma_``) and adds no compiled dependency; fastrvm is an optional extra for the comparison.
+The algorithm:
 
 * Tipping, M. E. & Faul, A. C. (2003), "Fast marginal likelihood maximisation for sparse
   Bayesian models", AISTATS: sequential addition, re-estimation and deletion of basis functions
