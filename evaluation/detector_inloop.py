@@ -262,6 +262,7 @@ def compare(
     trigger_seeds: Sequence[int],
     policy_kwargs: Mapping[str, Any] | None = None,
     sample_seed: int = 0,
+    test_per_class: int = 80,
     progress: bool = True,
 ) -> dict[str, dict[str, Any]]:
     """Fit each estimator on the same balanced training windows, then score it in the loop.
@@ -280,6 +281,9 @@ def compare(
         Detector-trigger policy arguments.
     sample_seed : int, default 0
         Seed of the training-window sample.
+    test_per_class : int, default 80
+        Held-out windows per class for the window accuracy (the paper's 80, or fewer when a
+        class has fewer labelled decisions in the held-out episodes).
     progress : bool, default True
 
     Returns
@@ -291,7 +295,7 @@ def compare(
         "n_vectors" (relevance / support vectors when the classifier has them)}.
     """
     train = data.windows("train", per_class=per_class, rng=sample_seed)
-    test = data.windows("test", per_class=per_class, rng=sample_seed + 1)
+    test = data.windows("test", per_class=_test_count(data, test_per_class), rng=sample_seed + 1)
     X_te = windows_to_channels(test.windows)
     out: dict[str, dict[str, Any]] = {}
     for name, est in estimators.items():
@@ -315,6 +319,12 @@ def compare(
             "n_vectors": _n_vectors(fitted),
         }
     return out
+
+
+def _test_count(data: LoopDataset, wanted: int) -> int:
+    """``wanted``, or the smallest class count of the held-out decisions if below it."""
+    labels = np.concatenate([ep.labels for ep in data.episodes if ep.part == "test"])
+    return int(min([wanted, *(int(np.sum(labels == c)) for c in DETECTOR_CLASSES)]))
 
 
 def _n_vectors(estimator: Any) -> int | None:
