@@ -11,20 +11,28 @@ level ``split`` chosen by a cost model:
 * the nodes needed at levels <= ``split`` (the selected ones there, and the level-``split``
   ancestors of the deeper ones) come straight from the window through *banded* operators: with
   periodization a node's coefficient i is one fixed FIR filter applied at sample 2**level * i,
-  so one strided view of the window times a small (taps x nodes) matrix gives them for both
-  signals at once;
+  so one strided view of the window (rows of samples shared by blocks of 4 coefficients) times
+  a small tap matrix gives them for all signals at once;
 * every deeper selected node (and the level-5 subband) is a small precomputed matrix times its
-  level-``split`` ancestor; the matrices of one ancestor are stacked into one product.
+  level-``split`` ancestor; the matrices below one ancestor, for the union of the nodes the
+  channels need there, are stacked into one matrix-matrix product for all channels.
 
-Energies are sums of squares of row segments divided by e_0 = ||x||**2 (0 for an all-zero
-window), the subband rows are min-max scaled, and the RVM needs the kernel against its
-relevance vectors only. ``method="matrix"`` uses the per-node matrices on the window itself
+All coefficients a decision reads are laid end to end in one vector: energies are sums of
+squares of its segments (one ``np.add.reduceat``) divided by e_0 = ||x||**2 (0 for an all-zero
+window), the subband rows are min-max scaled, the level features (when the spec has them,
+:func:`~handover_gym.detectors.features.level_features`) read the interior coefficients of the
+level subband and the window's spread, and the RVM needs the kernel against its relevance
+vectors only, computed with the decision as two matrix-vector products on augmented
+vectors. ``method="matrix"`` uses the per-node matrices on the window itself
 (``split = 0``) and ``method="cascade"`` a level-by-level ``pywt.dwt`` cascade over the needed
 branches (also the fallback when the window is not divisible by ``2**maxlevel``). All give the
 offline pipeline's probabilities on the same window to rounding (tested to 1e-9).
 
 A plan holds no state between calls (each call allocates its own feature vector) and its arrays
-are read-only, so any number of streaming detectors may share one.
+are read-only, so any number of streaming detectors may share one. Speed (one decision of the
+paper-size model, ``python benchmarks/bench_detector.py --quick``) is measured there, not in
+the tests; every plan variant is proven equal to the offline pipeline in
+``tests/detectors/test_streaming.py`` and ``test_level_streaming.py``.
 """
 
 from __future__ import annotations
@@ -388,13 +396,12 @@ class DetectorPlan:
             if sub
             else None
         )
+        self._lev_idx: NDArray[np.intp] | None = None
         if lev:
             a, b = level_interior(n, self._w, s.level_subband_level)
             self._lev_idx = np.array(
                 [offset_of[node] + np.arange(a, b) for node in lev], dtype=np.intp
             )
-        else:
-            self._lev_idx = None
         self._lev_scale = 2.0 ** (-s.level_subband_level / 2)  # coefficients -> local mean
         self._sub_slot = self._n_energy
         self._lev_slot = self._n_energy + n_ch * self._n_sub
@@ -476,16 +483,16 @@ class DetectorPlan:
             sb = w[self._sub_idx]
             lo = np.minimum.reduce(sb, axis=1, keepdims=True)
             span = np.maximum.reduce(sb, axis=1, keepdims=True) - lo
-            out = feat[self._sub_slot : self._lev_slot].reshape(sb.shape)
-            np.subtract(sb, lo, out=out)  # exactly 0 where the span is 0
-            np.divide(out, span, out=out, where=span > 0)
+            sub = feat[self._sub_slot : self._lev_slot].reshape(sb.shape)
+            np.subtract(sb, lo, out=sub)  # exactly 0 where the span is 0
+            np.divide(sub, span, out=sub, where=span > 0)
         if self._lev_idx is not None:
             loc = w[self._lev_idx] * self._lev_scale  # local means, signal units
-            out = feat[self._lev_slot : nf].reshape(self._n_ch, N_LEVEL_FEATURES)
-            np.log1p(loc.max(axis=1) - loc.min(axis=1), out=out[:, 0])
-            np.arcsinh(loc[:, -1] - loc[:, 0], out=out[:, 1])
+            lv = feat[self._lev_slot : nf].reshape(self._n_ch, N_LEVEL_FEATURES)
+            np.log1p(loc.max(axis=1) - loc.min(axis=1), out=lv[:, 0])
+            np.arcsinh(loc[:, -1] - loc[:, 0], out=lv[:, 1])
             dev = x - (np.add.reduce(x, axis=1) / x.shape[1])[:, None]
-            np.log1p(np.sqrt(np.einsum("ij,ij->i", dev, dev) / x.shape[1]), out=out[:, 2])
+            np.log1p(np.sqrt(np.einsum("ij,ij->i", dev, dev) / x.shape[1]), out=lv[:, 2])
         return feat
 
     def probabilities(self, window: ArrayLike) -> _Float:
