@@ -3,7 +3,7 @@
 Run (from the repository root, on an otherwise idle machine)::
 
     python benchmarks/bench_detector.py            # full run, 1-2 minutes (fastrvm fits)
-    python benchmarks/bench_detector.py --quick    # fewer repetitions, one fastrvm fit
+    python benchmarks/bench_detector.py --quick    # fewer repetitions (about 1 minute)
     python benchmarks/bench_detector.py --json out.json
 
 It pins BLAS/OpenMP to one thread before numpy loads ("on one core"), makes a paper-size
@@ -15,16 +15,20 @@ and measures, side by side in one run:
    period (ring buffer + selected features + kernel on the relevance vectors only);
 2. the straightforward way per decision: ``pywt.WaveletPacket`` of F and T to level 6, all 252
    energies and the subbands from the tree, then the fitted scikit-learn steps'
-   ``predict_proba``; both give the same probabilities (checked), and their ratio;
-3. the RVM fit on the 639 x 77 feature matrix (three classes; median of 3 fits, wall clock and
-   CPU time) beside ``fastrvm.RVC`` (MIT, a C++ SparseBayes core; an optional extra, not a
-   dependency: ``pip install fastrvm``) on the same features and RBF width, fits interleaved:
-   fit time, held-out accuracy (and the difference, with the exact McNemar p-value of the
-   paired test predictions), relevance vectors. fastrvm runs with its defaults (no bias); the
-   full run adds ``fit_intercept=True`` (our RVM always keeps a bias). When fastrvm's
-   accuracy is higher by more than one test window, ours is also fitted at RBF widths
-   0.5-2 x and the first one at least as accurate (on the same test windows) is timed
-   against it;
+   ``predict_proba``; both give the same probabilities (checked), and their ratio (costs:
+   median wall clock per call and mean CPU time; the ratio judged uses CPU time, since the
+   long straightforward calls get preempted on a shared machine);
+3. the RVM fit on the 639 x 77 feature matrix (three classes; median of 5 fits, 3 with
+   ``--quick``; wall clock and CPU time) beside ``fastrvm.RVC`` (MIT, a C++ SparseBayes core;
+   an optional extra, not a dependency: ``pip install fastrvm``) on the same features and RBF
+   width, one fit per setting between ours: fit time, held-out accuracy (and the difference,
+   with the exact McNemar p-value of the paired test predictions), relevance vectors. fastrvm
+   runs with its defaults (no bias) and with ``fit_intercept=True`` (the model ours fits: a
+   bias is always kept). When fastrvm's defaults are more accurate by more than one test
+   window, ours is also fitted at RBF widths 0.5-2 x and the first one within one window of
+   it is timed against it. Ratios use CPU time (single-threaded fits; on a shared machine the
+   wall clock also counts the waits for a core); the least favourable same-accuracy ratio is
+   the one judged;
 4. the bundled model's card (``detectors/models/wpt-rvm.json``): relevance vectors and held-out
    accuracy.
 
