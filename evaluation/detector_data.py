@@ -312,7 +312,7 @@ def make_dataset(
     return makers[source](n_train_per_class, n_test_per_class, seed)
 
 
-def add_dataset_arguments(parser: argparse.ArgumentParser) -> None:
+def add_dataset_arguments(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     """The options that choose and size a dataset (shared by the detector commands)."""
     parser.add_argument("--source", choices=("env", "synthetic"), default="env")
     parser.add_argument("--seed", type=int, default=0)

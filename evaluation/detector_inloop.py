@@ -55,6 +55,8 @@ from handover_gym.policies.scripted import DetectorTriggerPolicy
 __all__ = [
     "BASELINES",
     "CANDIDATES",
+    "CONTACT_NOISE",
+    "TRAIN_COUNTS",
     "TRIGGER_SEEDS",
     "TRIGGER_TARGETS",
     "as_streaming",
@@ -72,9 +74,8 @@ CANDIDATES: dict[str, dict[str, Any]] = {
 }
 #: Baselines on the same windows: name -> factory of an unfitted estimator.
 BASELINES: dict[str, Callable[[], Any]] = {
-    "SVM (E+S+L)": lambda: make_paper_detector(
-        use_level=True, classifier=SVMDetector(probability=True, random_state=0)
-    ),
+    # hard decisions (one-hot): scikit-learn 1.9 deprecates SVC(probability=True)
+    "SVM (E+S+L)": lambda: make_paper_detector(use_level=True, classifier=SVMDetector()),
     "kNN (E+S+L)": lambda: make_paper_detector(
         use_level=True,
         scale="standard",
@@ -82,6 +83,14 @@ BASELINES: dict[str, Callable[[], Any]] = {
     ),
     "force threshold": lambda: ForceThresholdDetector(),
 }
+#: Training windows per class drawn from the training episodes: the paper's 213 per event
+#: class, and more noise, most of it from after the first contact (:data:`CONTACT_NOISE`): in
+#: the loop nine decisions in ten are noise, and the ones that matter are the partner's touch,
+#: weak grasps and the end of a bump, which a sample of all noise decisions (mostly free
+#: motion) hardly contains.
+TRAIN_COUNTS: dict[str, int] = {"collision": 213, "grasp": 213, "noise": 900}
+#: Noise windows (of ``TRAIN_COUNTS["noise"]``) drawn from decisions after the first contact.
+CONTACT_NOISE = 600
 #: Seeds of the held-out trigger episodes (the env's whole sampler): outside every bundled
 #: suite (100000+ standard, 200000+ others), the heldout suite (300000+), the sensitivity
 #: study (400000+) and the loop recordings.
@@ -162,7 +171,7 @@ def _trigger_summary(rows: Sequence[EpisodeResult]) -> dict[str, Any]:
     firm = [r for r in rows if r.behaviour == "firm_grasp" and r.scenario.get("obstacle") == "none"]
     handed = sum(r.outcome == "handed_over" for r in firm)
     delay = s.release_delay_from_contact
-    out = {
+    out: dict[str, Any] = {
         "n": s.n,
         "success": s.success.rate,
         "firm_obstacle_free": len(firm),
@@ -174,7 +183,7 @@ def _trigger_summary(rows: Sequence[EpisodeResult]) -> dict[str, Any]:
         "n_collisions": s.collision_stopped.n,
         "outcomes": dict(s.outcomes),
     }
-    out["targets_met"] = {k: meets(k, out[k]) for k in TRIGGER_TARGETS}
+    out["targets_met"] = {k: meets(k, float(out[k])) for k in TRIGGER_TARGETS}
     return out
 
 
@@ -258,11 +267,13 @@ def compare(
     data: LoopDataset,
     estimators: Mapping[str, Any],
     *,
-    per_class: int | None,
+    per_class: int | Mapping[str, int] | None,
     trigger_seeds: Sequence[int],
+    contact_noise: int | None = None,
     policy_kwargs: Mapping[str, Any] | None = None,
     sample_seed: int = 0,
     test_per_class: int = 80,
+    env_kwargs: Mapping[str, Any] | None = None,
     progress: bool = True,
 ) -> dict[str, dict[str, Any]]:
     """Fit each estimator on the same balanced training windows, then score it in the loop.
@@ -273,8 +284,11 @@ def compare(
         In-loop recordings (train and test episodes).
     estimators : mapping of str to estimator
         Unfitted estimators on :func:`windows_to_channels` rows.
-    per_class : int or None
+    per_class : int, mapping of str to int, or None
         Training windows per class (sampled without replacement; None: all).
+    contact_noise : int, optional
+        Of the noise windows, this many from after the first contact
+        (:meth:`LoopDataset.windows`).
     trigger_seeds : sequence of int
         Held-out seeds of the trigger episodes.
     policy_kwargs : mapping, optional
@@ -284,6 +298,8 @@ def compare(
     test_per_class : int, default 80
         Held-out windows per class for the window accuracy (the paper's 80, or fewer when a
         class has fewer labelled decisions in the held-out episodes).
+    env_kwargs : mapping, optional
+        Further HandOver-v1 arguments of the trigger episodes.
     progress : bool, default True
 
     Returns
@@ -294,7 +310,7 @@ def compare(
         (:func:`decision_scores`), "trigger" (:func:`trigger_scores` without rows),
         "n_vectors" (relevance / support vectors when the classifier has them)}.
     """
-    train = data.windows("train", per_class=per_class, rng=sample_seed)
+    train = data.windows("train", per_class=per_class, rng=sample_seed, contact_noise=contact_noise)
     test = data.windows("test", per_class=_test_count(data, test_per_class), rng=sample_seed + 1)
     X_te = windows_to_channels(test.windows)
     out: dict[str, dict[str, Any]] = {}
@@ -304,7 +320,12 @@ def compare(
             acc = float(np.mean(fitted.predict(X_te) == test.labels))
         det = as_streaming(fitted)
         trig = trigger_scores(
-            det, trigger_seeds, policy_kwargs=policy_kwargs, progress=progress, desc=name
+            det,
+            trigger_seeds,
+            policy_kwargs=policy_kwargs,
+            env_kwargs=env_kwargs,
+            progress=progress,
+            desc=name,
         )
         rows = trig.pop("rows")
         out[name] = {
@@ -372,8 +393,9 @@ def markdown(
         f"{100 * meta['grasp_share']:.0f} % of the weight, *collision* for "
         f"{meta['collision_hold']:.2f} s after an impact, *noise* otherwise; the robot tracks, "
         "stops and retracts; sensor noise, bias and partner timing and force randomised; split "
-        "by scenario seed). Every detector is fitted on the same "
-        f"{meta['per_class']} training windows per class.",
+        "by scenario seed). Every detector is fitted on the same training windows: "
+        + ", ".join(f"{n} {c}" for c, n in meta["per_class"].items())
+        + f" ({meta['contact_noise']} of the noise ones from after the first contact).",
         "",
         "### Per-decision scores on the held-out episodes",
         "",

@@ -143,15 +143,16 @@ __all__ = [
 #: The env the datasets are recorded in.
 LOOP_ENV_ID = "handover_gym/HandOver-v1"
 #: Partner's share of the object's weight from which a decision is a *grasp* (once the grip is
-#: also secure). The KTH human giver lets go at 61.6 % transfer
-#: (:data:`~handover_gym.envs.calibration.KTH_GIVER_RELEASE_SHARE`), and its release is a
-#: 0.39 s ramp that starts before the taker's grip onset: a robot whose decision, 20 ms
-#: decision period and Robotiq 2F-85 opening (~20 ms to lose the pads) must be done by ~60 %
-#: share decides well before it. 25 % is past the partner's touch and grip closing (which must
-#: not read as a grasp: at the 5 % onset the partner merely holds on) and about halfway, in time,
-#: between the KTH load's 10 % (0.075 s after grip onset) and 50 % (0.27 s) points, so about
-#: 0.2 s of load transfer remains before the giver's release share.
-GRASP_SHARE = 0.25
+#: also secure): the partner carries more than the robot. The KTH human giver lets go at
+#: 61.6 % transfer (:data:`~handover_gym.envs.calibration.KTH_GIVER_RELEASE_SHARE`), so a robot
+#: whose decision, 20 ms decision period and Robotiq 2F-85 opening (~20 ms to lose the pads)
+#: must be done by then decides before it; and below about half the load a firm grasp cannot
+#: be told from a weak one by the wrist: weak grasps in HandOver-v1 take 43-69 % of the load
+#: (10-75 % quantiles of their peak share over 45 obstacle-free weak grasps of the default
+#: loop recordings) before they slip. 0.25 was tried first: detector-trigger then dropped 10-15 %
+#: of the held-out episodes (all weak grasps), against 4 % at 0.5 and 2.7 % at 0.75 (at 0.12 s
+#: and 0.27 s more median delay) on 150 held-out trigger episodes (docs/reports/detector).
+GRASP_SHARE = 0.5
 #: Decisions this long after a collision (s) are *collision* (ten 50 Hz decisions): the impact
 #: is in the window's most recent fifth, and the LAAS robot stopped within 0.2 s at best.
 COLLISION_HOLD = 0.2
@@ -615,12 +616,23 @@ class LoopDataset:
             return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, dtype="<U9")
         return np.concatenate(eps), np.concatenate(decs), np.concatenate(labs)
 
+    def _after_contact(
+        self, ep_ids: NDArray[np.int64], dec_ids: NDArray[np.int64]
+    ) -> NDArray[np.bool_]:
+        """Whether each decision is at or after its episode's first contact."""
+        out = np.zeros(ep_ids.size, dtype=bool)
+        for k, (e, d) in enumerate(zip(ep_ids.tolist(), dec_ids.tolist(), strict=True)):
+            ep = self.episodes[e]
+            out[k] = ep.decision_time[d] >= float(ep.truth["first_contact_time"])
+        return out
+
     def windows(
         self,
         part: str,
         per_class: int | Mapping[str, int] | None = None,
         rng: np.random.Generator | int | None = 0,
         classes: Sequence[str] = DETECTOR_CLASSES,
+        contact_noise: int | None = None,
     ) -> WindowDataset:
         """Windows of the labelled decisions of one part (ignored decisions skipped).
 
@@ -632,6 +644,11 @@ class LoopDataset:
             decision (mind the memory: 48 KB per window).
         rng : numpy.random.Generator, int or None, default 0
         classes : sequence of str, default ``DETECTOR_CLASSES``
+        contact_noise : int, optional
+            With ``per_class``: of the *noise* windows, this many are drawn from decisions at
+            or after the episode's first contact (the hard negatives: the partner touching,
+            weak grasps, the end of a bump) and the rest from the others; without it the noise
+            windows are drawn from all noise decisions alike (in the loop, mostly free motion).
 
         Returns
         -------
@@ -662,6 +679,24 @@ class LoopDataset:
                 if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 0:
                     raise ValueError(f"per_class must be None or >= 0, got {per_class!r}")
                 pool = np.flatnonzero(labels == c)
+                if c == "noise" and contact_noise is not None:
+                    if not 0 <= int(contact_noise) <= k:
+                        raise ValueError(
+                            f"contact_noise must be in [0, {k}] (the noise count), "
+                            f"got {contact_noise!r}"
+                        )
+                    touched = self._after_contact(ep_ids[pool], dec_ids[pool])
+                    for sub, n in (
+                        (pool[touched], int(contact_noise)),
+                        (pool[~touched], k - int(contact_noise)),
+                    ):
+                        if sub.size < n:
+                            raise ValueError(
+                                f"the {part} part has {sub.size} noise decisions of that kind, "
+                                f"fewer than {n}"
+                            )
+                        chosen.append(np.sort(gen.choice(sub, size=n, replace=False)))
+                    continue
                 if pool.size < k:
                     raise ValueError(
                         f"the {part} part has {pool.size} {c!r} decisions, fewer than "
@@ -679,7 +714,8 @@ class LoopDataset:
             **{k: v for k, v in self.meta.items() if k != "episode_list"},
             "source": "loop",
             "part": part,
-            "per_class": per_class,
+            "per_class": dict(per_class) if isinstance(per_class, Mapping) else per_class,
+            "contact_noise": contact_noise,
             "n_samples": WINDOW,
             "sample_rate_hz": SAMPLE_RATE_HZ,
             "classes": list(classes),

@@ -43,7 +43,7 @@ from handover_gym.detectors.fileio import atomic_write
 from handover_gym.detectors.report import PAPER, markdown, run_study, write_figures
 
 from .detector_data import add_dataset_arguments, make_dataset
-from .detector_train import LOOP_DEFAULTS
+from .detector_train import LOOP_COUNTS, LOOP_DEFAULTS
 
 __all__ = ["main"]
 
@@ -77,7 +77,8 @@ def _inloop(args: argparse.Namespace, data: Any) -> tuple[str, dict[str, Any]]:
     table = il.compare(
         data,
         estimators,
-        per_class=args.per_class,
+        per_class={"collision": args.per_class, "grasp": args.per_class, "noise": args.noise},
+        contact_noise=args.contact_noise,
         trigger_seeds=seeds,
         sample_seed=args.loop_seed,
         progress=not args.no_progress,
@@ -100,7 +101,8 @@ def _inloop(args: argparse.Namespace, data: Any) -> tuple[str, dict[str, Any]]:
         "n_train_episodes": sum(ep.part == "train" for ep in data.episodes),
         "n_test_episodes": sum(ep.part == "test" for ep in data.episodes),
         "n_trigger": len(seeds),
-        "per_class": args.per_class,
+        "per_class": {"collision": args.per_class, "grasp": args.per_class, "noise": args.noise},
+        "contact_noise": args.contact_noise,
         "trigger_seeds": (seeds[0], seeds[-1]),
         "grasp_share": GRASP_SHARE,
         "collision_hold": COLLISION_HOLD,
@@ -131,7 +133,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "window protocol (HandOver-v0 or synthetic), tables only",
     )
     parser.add_argument("--loop-dataset", help="saved loop recordings instead of recording")
-    for name in ("train_episodes", "test_episodes", "per_class", "trigger_episodes"):
+    for name in LOOP_COUNTS:
         parser.add_argument(
             "--" + name.replace("_", "-"), type=int, default=LOOP_DEFAULTS[name], metavar="N"
         )
@@ -146,7 +148,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     t_start = time.perf_counter()
     paper_only = args.protocol == "paper" or bool(args.dataset) or args.source != "env"
     try:
-        for name in ("train_episodes", "test_episodes", "per_class", "trigger_episodes"):
+        for name in LOOP_COUNTS:
             if getattr(args, name) < 1:
                 raise ValueError(f"--{name.replace('_', '-')} must be >= 1")
         out.mkdir(parents=True, exist_ok=True)

@@ -43,17 +43,32 @@ from handover_gym.detectors.train import BUNDLED_STEM, fit_paper_model, model_me
 
 from .detector_data import add_dataset_arguments, make_dataset
 
-__all__ = ["LOOP_DEFAULTS", "main", "rebuild_command", "train_loop_model"]
+__all__ = ["LOOP_COUNTS", "LOOP_DEFAULTS", "main", "rebuild_command", "train_loop_model"]
 
-#: Defaults of the loop protocol: recorded episodes, training windows per class, held-out
+#: Defaults of the loop protocol: recorded episodes, training windows per event class
+#: (collision, grasp), noise windows and how many of them from after the first contact
+#: (:data:`~handover_gym.evaluation.detector_inloop.TRAIN_COUNTS`, ``CONTACT_NOISE``), held-out
 #: trigger episodes used for the choice, the seed of everything.
 LOOP_DEFAULTS: dict[str, int] = {
     "train_episodes": 240,
     "test_episodes": 120,
     "per_class": 213,
+    "noise": 900,
+    "contact_noise": 600,
     "trigger_episodes": 100,
     "seed": 0,
 }
+
+
+#: The loop protocol's count options (``--train-episodes`` ...), each >= 1.
+LOOP_COUNTS = (
+    "train_episodes",
+    "test_episodes",
+    "per_class",
+    "noise",
+    "contact_noise",
+    "trigger_episodes",
+)
 
 
 def rebuild_command(args: argparse.Namespace, data: WindowDataset) -> str:
@@ -72,6 +87,8 @@ def train_loop_model(
     train_episodes: int = LOOP_DEFAULTS["train_episodes"],
     test_episodes: int = LOOP_DEFAULTS["test_episodes"],
     per_class: int = LOOP_DEFAULTS["per_class"],
+    noise: int = LOOP_DEFAULTS["noise"],
+    contact_noise: int = LOOP_DEFAULTS["contact_noise"],
     trigger_episodes: int = LOOP_DEFAULTS["trigger_episodes"],
     seed: int = LOOP_DEFAULTS["seed"],
     candidates: Sequence[str] | None = None,
@@ -87,7 +104,9 @@ def train_loop_model(
     train_episodes, test_episodes : int
         Episodes recorded per part when recording.
     per_class : int
-        Training windows per class.
+        Training windows per event class (collision, grasp).
+    noise, contact_noise : int
+        Noise training windows, and how many of them from after the first contact.
     trigger_episodes : int
         Held-out trigger episodes per candidate
         (:data:`~handover_gym.evaluation.detector_inloop.TRIGGER_SEEDS`).
@@ -123,17 +142,19 @@ def train_loop_model(
         if save_loop:
             save_loop_dataset(save_loop, data)
     seeds = list(TRIGGER_SEEDS[:trigger_episodes])
+    counts = {"collision": per_class, "grasp": per_class, "noise": noise}
     table = compare(
         data,
         {n: make_paper_detector(**CANDIDATES[n]) for n in names},
-        per_class=per_class,
+        per_class=counts,
+        contact_noise=contact_noise,
         trigger_seeds=seeds,
         sample_seed=seed,
         progress=progress,
     )
     chosen = choose(table)
     best = table[chosen]
-    train = data.windows("train", per_class=per_class, rng=seed)
+    train = data.windows("train", per_class=counts, rng=seed, contact_noise=contact_noise)
     meta: dict[str, Any] = {
         "variant": chosen,
         "variant_arguments": CANDIDATES[chosen],
@@ -157,7 +178,8 @@ def train_loop_model(
             **{k: data.meta.get(k) for k in ("protocol", "env_id", "env_source_sha256", "seed")},
             "counts": data.meta.get("counts"),
             "n_train_windows": len(train.labels),
-            "per_class": per_class,
+            "per_class": counts,
+            "contact_noise": contact_noise,
             "training_data_sha256": data_hash(train.windows, train.labels),
         },
         "test_accuracy": best["window_accuracy"],
@@ -176,7 +198,9 @@ def _loop_command(args: argparse.Namespace) -> str:
     else:
         parts += ["--train-episodes", str(args.train_episodes)]
         parts += ["--test-episodes", str(args.test_episodes)]
-    parts += ["--per-class", str(args.per_class), "--trigger-episodes", str(args.trigger_episodes)]
+    parts += ["--per-class", str(args.per_class), "--noise", str(args.noise)]
+    parts += ["--contact-noise", str(args.contact_noise)]
+    parts += ["--trigger-episodes", str(args.trigger_episodes)]
     parts += ["--loop-seed", str(args.loop_seed)]
     return shlex.join(parts)
 
@@ -198,7 +222,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     loop = parser.add_argument_group("loop protocol")
     loop.add_argument("--loop-dataset", help="saved loop recordings instead of recording")
     loop.add_argument("--save-loop-dataset", help="also write the loop recordings here")
-    for name in ("train_episodes", "test_episodes", "per_class", "trigger_episodes"):
+    for name in LOOP_COUNTS:
         loop.add_argument(
             "--" + name.replace("_", "-"), type=int, default=LOOP_DEFAULTS[name], metavar="N"
         )
@@ -211,7 +235,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(list(argv) if argv is not None else None)
     try:
         if args.protocol == "loop":
-            for name in ("train_episodes", "test_episodes", "per_class", "trigger_episodes"):
+            for name in LOOP_COUNTS:
                 if getattr(args, name) < 1:
                     raise ValueError(f"--{name.replace('_', '-')} must be >= 1")
             pipe, meta, _ = train_loop_model(
@@ -219,6 +243,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 train_episodes=args.train_episodes,
                 test_episodes=args.test_episodes,
                 per_class=args.per_class,
+                noise=args.noise,
+                contact_noise=args.contact_noise,
                 trigger_episodes=args.trigger_episodes,
                 seed=args.loop_seed,
                 save_loop=args.save_loop_dataset,

@@ -156,8 +156,11 @@ class DetectorTriggerPolicy(ScriptedPolicy):
     probability is at least ``threshold`` and the largest of the three, for ``consecutive``
     control periods in a row (one detector decision each at the paper's 50 Hz).
 
-    The defaults (threshold 0.6, 4 periods for a grasp, 1 for a collision, 3 N gate) were
-    chosen on random scenarios of seeds 7000-7149, outside every bundled suite.
+    The defaults (threshold 0.8, 4 periods for a grasp, 1 for a collision, 3 N gate) were
+    chosen for the bundled HandOver-v1 model on held-out episodes (seeds 500000+, outside every
+    bundled suite; ``docs/reports/detector``): at 0.6 the in-loop model released on 10 % of
+    them (weak grasps), at 0.8 on 3-4 % for 0.05 s more median delay. (The HandOver-v0 model's
+    defaults were threshold 0.6, chosen on seeds 7000-7149.)
 
     Parameters
     ----------
@@ -187,7 +190,7 @@ class DetectorTriggerPolicy(ScriptedPolicy):
 
     def __init__(
         self,
-        threshold: float = 0.6,
+        threshold: float = 0.8,
         consecutive: int = 4,
         contact_force: float | None = 3.0,
         detector: str = "wpt-rvm",

@@ -80,18 +80,27 @@ def test_make_dataset_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
 def test_train_detector_cli_is_reproducible(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    argv = ["--source", "synthetic", "--train-per-class", "12", "--test-per-class", "4"]
+    argv = ["--protocol", "paper", "--source", "synthetic"]
+    argv += ["--train-per-class", "12", "--test-per-class", "4"]
     assert detector_train.main([*argv, "--out", str(tmp_path / "a")]) == 0
     assert detector_train.main([*argv, "--out", str(tmp_path / "b")]) == 0
-    for ext in (".npz", ".json"):
-        assert (tmp_path / f"a{ext}").read_bytes() == (tmp_path / f"b{ext}").read_bytes()
-    doc = json.loads((tmp_path / "a.json").read_text())
-    assert doc["metadata"]["rebuild"] == "handover-gym train-detector --source synthetic --seed 0"
-    assert len(doc["metadata"]["training_data_sha256"]) == 64
+    # the model is byte for byte the same; the card differs only in the measured times
+    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
+    docs = [json.loads((tmp_path / f"{k}.json").read_text()) for k in "ab"]
+    for doc in docs:
+        meta = doc["metadata"]
+        assert meta["fit_seconds"] >= 0 and meta["training_seconds"] >= 0
+        meta.pop("fit_seconds"), meta.pop("training_seconds")
+    assert docs[0] == docs[1]
+    meta = docs[0]["metadata"]
+    assert meta["rebuild"] == (
+        "handover-gym train-detector --protocol paper --source synthetic --seed 0"
+    )
+    assert meta["protocol"] == "paper" and len(meta["training_data_sha256"]) == 64
     load_detector(tmp_path / "a")
     capsys.readouterr()
-    assert detector_train.main(["--dataset", str(tmp_path / "missing")]) == 2
-    assert "missing.json" in capsys.readouterr().err
+    assert detector_train.main(["--protocol", "paper", "--dataset", str(tmp_path / "no")]) == 2
+    assert "no.json" in capsys.readouterr().err
 
 
 def test_detector_report_end_to_end(tmp_path: Path) -> None:
