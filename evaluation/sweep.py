@@ -399,8 +399,7 @@ def load_sweep(
 def trial_command(kwargs: Mapping[str, Any], out: Path) -> list[str]:
     """The single-run ``train-policy`` arguments that train one trial again on its own.
 
-    ``train-policy`` has no option for the env id: with an ``env_id`` in the sweep file, the
-    card's ``"env_id"`` names the env the command must be given.
+    An ``env_id`` of the sweep file becomes ``--env-id``.
 
     >>> trial_command({"algo": "ppo", "timesteps": 64, "seed": 1,
     ...                "hyperparameters": {"n_steps": 16}, "eval_suite": "quick"}, Path("p.zip"))
@@ -409,6 +408,8 @@ def trial_command(kwargs: Mapping[str, Any], out: Path) -> list[str]:
     """
     cmd = ["--algo", kwargs["algo"], "--timesteps", str(kwargs["timesteps"])]
     cmd += ["--seed", str(kwargs["seed"])]
+    if "env_id" in kwargs:
+        cmd += ["--env-id", str(kwargs["env_id"])]
     if "n_envs" in kwargs:
         cmd += ["--n-envs", str(kwargs["n_envs"])]
     if "detector" in kwargs:

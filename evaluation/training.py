@@ -1,6 +1,6 @@
 """``handover-gym train-policy``: train a release policy with stable-baselines3 and score it.
 
-Trains PPO or DQN on HandOver-v0 with detector probabilities in the observation, on
+Trains PPO or DQN on HandOver-v1 (``--env-id``) with detector probabilities in the observation, on
 vectorised, seeded envs (in this process, or with ``--envs N`` in N worker subprocesses),
 with a tqdm progress bar and periodic checkpoints (TensorBoard only
 when ``--tensorboard DIR`` is given). Writes SB3's zip and our JSON policy card beside it
@@ -64,6 +64,8 @@ SUBPROC_START_METHOD = (
 #: In-process envs when ``--envs 1`` and ``--n-envs`` is not given (today's default).
 DEFAULT_N_ENVS = 4
 
+#: The env ``train-policy`` trains on by default.
+DEFAULT_ENV_ID = "handover_gym/HandOver-v1"
 #: SB3 algorithm per ``--algo`` name.
 ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "dqn": DQN}
 #: Default hyper-parameters per algorithm (small MLPs: the observation has 29 entries).
@@ -187,7 +189,7 @@ def _env_layout(envs: Any, n_envs: Any) -> int:
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="handover-gym train-policy",
-        description="Train a release policy for HandOver-v0 with stable-baselines3.",
+        description="Train a release policy for HandOver-v1 with stable-baselines3.",
     )
     p.add_argument("--algo", choices=sorted(DEFAULTS), default="ppo")
     p.add_argument("--timesteps", type=int, default=60_000, help="total env steps")
@@ -209,7 +211,10 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--detector", default="wpt-rvm", help="detector in the observation")
-    p.add_argument("--env-kwargs", default="{}", help="JSON object of extra HandOver-v0 arguments")
+    p.add_argument(
+        "--env-id", default=DEFAULT_ENV_ID, help=f"hand-over env to train on ({DEFAULT_ENV_ID})"
+    )
+    p.add_argument("--env-kwargs", default="{}", help="JSON object of extra env arguments")
     p.add_argument("--net-arch", default="64,64", help="hidden layer sizes, comma-separated")
     p.add_argument(
         "--stop-gate",
@@ -269,6 +274,7 @@ SWEEP_SETS = (
     "envs",
     "seed",
     "detector",
+    "env_id",
     "env_kwargs",
     "net_arch",
     "stop_gate",
@@ -343,7 +349,7 @@ def train(
     tensorboard: str | None = None,
     eval_suite: str | None = "quick",
     progress: bool = True,
-    env_id: str = "handover_gym/HandOver-v0",
+    env_id: str = "handover_gym/HandOver-v1",
     command: list[str] | None = None,
     envs: int = 1,
 ) -> Path:
@@ -501,6 +507,7 @@ def main(argv: list[str] | None = None) -> int:
         timesteps=args.timesteps,
         n_envs=args.n_envs,
         envs=args.envs,
+        env_id=args.env_id,
         seed=args.seed,
         detector=args.detector or None,
         env_kwargs=env_kwargs,
