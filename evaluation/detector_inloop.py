@@ -244,8 +244,9 @@ def trigger_scores(
 
 
 def choose(table: Mapping[str, Mapping[str, Any]]) -> str:
-    """The candidate that meets most trigger targets; ties: the higher per-decision macro
-    recall, then the lower false-positive rate, then the shorter median delay."""
+    """The candidate that meets most trigger targets; ties: fewer false-positive releases (a
+    dropped object is the costly error), then the shorter median delay, then the higher
+    per-decision macro recall."""
 
     def key(name: str) -> tuple[float, ...]:
         row = table[name]
@@ -253,9 +254,9 @@ def choose(table: Mapping[str, Mapping[str, Any]]) -> str:
         delay = trig["median_delay_from_contact_s"]
         return (
             -sum(trig["targets_met"].values()),
-            -row["decisions"]["macro_recall"],
             trig["false_positive_release"],
             delay if np.isfinite(delay) else np.inf,
+            -row["decisions"]["macro_recall"],
         )
 
     if not table:
@@ -445,9 +446,10 @@ def markdown(
     if chosen is not None:
         lines += [
             "",
-            f"Bundled `wpt-rvm`: **{chosen}** (:func:`choose`: most trigger targets met, then "
-            "the higher per-decision macro recall, then fewer false positives, then the shorter "
-            "delay; on the held-out recordings and trigger seeds, never on a suite).",
+            f"Bundled `wpt-rvm`: **{chosen}** (`detector_inloop.choose`: most trigger targets "
+            "met, then fewer false-positive releases, then the shorter median delay, then the "
+            "higher per-decision macro recall; on the held-out recordings and trigger seeds, "
+            "never on a suite).",
         ]
     lines += ["", f"Made by `{meta['command']}`.", ""]
     return "\n".join(lines)

@@ -161,9 +161,9 @@ def train_loop_model(
         "protocol": "loop",
         "how_chosen": (
             "evaluation.detector_inloop.choose: most issue-10 trigger targets met on held-out "
-            f"HandOver-v1 trigger episodes (seeds {seeds[0]}-{seeds[-1]}), then the higher "
-            "per-decision macro recall on the held-out loop recordings, then fewer false-positive "
-            "releases, then the shorter median delay; no bundled suite is used"
+            f"HandOver-v1 trigger episodes (seeds {seeds[0]}-{seeds[-1]}), then fewer "
+            "false-positive releases, then the shorter median delay, then the higher "
+            "per-decision macro recall on the held-out loop recordings; no bundled suite is used"
         ),
         "selection": {
             name: {
@@ -176,6 +176,8 @@ def train_loop_model(
         },
         "dataset": {
             **{k: data.meta.get(k) for k in ("protocol", "env_id", "env_source_sha256", "seed")},
+            "n_train_episodes": sum(ep.part == "train" for ep in data.episodes),
+            "n_test_episodes": sum(ep.part == "test" for ep in data.episodes),
             "counts": data.meta.get("counts"),
             "n_train_windows": len(train.labels),
             "per_class": counts,
@@ -191,17 +193,17 @@ def train_loop_model(
     return best["estimator"], meta, table
 
 
-def _loop_command(args: argparse.Namespace) -> str:
+def _loop_command(args: argparse.Namespace, dataset: dict[str, Any]) -> str:
+    """The from-scratch command (recordings loaded from a file are remade by their seed and
+    episode counts, which their metadata records; their hash is in the card)."""
     parts = ["handover-gym", "train-detector"]
-    if args.loop_dataset:
-        parts += ["--loop-dataset", args.loop_dataset]
-    else:
-        parts += ["--train-episodes", str(args.train_episodes)]
-        parts += ["--test-episodes", str(args.test_episodes)]
+    parts += ["--train-episodes", str(dataset["n_train_episodes"])]
+    parts += ["--test-episodes", str(dataset["n_test_episodes"])]
     parts += ["--per-class", str(args.per_class), "--noise", str(args.noise)]
     parts += ["--contact-noise", str(args.contact_noise)]
     parts += ["--trigger-episodes", str(args.trigger_episodes)]
-    parts += ["--loop-seed", str(args.loop_seed)]
+    seed = dataset.get("seed")
+    parts += ["--loop-seed", str(args.loop_seed if seed is None else seed)]
     return shlex.join(parts)
 
 
@@ -250,7 +252,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 save_loop=args.save_loop_dataset,
                 progress=not args.no_progress,
             )
-            meta["rebuild"] = _loop_command(args)
+            meta["rebuild"] = _loop_command(args, meta["dataset"])
             path = save_detector(pipe, args.out, metadata=meta)
             acc = meta["test_accuracy"]
             print(

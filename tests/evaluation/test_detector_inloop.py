@@ -44,16 +44,18 @@ def _row(met: int, recall: float, fp: float, delay: float) -> dict[str, Any]:
     }
 
 
-def test_choose_ranks_targets_then_recall_then_fp_then_delay() -> None:
+def test_choose_ranks_targets_then_fp_then_delay_then_recall() -> None:
     table = {
         "a": _row(2, 0.99, 0.0, 0.3),
         "b": _row(3, 0.50, 0.1, 0.9),
         "c": _row(3, 0.60, 0.1, math.nan),
         "d": _row(3, 0.60, 0.05, 0.8),
     }
-    assert il.choose(table) == "d"
+    assert il.choose(table) == "d"  # fewer false positives beat a higher recall
     del table["d"]
-    assert il.choose(table) == "c"  # higher recall beats a shorter delay
+    assert il.choose(table) == "b"  # a measured delay beats none, whatever the recall
+    table["b"]["trigger"]["median_delay_from_contact_s"] = math.nan
+    assert il.choose(table) == "c"  # then the recall decides
     with pytest.raises(ValueError, match="no candidates"):
         il.choose({})
 
