@@ -298,7 +298,7 @@ def load_spec(name_or_path: str | os.PathLike[str]) -> DetectorSpec:
     Examples
     --------
     >>> load_spec("wpt-rvm").n_features
-    77
+    83
     """
     return _read(name_or_path)[0]
 

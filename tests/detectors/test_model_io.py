@@ -61,7 +61,8 @@ def test_round_trip(saved: Path, fitted: tuple[Pipeline, np.ndarray]) -> None:
 def test_bundled_model_loads_by_name() -> None:
     det = detectors.load_detector("wpt-rvm")
     assert det.classes_ == ("collision", "grasp", "noise")
-    assert det.spec.n_samples == 1024 and det.spec.n_features == 77
+    # the bundled in-loop variant: 13 energies + 2 x 32 subband values + 2 x 3 level features
+    assert det.spec.n_samples == 1024 and det.spec.n_features == 83 and det.spec.n_level == 3
     assert det.push(np.zeros((1020, 6)), 0.0, 0.001) == []  # warm-up: a full window first
     p = det.push(np.zeros((20, 6)), 1.02, 0.001)
     assert len(p) == 1 and p[0][0] == pytest.approx(1.039) and p[0][1].sum() == pytest.approx(1.0)
@@ -281,11 +282,11 @@ def test_level_model_round_trip(
 
 
 def test_files_without_level_fields_load_as_no_level_features(saved: Path) -> None:
-    bundled = load_spec("wpt-rvm")  # written before level features existed
-    doc = json.loads(model_io.model_files("wpt-rvm")[1].read_text())
+    # a model of the paper's features is written as version 1, as before level features
+    doc = json.loads(model_io.model_files(saved)[1].read_text())
     assert doc["format_version"] == 1 and "n_level" not in doc["feature_spec"]
-    assert bundled.n_level == 0 and bundled.level_subband_level == 0 and bundled.n_features == 77
-    assert load_spec(saved).n_level == 0
+    spec = load_spec(saved)
+    assert spec.n_level == 0 and spec.level_subband_level == 0 and spec.n_features == 77
     _edit_json(saved, format_version=2)  # version 2 must say it
     with pytest.raises(ValueError, match="version 2 needs feature_spec"):
         load_spec(saved)

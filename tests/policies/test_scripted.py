@@ -80,7 +80,7 @@ def test_detector_trigger_needs_consecutive_grasp_decisions() -> None:
 
 def test_detector_trigger_fires_on_the_winning_class_only() -> None:
     # both collision and grasp clear the threshold: the larger one (collision) fires
-    p = DetectorTriggerPolicy(consecutive=1, contact_force=None)
+    p = DetectorTriggerPolicy(threshold=0.6, consecutive=1, contact_force=None)
     assert actions(p, [make_obs(0.0, (0.7, 0.65, 0.0))]) == [S]
     # all-zero probabilities (no decision yet) are no decision at all
     q = DetectorTriggerPolicy(threshold=0.6, consecutive=1, contact_force=None)
