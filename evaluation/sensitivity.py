@@ -20,12 +20,12 @@ with :func:`dataclasses.replace` and replayed with ``reset(options={"scenario": 
 bandwidth is a :class:`~handover_gym.envs.handover_v0.HandOverEnv` subclass whose version
 has another sensor (:func:`bandwidth_env_class`; the env's own class is untouched). An
 identical play (the nominal level of several factors) runs once. The episodes are a fixed
-mix of obstacle-free firm grasps, bumps and partners who never come (:data:`MIX`), seeds from
-:data:`SEED0` on (a block outside every bundled suite, the detector's in-loop scoring block
-and training). Per level: firm grasps handed over, false-positive release rate,
-false-negative rate, median release delay from first contact (the benchmark's
-:func:`~handover_gym.evaluation.metrics.summarise`), and bumps stopped (the arm braked or
-retracted during a partner's bump, the LAAS robot's answer to a *collision*).
+mix of obstacle-free firm grasps, bumps, partners who never come and weak grasps
+(:data:`MIX`), seeds from :data:`SEED0` on (a block outside every bundled suite, the
+detector's in-loop scoring block and training). Per level: firm grasps handed over,
+false-positive release rate, false-negative rate, median release delay from first contact
+(the benchmark's :func:`~handover_gym.evaluation.metrics.summarise`), and bumps stopped (the
+arm braked or retracted during a partner's bump, the LAAS robot's answer to a *collision*).
 
 Writes ``sensitivity.md``, ``sensitivity.json`` (both atomically) and ``sensitivity.png``
 (one panel per factor) into ``--out``.
@@ -72,8 +72,13 @@ SEED0 = 900_000
 #: Seeds of one behaviour are ``SEED0 + offset + i``, so more episodes only add seeds.
 _BEHAVIOUR_SEED_STRIDE = 10_000
 #: The mix of every level: (behaviour, weight); :func:`episode_plan` splits ``--episodes``.
-MIX: tuple[tuple[str, int], ...] = (("firm_grasp", 4), ("bump", 2), ("none", 1))
-DEFAULT_EPISODES = 14
+MIX: tuple[tuple[str, int], ...] = (
+    ("firm_grasp", 4),
+    ("bump", 2),
+    ("none", 1),
+    ("weak_grasp", 2),  # the wrist's hard case: most false-positive releases are weak grasps
+)
+DEFAULT_EPISODES = 18
 #: Torque bias per newton of force bias (m): the ratio of the scenario sampler's bias spreads,
 #: N(0, 0.02) N·m over N(0, 0.3) N (envs/scenario.py), so a bias level keeps their proportion.
 BIAS_TORQUE_ARM_M = 0.02 / 0.3
@@ -305,7 +310,7 @@ def episode_plan(n: int) -> list[tuple[str, int]]:
     largest remainders, every behaviour at least once when ``n`` allows it.
 
     >>> [b for b, _ in episode_plan(7)].count("firm_grasp"), episode_plan(1)
-    (4, [('firm_grasp', 900000)])
+    (3, [('firm_grasp', 900000)])
     """
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"episodes per level must be an integer >= 1, got {n!r}")

@@ -67,10 +67,15 @@ def test_v0_scenario_is_refused_by_the_partner_factors() -> None:
 
 
 def test_episode_plan_mix_and_held_out_seeds() -> None:
-    plan = sensitivity.episode_plan(14)
+    plan = sensitivity.episode_plan(18)
     counts = {b: sum(x == b for x, _ in plan) for b, _ in sensitivity.MIX}
-    assert counts == {"firm_grasp": 8, "bump": 4, "none": 2}
-    assert [b for b, _ in sensitivity.episode_plan(3)] == ["firm_grasp", "bump", "none"]
+    assert counts == {"firm_grasp": 8, "bump": 4, "none": 2, "weak_grasp": 4}
+    assert [b for b, _ in sensitivity.episode_plan(4)] == [
+        "firm_grasp",
+        "bump",
+        "none",
+        "weak_grasp",
+    ]
     assert sensitivity.episode_plan(20)[:8] == plan[:8]  # more episodes only add seeds
     seeds = {s for _, s in sensitivity.episode_plan(200)}
     assert len(seeds) == 200
