@@ -713,6 +713,8 @@ class LoopDataset:
         meta = {
             **{k: v for k, v in self.meta.items() if k != "episode_list"},
             "source": "loop",
+            # the key the window datasets and model cards use for the recording code's digest
+            "env_source_sha256": self.meta.get("env_code_digest"),
             "part": part,
             "per_class": dict(per_class) if isinstance(per_class, Mapping) else per_class,
             "contact_noise": contact_noise,

@@ -175,7 +175,8 @@ def train_loop_model(
             for name, row in table.items()
         },
         "dataset": {
-            **{k: data.meta.get(k) for k in ("protocol", "env_id", "env_source_sha256", "seed")},
+            **{k: data.meta.get(k) for k in ("protocol", "env_id", "seed")},
+            "env_source_sha256": data.meta.get("env_code_digest"),
             "n_train_episodes": sum(ep.part == "train" for ep in data.episodes),
             "n_test_episodes": sum(ep.part == "test" for ep in data.episodes),
             "counts": data.meta.get("counts"),

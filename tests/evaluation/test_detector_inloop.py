@@ -76,6 +76,9 @@ def test_trigger_seeds_are_outside_every_suite() -> None:
 
 def test_as_streaming_uses_the_compiled_plan_for_rvms_only(loop: dl.LoopDataset) -> None:
     train = loop.windows("train", per_class=COUNTS, contact_noise=2)
+    # the windows carry the recording code's digest under the key model cards use
+    assert train.meta["env_source_sha256"] == loop.meta["env_code_digest"]
+    assert len(train.meta["env_source_sha256"]) == 64
     rvm, _ = il.fit_detector(make_paper_detector(use_level=True, scale="standard"), train)
     assert isinstance(il.as_streaming(rvm), StreamingDetector)
     thr, _ = il.fit_detector(il.BASELINES["force threshold"](), train)
