@@ -43,7 +43,7 @@ from sklearn.pipeline import Pipeline
 from .spec import DetectorSpec, spec_from_pipeline
 from .wavelet_plan import DetectorPlan, compile_plan
 
-__all__ = ["DetectorSpec", "StreamingDetector", "spec_from_pipeline"]
+__all__ = ["BufferedDetector", "DetectorSpec", "StreamingDetector", "spec_from_pipeline"]
 
 _Float = NDArray[np.float64]
 #: (6, 2) 0/1 matrix: wrench samples @ it = (Fx + Fy + Fz, Tx + Ty + Tz) in one product.
@@ -51,7 +51,40 @@ _FT_SUMS = np.repeat(np.eye(2), 3, axis=0)
 _FT_SUMS.setflags(write=False)
 
 
-class StreamingDetector:
+class BufferedDetector:
+    """What the streaming detectors share: copies share the model, never the buffers.
+
+    A subclass keeps its ring buffer in ``_buf``, its write position in ``_pos``, the sample
+    count in ``_count`` and the latest probabilities in ``_probabilities``, and implements
+    :meth:`fresh` (a new detector with the same model and settings, empty buffers).
+    """
+
+    _buf: _Float
+    _pos: int
+    _count: int
+    _probabilities: _Float
+
+    def fresh(self) -> Any:  # pragma: no cover - every subclass defines it
+        raise NotImplementedError
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> Any:
+        """Copies share the model (immutable or read-only), never the buffers."""
+        new = self.fresh()
+        new._buf = self._buf.copy()
+        new._pos, new._count = self._pos, self._count
+        new._probabilities = self._probabilities.copy()
+        return new
+
+    def __copy__(self) -> Any:
+        return copy.deepcopy(self)
+
+    @property
+    def sample_count(self) -> int:
+        """Samples received since the last ``reset`` (the decision clock)."""
+        return self._count
+
+
+class StreamingDetector(BufferedDetector):
     """Ring buffer + selected-feature WPT-RVM decisions at a fixed rate (protocol in interfaces.md).
 
     Parameters
@@ -160,22 +193,6 @@ class StreamingDetector:
             method=self.method,
             plan=self.plan,
         )
-
-    def __deepcopy__(self, memo: dict[int, Any]) -> StreamingDetector:
-        """Copies share the immutable spec and plan, never the buffers."""
-        new = self.fresh()
-        new._buf = self._buf.copy()
-        new._pos, new._count = self._pos, self._count
-        new._probabilities = self._probabilities.copy()
-        return new
-
-    def __copy__(self) -> StreamingDetector:
-        return copy.deepcopy(self)
-
-    @property
-    def sample_count(self) -> int:
-        """Samples received since the last :meth:`reset` (the decision clock)."""
-        return self._count
 
     # -- protocol ---------------------------------------------------------------------------
     def reset(self) -> None:

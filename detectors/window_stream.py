@@ -28,7 +28,6 @@ union of one window per decision); that is the price of accepting any estimator.
 
 from __future__ import annotations
 
-import copy
 import math
 from typing import Any, Literal
 
@@ -39,13 +38,14 @@ from sklearn.utils.validation import check_is_fitted
 
 from . import DETECTOR_CLASSES
 from .features import force_torque_signals
+from .streaming import BufferedDetector
 
 __all__ = ["WindowStreamingDetector"]
 
 _Float = NDArray[np.float64]
 
 
-class WindowStreamingDetector:
+class WindowStreamingDetector(BufferedDetector):
     """Ring buffer + decisions of any fitted window classifier at a fixed rate.
 
     Parameters
@@ -167,22 +167,6 @@ class WindowStreamingDetector:
             per_axis=self.per_axis,
             warmup=self.warmup,
         )
-
-    def __deepcopy__(self, memo: dict[int, Any]) -> WindowStreamingDetector:
-        """Copies share the estimator, never the buffers."""
-        new = self.fresh()
-        new._buf = self._buf.copy()
-        new._pos, new._count = self._pos, self._count
-        new._probabilities = self._probabilities.copy()
-        return new
-
-    def __copy__(self) -> WindowStreamingDetector:
-        return copy.deepcopy(self)
-
-    @property
-    def sample_count(self) -> int:
-        """Samples received since the last :meth:`reset` (the decision clock)."""
-        return self._count
 
     # -- protocol ---------------------------------------------------------------------------
     def reset(self) -> None:
