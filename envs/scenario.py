@@ -462,18 +462,29 @@ def calibrate_partner(rng: np.random.Generator, s: Scenario) -> Scenario:
     load share drives the lift).
     """
     forces = sample_partner_forces(rng, s.pace)
+    return dataclasses.replace(
+        with_force_profile(s, forces),
+        pull_force=float(max(s.pull_force, 1.3 * s.weight)),
+        take_fraction=0.0,
+        patience=float(forces.give_up_s),
+    )
+
+
+def with_force_profile(s: Scenario, forces: PartnerForceProfile) -> Scenario:
+    """``s`` with the force profile ``forces`` and what the calibrated partner derives from it.
+
+    The one rule (used by :func:`calibrate_partner` and by whoever perturbs a profile: the
+    loop recordings' randomisation, the sensitivity study): a grasping partner's peak grip per
+    pad is ``peak_grip_ratio`` x the weight, at most :data:`MAX_PEAK_GRIP` (a weak grasp keeps
+    its too-weak peak), and the pull starts after the load is taken: touch-to-grip time +
+    load end + the profile's pull delay after the first touch.
+    """
     grasp_force = s.grasp_force
     if s.behaviour != "weak_grasp":
         grasp_force = float(min(forces.peak_grip_ratio * s.weight, MAX_PEAK_GRIP))
     pull_delay = forces.contact_to_grip_s + forces.load_end_s + forces.pull_delay_s
     return dataclasses.replace(
-        s,
-        forces=forces,
-        grasp_force=grasp_force,
-        pull_force=float(max(s.pull_force, 1.3 * s.weight)),
-        take_fraction=0.0,
-        pull_delay=float(pull_delay),
-        patience=float(forces.give_up_s),
+        s, forces=forces, grasp_force=grasp_force, pull_delay=float(pull_delay)
     )
 
 

@@ -102,7 +102,7 @@ from handover_gym.detectors.dataset import DATASET_PACKAGES, WindowDataset
 from handover_gym.detectors.fileio import package_versions, read_npz_pair, write_npz_pair
 from handover_gym.envs.calibration import KTH_GIVER_RELEASE_SHARE
 from handover_gym.envs.provenance import env_code_digest
-from handover_gym.envs.scenario import MAX_PEAK_GRIP, Scenario, draw_scenario
+from handover_gym.envs.scenario import Scenario, draw_scenario, with_force_profile
 from handover_gym.envs.sensor import MINI45_RESOLUTION
 from handover_gym.envs.spaces import Action
 
@@ -396,21 +396,7 @@ def randomise_scenario(
                 torque_std=scenario.noise.torque_std * d["noise_std_factor"],
                 bias=tuple(d["bias"]),
             )
-            grasp_force = scenario.grasp_force
-            if scenario.behaviour != "weak_grasp":  # as calibrate_partner derives it
-                grasp_force = float(
-                    min(new_forces.peak_grip_ratio * scenario.weight, MAX_PEAK_GRIP)
-                )
-            pull_delay = (
-                new_forces.contact_to_grip_s + new_forces.load_end_s + new_forces.pull_delay_s
-            )
-            out = dataclasses.replace(
-                scenario,
-                forces=new_forces,
-                noise=noise,
-                grasp_force=grasp_force,
-                pull_delay=float(pull_delay),
-            )
+            out = dataclasses.replace(with_force_profile(scenario, new_forces), noise=noise)
         except ValueError:
             continue
         return out, {**d, "redraws": redraws, "applied": True}

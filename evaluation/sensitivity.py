@@ -54,7 +54,7 @@ from handover_gym.detectors.fileio import atomic_write
 from handover_gym.envs import HANDOVER_ENVS
 from handover_gym.envs.handover_v0 import HandOverEnv
 from handover_gym.envs.handover_v1 import V1, V1_SENSOR
-from handover_gym.envs.scenario import MAX_PEAK_GRIP, Scenario
+from handover_gym.envs.scenario import MAX_PEAK_GRIP, Scenario, with_force_profile
 from handover_gym.evaluation.metrics import HANDOVER_BEHAVIOURS, EpisodeResult, Rate, summarise
 from handover_gym.evaluation.runner import (
     PolicySpec,
@@ -118,30 +118,10 @@ def _profile(scenario: Scenario, factor_name: str) -> Any:
     return scenario.forces
 
 
-def _with_profile(scenario: Scenario, forces: Any) -> Scenario:
-    """``scenario`` with another force profile and what the calibrated partner derives from
-    it (:func:`handover_gym.envs.scenario.calibrate_partner`): the peak grip per pad (a
-    grasping partner's, at most :data:`~handover_gym.envs.scenario.MAX_PEAK_GRIP`) and the
-    time the pull starts (shifted by the change of touch-to-grip time and load end)."""
-    old = _profile(scenario, "partner")
-    grasp_force = scenario.grasp_force
-    if scenario.behaviour != "weak_grasp":
-        grasp_force = float(min(forces.peak_grip_ratio * scenario.weight, MAX_PEAK_GRIP))
-    shift = (forces.contact_to_grip_s + forces.load_end_s) - (
-        old.contact_to_grip_s + old.load_end_s
-    )
-    return dataclasses.replace(
-        scenario,
-        forces=forces,
-        grasp_force=grasp_force,
-        pull_delay=float(scenario.pull_delay + shift),
-    )
-
-
 def scale_partner_timing(scenario: Scenario, factor: float) -> Scenario:
     """``scenario`` with the partner's grip rise and touch-to-grip time times ``factor``."""
     forces = _profile(scenario, "partner_timing")
-    return _with_profile(
+    return with_force_profile(
         scenario,
         dataclasses.replace(
             forces,
@@ -154,7 +134,7 @@ def scale_partner_timing(scenario: Scenario, factor: float) -> Scenario:
 def scale_load_transfer(scenario: Scenario, factor: float) -> Scenario:
     """``scenario`` with the partner's load-transfer times (10 / 50 / 90 %) times ``factor``."""
     forces = _profile(scenario, "load_transfer")
-    return _with_profile(
+    return with_force_profile(
         scenario,
         dataclasses.replace(
             forces,
@@ -169,7 +149,7 @@ def scale_grip_force(scenario: Scenario, factor: float) -> Scenario:
     """``scenario`` with the partner's peak grip ratio times ``factor`` (the peak grip per pad
     follows, capped at :data:`~handover_gym.envs.scenario.MAX_PEAK_GRIP`)."""
     forces = _profile(scenario, "grip_force")
-    return _with_profile(
+    return with_force_profile(
         scenario, dataclasses.replace(forces, peak_grip_ratio=factor * forces.peak_grip_ratio)
     )
 
@@ -183,7 +163,7 @@ def set_rings(scenario: Scenario, rings: float) -> Scenario:
     changed = dataclasses.replace(
         changed, pull_force=float(max(scenario.pull_force, 1.3 * changed.weight))
     )
-    return _with_profile(changed, scenario.forces)
+    return with_force_profile(changed, scenario.forces)
 
 
 @dataclass(frozen=True)
