@@ -83,6 +83,11 @@ class BufferedDetector:
         """Samples received since the last ``reset`` (the decision clock)."""
         return self._count
 
+    @property
+    def probabilities(self) -> _Float:
+        """Latest decision's probabilities in ``classes_`` order (zeros before the first)."""
+        return self._probabilities.copy()
+
 
 class StreamingDetector(BufferedDetector):
     """Ring buffer + selected-feature WPT-RVM decisions at a fixed rate (protocol in interfaces.md).
@@ -202,11 +207,6 @@ class StreamingDetector(BufferedDetector):
         self._pos = 0
         self._count = 0
         self._probabilities = np.zeros(len(self.classes_))
-
-    @property
-    def probabilities(self) -> _Float:
-        """Latest decision's probabilities in ``classes_`` order (zeros before the first)."""
-        return self._probabilities.copy()
 
     def push(self, samples: ArrayLike, t0: float, dt: float) -> list[tuple[float, _Float]]:
         """Feed compensated wrench samples; return the decisions taken inside them.

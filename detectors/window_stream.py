@@ -178,11 +178,6 @@ class WindowStreamingDetector(BufferedDetector):
         self._count = 0
         self._probabilities = np.zeros(len(self.classes_))
 
-    @property
-    def probabilities(self) -> _Float:
-        """Latest decision's probabilities in ``classes_`` order (zeros before the first)."""
-        return self._probabilities.copy()
-
     def push(self, samples: ArrayLike, t0: float, dt: float) -> list[tuple[float, _Float]]:
         """Feed compensated wrench samples; return the decisions taken inside them.
 
