@@ -158,8 +158,9 @@ class DetectorTriggerPolicy(ScriptedPolicy):
 
     The defaults (threshold 0.8, 4 periods for a grasp, 1 for a collision, 3 N gate) were
     chosen for the bundled HandOver-v1 model on held-out episodes (seeds 500000+, outside every
-    bundled suite; ``docs/reports/detector``): at 0.6 the in-loop model released on 10 % of
-    them (weak grasps), at 0.8 on 3-4 % for 0.05 s more median delay. (The HandOver-v0 model's
+    bundled suite; ``docs/reports/detector``): with a standardised E+S+L candidate of the
+    in-loop family, threshold 0.6 released on 10 % of 60 of them (weak grasps), 0.8 on 3-4 %
+    (60 and 150 episodes) for 0.05 s more median delay. (The HandOver-v0 model's
     defaults were threshold 0.6, chosen on seeds 7000-7149.)
 
     Parameters
