@@ -32,6 +32,11 @@ GRAVITY = 9.81
 #: (LAAS paper, experimental set-up).
 BIDULE_MASS = 0.529
 RING_MASS = 0.227
+#: Mass (kg) of what hangs below the wrist sensor besides the object: the gripper's bodies in
+#: ``envs/assets/handover.xml`` (base 0.73 + two fingers 0.05; a test checks the model). A
+#: real robot knows its own gripper's mass (datasheet or a weighing with nothing in it), so a
+#: policy may use it to tell the object's weight from the payload it estimated.
+GRIPPER_MASS = 0.83
 
 # -- timing ---------------------------------------------------------------------------------
 #: Physics time step (s) of the hand-over scene (``envs/assets/handover.xml``).
@@ -230,6 +235,7 @@ __all__ = [
     "FORCE_RANGE",
     "GOOD_OUTCOMES",
     "GRAVITY",
+    "GRIPPER_MASS",
     "MAX_EPISODE_STEPS",
     "NARROWING",
     "OBS",

@@ -29,11 +29,22 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from handover_gym.envs.spaces import DETECTOR_CLASSES, OBS, OBS_SIZE, Action, happened
+from handover_gym.envs.spaces import (
+    DETECTOR_CLASSES,
+    GRAVITY,
+    GRIPPER_MASS,
+    OBS,
+    OBS_SIZE,
+    Action,
+    happened,
+)
 
 #: Tolerance on time comparisons: the observation's clock is float32 (s).
 _TIME_TOL = 1e-5
 _REAL = (int, float, np.integer, np.floating)
+#: Below this estimated object weight (N) the payload holds no object (the lightest object
+#: weighs 5.2 N; an empty gripper's estimate is off by the bias, a few tenths of a newton).
+_MIN_OBJECT_WEIGHT = 1.0
 
 
 def _number(name: str, value: Any) -> float:
@@ -63,6 +74,28 @@ def _flag(name: str, value: Any) -> bool:
     if isinstance(value, bool | np.bool_) or (isinstance(value, _REAL) and value in (0, 1)):
         return bool(value)
     raise ValueError(f"{name} must be true or false, got {value!r}")
+
+
+def partner_share(obs: np.ndarray) -> float:
+    """Share of the object's weight the wrist no longer carries, from the observation alone.
+
+    ``(payload_weight - held_load) / (payload_weight - GRIPPER_MASS g)``: the robot estimated
+    the payload (gripper + object) at rest before the hand-over, knows its own gripper's mass,
+    and reads the vertical load on the wrist. 0 while the robot carries the whole object, 1
+    once the partner carries it; the arm's own accelerations and the sensor's noise and bias
+    come through as they would on a real robot. NaN when the payload holds no object (after
+    a release, the robot compensates for the gripper alone).
+
+    >>> obs = np.zeros(OBS_SIZE, dtype=np.float32)
+    >>> obs[OBS.payload_weight], obs[OBS.held_load] = 13.0, 10.0
+    >>> round(partner_share(obs), 3)  # 3 N of the 4.86 N object have gone to the partner
+    0.617
+    """
+    payload = float(obs[OBS.payload_weight][0])
+    object_weight = payload - GRIPPER_MASS * GRAVITY
+    if not object_weight > _MIN_OBJECT_WEIGHT:
+        return math.nan
+    return (payload - float(obs[OBS.held_load][0])) / object_weight
 
 
 class ScriptedPolicy:
@@ -180,6 +213,12 @@ class DetectorTriggerPolicy(ScriptedPolicy):
         exceeded this (N): a grasp needs a contact, and the gate keeps free-motion
         transients from releasing the object. ``None`` trusts the detector alone (the
         paper's rule). *Collision* decisions are never gated.
+    load_share : float or None
+        Ignore *grasp* decisions while the partner carries less than this share of the
+        object's weight, as the wrist measures it (:func:`partner_share`), in (0, 1].
+        ``None`` trusts the detector alone. A weak grip slips once the partner's share
+        reaches what it can hold, and before that its load transfer looks like a firm one's,
+        so only a release past that share is safe from it.
     detector : str
         Detector the env should run (a bundled name or a model path).
     stop_on_collision : bool
@@ -197,8 +236,13 @@ class DetectorTriggerPolicy(ScriptedPolicy):
         detector: str = "wpt-rvm",
         stop_on_collision: bool = True,
         collision_consecutive: int = 1,
+        load_share: float | None = None,
     ) -> None:
         super().__init__()
+        load_share = None if load_share is None else _number("load_share", load_share)
+        if load_share is not None and not 0.0 < load_share <= 1.0:
+            raise ValueError(f"load_share must be in (0, 1] or None, got {load_share}")
+        self.load_share = load_share
         contact_force = None if contact_force is None else _number("contact_force", contact_force)
         if contact_force is not None and contact_force <= 0:
             raise ValueError(f"contact_force must be > 0 N or None, got {contact_force}")
@@ -223,6 +267,7 @@ class DetectorTriggerPolicy(ScriptedPolicy):
             "consecutive": self.consecutive,
             "collision_consecutive": self.collision_consecutive,
             "contact_force": self.contact_force,
+            "load_share": self.load_share,
             "detector": self.detector,
             "stop_on_collision": self.stop_on_collision,
         }
@@ -236,6 +281,9 @@ class DetectorTriggerPolicy(ScriptedPolicy):
         label = DETECTOR_CLASSES[winner] if fired else "noise"
         if label == "grasp" and not memory.get("contact"):
             label = "noise"
+        if label == "grasp" and self.load_share is not None:
+            if not partner_share(obs) >= self.load_share:  # NaN (no object) never passes
+                label = "noise"
         if label != "noise" and label == memory.get("label"):
             memory["count"] += 1
         else:

@@ -16,7 +16,7 @@ from handover_gym.envs.calibration import GRIP_RISE_S, LOAD_T50_S, PEAK_GRIP_RAT
 from handover_gym.envs.handover_v0 import HandOverEnv
 from handover_gym.envs.handover_v1 import V1_SENSOR, HandOverV1Env
 from handover_gym.envs.scenario import Scenario, SensorNoise, calibrate_partner
-from handover_gym.envs.spaces import Action
+from handover_gym.envs.spaces import GRAVITY, GRIPPER_MASS, OBS, Action
 
 QUIET = SensorNoise(force_std=0.0, torque_std=0.0)
 
@@ -69,6 +69,22 @@ def test_partner_grip_and_load_transfer_follow_the_calibrated_profile() -> None:
             scale = s.pace**0.5 if value is not f.peak_grip_ratio else 1.0
             lo, hi = median * math.exp(-3 * log_sd), median * math.exp(3 * log_sd)
             assert lo * scale <= value <= hi * scale
+
+
+def test_gripper_mass_constant_is_the_models_and_the_payload_estimate_holds_the_object() -> None:
+    env = HandOverV1Env()
+    try:
+        obs, info = env.reset(seed=3)
+        scene = env.scene
+        assert sum(scene.model.body_mass[b] for b in scene.gripper_bodies) == pytest.approx(
+            GRIPPER_MASS, abs=1e-9
+        )
+        # the estimated payload minus the known gripper is the object, to the sensor's bias
+        object_weight = float(obs[OBS.payload_weight][0]) - GRIPPER_MASS * GRAVITY
+        true_weight = Scenario.from_dict(info["scenario"]).weight
+        assert object_weight == pytest.approx(true_weight, abs=0.5)
+    finally:
+        env.close()
 
 
 def test_release_takes_tens_of_milliseconds_and_is_reported() -> None:

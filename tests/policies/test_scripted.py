@@ -14,7 +14,14 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from handover_gym.envs.spaces import DETECTOR_CLASSES, OBS, OBS_SIZE, Action
+from handover_gym.envs.spaces import (
+    DETECTOR_CLASSES,
+    GRAVITY,
+    GRIPPER_MASS,
+    OBS,
+    OBS_SIZE,
+    Action,
+)
 from handover_gym.policies import POLICY_NAMES, make_policy, parse_policy_spec
 from handover_gym.policies.scripted import (
     DetectorTriggerPolicy,
@@ -23,6 +30,7 @@ from handover_gym.policies.scripted import (
     NeverReleasePolicy,
     OraclePolicy,
     ScriptedPolicy,
+    partner_share,
 )
 
 C, R, S = Action.CONTINUE, Action.RELEASE, Action.STOP
@@ -108,6 +116,39 @@ def test_detector_trigger_contact_gate_latches_and_leaves_collisions_alone() -> 
     assert actions(p, seq) == [C, C, R]
     q = DetectorTriggerPolicy(consecutive=1, contact_force=2.0)
     assert actions(q, [make_obs(0.0, COLLISION, force=0.5)]) == [S]
+
+
+def test_partner_share_reads_the_wrist_against_the_estimated_object_weight() -> None:
+    gripper = GRIPPER_MASS * GRAVITY
+    obs = make_obs(load=gripper + 6.0, payload=gripper + 8.0)  # 2 N of an 8 N object taken
+    assert partner_share(obs) == pytest.approx(0.25, abs=1e-5)
+    assert partner_share(make_obs(load=gripper, payload=gripper + 8.0)) == pytest.approx(1.0)
+    # after a release the payload is the gripper alone: there is no object to share
+    assert np.isnan(partner_share(make_obs(load=gripper, payload=gripper)))
+
+
+def test_detector_trigger_load_share_gate_holds_grasps_until_the_partner_carries_enough() -> None:
+    gripper = GRIPPER_MASS * GRAVITY
+    payload = gripper + 8.0
+
+    def step(i: int, taken_n: float, probs: Sequence[float] = GRASP) -> np.ndarray:
+        return make_obs(DT * i, probs, force=5.0, load=payload - taken_n, payload=payload)
+
+    p = DetectorTriggerPolicy(consecutive=2, load_share=0.75)
+    # grasp calls at 50 % and 70 % of the weight taken: held; the streak starts at 75 %
+    seq = [step(0, 4.0), step(1, 5.6), step(2, 6.0), step(3, 6.2)]
+    assert actions(p, seq) == [C, C, C, R]
+    # the share falling back (a grip slipping) breaks the streak
+    q = DetectorTriggerPolicy(consecutive=2, load_share=0.75)
+    assert actions(q, [step(0, 6.4), step(1, 3.0), step(2, 6.4)]) == [C, C, C]
+    # collisions are never gated; None trusts the detector alone
+    r = DetectorTriggerPolicy(load_share=0.75)
+    assert actions(r, [step(0, 0.0, COLLISION)]) == [S]
+    n = DetectorTriggerPolicy(consecutive=1, load_share=None)
+    assert actions(n, [step(0, 0.5)]) == [R]
+    for bad in (0.0, 1.5, float("nan"), "x"):
+        with pytest.raises(ValueError, match="load_share"):
+            DetectorTriggerPolicy(load_share=bad)
 
 
 def test_the_observations_released_flag_ends_every_decision() -> None:
