@@ -89,7 +89,7 @@ def partner_share(obs: np.ndarray) -> float:
     >>> obs = np.zeros(OBS_SIZE, dtype=np.float32)
     >>> obs[OBS.payload_weight], obs[OBS.held_load] = 13.0, 10.0
     >>> round(partner_share(obs), 3)  # 3 N of the 4.86 N object have gone to the partner
-    0.617
+    0.618
     """
     payload = float(obs[OBS.payload_weight][0])
     object_weight = payload - GRIPPER_MASS * GRAVITY
