@@ -3,6 +3,7 @@ and small real runs (the fake v1 env, then HandOver-v1 itself)."""
 
 from __future__ import annotations
 
+import doctest
 import json
 import sys
 from pathlib import Path
@@ -77,6 +78,11 @@ def _episodes(share: float) -> list[EpisodeResult]:
     rows += [weak(6, 0.25 if share < 0.8 else None), weak(7, 0.3 if share < 0.6 else None)]
     rows += [bump(8, 0.1 if share < 0.9 else None), bump(9, None)]
     return rows
+
+
+def test_doctests() -> None:
+    failed, attempted = doctest.testmod(frontier)
+    assert attempted >= 3 and failed == 0
 
 
 def test_row_counts_drops_by_behaviour_and_splits_the_delays() -> None:
