@@ -214,9 +214,10 @@ class DetectorTriggerPolicy(ScriptedPolicy):
         transients from releasing the object. ``None`` trusts the detector alone (the
         paper's rule). *Collision* decisions are never gated.
     load_share : float or None
-        Ignore *grasp* decisions while the partner carries less than this share of the
-        object's weight, as the wrist measures it (:func:`partner_share`), in (0, 1].
-        ``None`` trusts the detector alone. A weak grip slips once the partner's share
+        Hold the release while the partner carries less than this share of the object's
+        weight, as the wrist measures it (:func:`partner_share`), in (0, 1]: a *grasp*
+        streak that has reached ``consecutive`` releases in the first period whose share
+        passes. ``None`` trusts the detector alone. A weak grip slips once the partner's share
         reaches what it can hold, and before that its load transfer looks like a firm one's,
         so only a release past that share is safe from it.
     detector : str
@@ -281,9 +282,6 @@ class DetectorTriggerPolicy(ScriptedPolicy):
         label = DETECTOR_CLASSES[winner] if fired else "noise"
         if label == "grasp" and not memory.get("contact"):
             label = "noise"
-        if label == "grasp" and self.load_share is not None:
-            if not partner_share(obs) >= self.load_share:  # NaN (no object) never passes
-                label = "noise"
         if label != "noise" and label == memory.get("label"):
             memory["count"] += 1
         else:
@@ -292,7 +290,9 @@ class DetectorTriggerPolicy(ScriptedPolicy):
         if label == "noise" or memory["count"] < needed:
             return Action.CONTINUE
         if label == "grasp":
-            return Action.RELEASE
+            # the streak counts on; the release waits for the share (NaN never passes)
+            gated = self.load_share is not None and not partner_share(obs) >= self.load_share
+            return Action.CONTINUE if gated else Action.RELEASE
         return Action.STOP if self.stop_on_collision else Action.CONTINUE
 
 

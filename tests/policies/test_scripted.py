@@ -135,12 +135,15 @@ def test_detector_trigger_load_share_gate_holds_grasps_until_the_partner_carries
         return make_obs(DT * i, probs, force=5.0, load=payload - taken_n, payload=payload)
 
     p = DetectorTriggerPolicy(consecutive=2, load_share=0.75)
-    # grasp calls at 50 % and 70 % of the weight taken: held; the streak starts at 75 %
-    seq = [step(0, 4.0), step(1, 5.6), step(2, 6.0), step(3, 6.2)]
+    # grasp calls at 50 %, 70 %, 72 % of the weight taken: held; released once 75 % is passed
+    seq = [step(0, 4.0), step(1, 5.6), step(2, 5.76), step(3, 6.0)]
     assert actions(p, seq) == [C, C, C, R]
-    # the share falling back (a grip slipping) breaks the streak
-    q = DetectorTriggerPolicy(consecutive=2, load_share=0.75)
-    assert actions(q, [step(0, 6.4), step(1, 3.0), step(2, 6.4)]) == [C, C, C]
+    # the share passes before the streak is long enough: the streak decides
+    q = DetectorTriggerPolicy(consecutive=3, load_share=0.75)
+    assert actions(q, [step(0, 6.4), step(1, 6.4), step(2, 6.4)]) == [C, C, R]
+    # the share falling back (a grip slipping) holds the release again
+    s = DetectorTriggerPolicy(consecutive=1, load_share=0.75)
+    assert actions(s, [step(0, 3.0), step(1, 5.0)]) == [C, C]
     # collisions are never gated; None trusts the detector alone
     r = DetectorTriggerPolicy(load_share=0.75)
     assert actions(r, [step(0, 0.0, COLLISION)]) == [S]
