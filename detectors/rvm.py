@@ -186,7 +186,7 @@ class _Mode(NamedTuple):
     f: _Float  # latent values w @ PaT at the mode, (n,)
     y: _Float  # sigma(f), (n,)
     b: _Float  # y (1 - y), the IRLS weights, (n,)
-    BPT: _Float  # active rows times b, (k, n)
+    BPT: _Float | None  # active rows times b, (k, n); None: to be recomputed from b
     HB: _Float  # BPT @ PaT.T: the Hessian without the prior, (k, k)
     L: _Float  # lower Cholesky factor of HB + diag(alpha), (k, k)
     loglik: float  # log p(t | w) = sum(t f - log(1 + e^f))
@@ -194,7 +194,7 @@ class _Mode(NamedTuple):
 
 def _log_likelihood(t: _Float, f: _Float) -> float:
     """Bernoulli log likelihood sum(t f - log(1 + e^f)) of targets ``t`` at logits ``f``."""
-    return float(t @ f + np.sum(log_expit(-f)))
+    return float(t @ f + log_expit(-f).sum())
 
 
 def _mode_rows(
@@ -211,44 +211,59 @@ def _mode_rows(
     Newton steps with step halving until the objective stops falling; stops when a step
     changes no weight by more than ``tol * (1 + max|w|)``. The Hessian and its Cholesky
     factor are then evaluated at the final ``w``. ``start`` (optional) holds the
-    weight-independent quantities at ``w`` already (f, y, b, BPT, HB, loglik) so that the
-    first step does not recompute them; only its ``w``, ``L`` are ignored.
+    weight-independent quantities at ``w`` already (f, y, b, HB, loglik) so that the first
+    step does not recompute them; its ``w``, ``L`` and ``BPT`` are ignored (``BPT`` is
+    recomputed from ``b``, and may be None).
+
+    Every floating-point operation is the one of the plain loop (same operands, same order):
+    the loop only avoids repeated work (``lr * step`` is ``step`` for ``lr = 1``, whose
+    product is exact; the diagonal is added through a strided view).
     """
-    diag = np.diag_indices(PaT.shape[0])
+    k = PaT.shape[0]
+    PaT_T = PaT.T
     if start is None:
         f = w @ PaT
         y = expit(f)
         b = y * (1.0 - y)
         BPT = PaT * b
-        HB = BPT @ PaT.T
+        HB = BPT @ PaT_T
         loglik = _log_likelihood(t, f)
     else:
-        f, y, b, BPT, HB, loglik = start.f, start.y, start.b, start.BPT, start.HB, start.loglik
+        f, y, b, HB, loglik = start.f, start.y, start.b, start.HB, start.loglik
+        BPT = PaT * b if max_iter < 1 else None  # else recomputed by the first step
     obj = loglik - 0.5 * float((alpha * w) @ w)
     for _ in range(max_iter):
         grad = PaT @ (t - y) - alpha * w
-        H = HB.copy()
-        H[diag] += alpha
+        H = HB.copy(order="C")
+        H.reshape(-1)[:: k + 1] += alpha  # H[diag] += alpha, through a view
         step = dpotrs(_cholesky(H), grad, lower=1)[0]
+        # full step first (1.0 * step == step exactly), then halving as before
+        w_new = w + step
+        f_new = w_new @ PaT
+        loglik_new = _log_likelihood(t, f_new)
+        obj_new = loglik_new - 0.5 * float((alpha * w_new) @ w_new)
         lr = 1.0
-        while True:
-            w_new = w + lr * step
-            f_new = w_new @ PaT
-            loglik_new = _log_likelihood(t, f_new)
-            obj_new = loglik_new - 0.5 * float((alpha * w_new) @ w_new)
-            if obj_new >= obj - 1e-12 * abs(obj) or lr < 1e-6:
-                break
-            lr *= 0.5
-        converged = np.max(np.abs(lr * step)) < tol * (1.0 + np.max(np.abs(w)))
+        if not obj_new >= obj - 1e-12 * abs(obj):
+            while True:
+                lr *= 0.5
+                w_new = w + lr * step
+                f_new = w_new @ PaT
+                loglik_new = _log_likelihood(t, f_new)
+                obj_new = loglik_new - 0.5 * float((alpha * w_new) @ w_new)
+                if obj_new >= obj - 1e-12 * abs(obj) or lr < 1e-6:
+                    break
+            step = lr * step
+        converged = np.abs(step).max() < tol * (1.0 + np.abs(w).max())
         w, f, obj, loglik = w_new, f_new, obj_new, loglik_new
         y = expit(f)
         b = y * (1.0 - y)
         BPT = PaT * b
-        HB = BPT @ PaT.T
+        HB = BPT @ PaT_T
         if converged:
             break
-    H = HB.copy()
-    H[diag] += alpha
+    H = HB.copy(order="C")
+    H.reshape(-1)[:: k + 1] += alpha
+    assert BPT is not None
     return _Mode(w, f, y, b, BPT, HB, _cholesky(H), loglik)
 
 
@@ -285,7 +300,7 @@ def _binary_rvm_steps(
     rows of R are L^-1 P_A^T B (L the Cholesky factor of the Hessian of the active set A)
     and the last row is t - y. Returns the :class:`BinaryRVMResult` (unit-norm weights).
     """
-    m = PT.shape[0]
+    m, n = PT.shape
     # Start from the bias with a weak prior; the greedy steps then add the kernel columns.
     a_idx = np.zeros(1, dtype=np.intp)
     alpha = np.full(m, np.inf)
@@ -295,10 +310,11 @@ def _binary_rvm_steps(
     n_iter = 0
     history: list[float] = []  # Laplace log marginal likelihood per iteration
     start: _Mode | None = None  # what the last mode search leaves valid for the next
+    PaT = PT[a_idx]  # the active rows, kept in step with a_idx
     for n_iter in range(1, max_iter + 1):  # noqa: B007 - used after the loop
         k = a_idx.size
         alpha_a = alpha[a_idx]
-        mode = _mode_rows(PT[a_idx], t, alpha_a, w, irls_max_iter, 1e-8, start)
+        mode = _mode_rows(PaT, t, alpha_a, w, irls_max_iter, 1e-8, start)
         w = mode.w
         history.append(
             mode.loglik
@@ -306,58 +322,74 @@ def _binary_rvm_steps(
             - float(np.sum(np.log(np.diag(mode.L))))
             + 0.5 * float(np.sum(np.log(alpha_a)))
         )
-        R = np.empty((k + 1, t.size))
-        # L^-1 P_A^T B, as the right-side solve X L^T = B P_A (X = its transpose)
-        R[:k] = dtrsm(1.0, mode.L, mode.BPT.T, side=1, lower=1, trans_a=1).T
-        R[k] = t - mode.y
+        R = np.empty((k + 1, n))
+        # L^-1 P_A^T B, as the right-side solve X L^T = B P_A (X = its transpose), in place
+        assert mode.BPT is not None
+        R[:k] = mode.BPT
+        X = dtrsm(1.0, mode.L, R[:k].T, side=1, lower=1, trans_a=1, overwrite_b=1)
+        if not np.may_share_memory(X, R):  # f2py copied after all
+            R[:k] = X.T
+        np.subtract(t, mode.y, out=R[k])
         G, S0 = yield R, mode.b
         start = mode
         Z = G[:k]
         S = S0 - np.einsum("ij,ij->j", Z, Z)
         Q = G[k]
-        S = np.maximum(S, 1e-300)
+        np.maximum(S, 1e-300, out=S)
         in_a = np.isfinite(alpha)
         s = S.copy()
         q = Q.copy()
         al = alpha[in_a]
+        S_a = S[in_a]
         # alpha > S holds for an active basis (S = alpha s / (alpha + s)); guard rounding
-        denom = np.maximum(al - S[in_a], 1e-12 * al)
-        s[in_a] = al * S[in_a] / denom
+        denom = np.maximum(al - S_a, 1e-12 * al)
+        s[in_a] = al * S_a / denom
         q[in_a] = al * Q[in_a] / denom
         theta = q * q - s
+        pos_theta = theta > 0
 
         gain = np.full(m, -np.inf)
         # add
-        add = (~in_a) & (theta > 0)
+        add = pos_theta & ~in_a
+        S_add = S[add]
         Qa2 = Q[add] ** 2
-        gain[add] = 0.5 * ((Qa2 - S[add]) / S[add] + np.log(S[add] / Qa2))
+        gain[add] = 0.5 * ((Qa2 - S_add) / S_add + np.log(S_add / Qa2))
         # re-estimate
-        re = in_a & (theta > 0)
+        re = in_a & pos_theta
         alpha_new = np.full(m, np.inf)
         alpha_new[re] = s[re] ** 2 / theta[re]
         re_prune = re & (alpha_new > alpha_max)
         re_prune[0] = False
-        re = re & ~re_prune
-        delta = 1.0 / alpha_new[re] - 1.0 / alpha[re]
+        re &= ~re_prune
+        alpha_re = alpha[re]
+        alpha_new_re = alpha_new[re]
+        S_re = S[re]
+        delta = 1.0 / alpha_new_re - 1.0 / alpha_re
         with np.errstate(divide="ignore", invalid="ignore"):
-            g = 0.5 * (Q[re] ** 2 * delta / (S[re] * delta + 1.0) - np.log1p(S[re] * delta))
-        gain[re] = np.nan_to_num(g, nan=0.0)
+            g = 0.5 * (Q[re] ** 2 * delta / (S_re * delta + 1.0) - np.log1p(S_re * delta))
+        # nan_to_num(nan=0) (also +-inf to the largest finite floats) when anything is not finite
+        gain[re] = g if np.isfinite(g).all() else np.nan_to_num(g, nan=0.0)
         # delete (the bias never)
         dele = (in_a & (theta <= 0)) | re_prune
         dele[0] = False
         if k > 1:
             ad = alpha[dele]
-            ratio = np.minimum(S[dele] / ad, 1.0 - 1e-12)
-            gain[dele] = 0.5 * (Q[dele] ** 2 / (S[dele] - ad) - np.log1p(-ratio))
+            S_del = S[dele]
+            ratio = np.minimum(S_del / ad, 1.0 - 1e-12)
+            gain[dele] = 0.5 * (Q[dele] ** 2 / (S_del - ad) - np.log1p(-ratio))
+            any_dele = bool(dele.any())
         else:
             dele[:] = False
+            any_dele = False
 
-        dlog = np.abs(np.log(alpha_new[re]) - np.log(alpha[re]))
-        if not add.any() and not dele.any() and (dlog.size == 0 or dlog.max() < tol):
-            converged = True
-            break
+        if not add.any() and not any_dele:
+            dlog = np.abs(np.log(alpha_new_re) - np.log(alpha_re))
+            if dlog.size == 0 or dlog.max() < tol:
+                converged = True
+                break
         best = int(np.argmax(gain + jitter))
-        if not np.isfinite(gain[best]) or gain[best] < min_gain:
+        gain_best = gain[best]
+        if not np.isfinite(gain_best) or gain_best < min_gain:
             converged = True
             break
         if len(history) > patience and history[-1] - history[-1 - patience] < plateau_tol:
@@ -370,23 +402,33 @@ def _binary_rvm_steps(
             pos = int(np.searchsorted(a_idx, best))
             a_idx = np.insert(a_idx, pos, best)
             w = np.insert(w, pos, 0.0)
-            # f, y, b unchanged (new weight 0): extend BPT and HB by the new row
+            # f, y, b unchanged (new weight 0): extend HB by the new row and column (the
+            # mode search recomputes BPT from b)
             p_new = PT[best]
-            bp_new = p_new * mode.b
             h_new = mode.BPT @ p_new
-            HB = np.insert(np.insert(mode.HB, pos, h_new, axis=0), pos, 0.0, axis=1)
-            HB[:, pos] = np.insert(h_new, pos, bp_new @ p_new)
-            start = mode._replace(BPT=np.insert(mode.BPT, pos, bp_new, axis=0), HB=HB)
+            HB = np.empty((k + 1, k + 1))
+            HB[:pos, :pos] = mode.HB[:pos, :pos]
+            HB[:pos, pos + 1 :] = mode.HB[:pos, pos:]
+            HB[pos + 1 :, :pos] = mode.HB[pos:, :pos]
+            HB[pos + 1 :, pos + 1 :] = mode.HB[pos:, pos:]
+            HB[pos, :pos] = h_new[:pos]
+            HB[pos, pos + 1 :] = h_new[pos:]
+            HB[:pos, pos] = h_new[:pos]
+            HB[pos + 1 :, pos] = h_new[pos:]
+            HB[pos, pos] = (p_new * mode.b) @ p_new
+            start = mode._replace(BPT=None, HB=HB)
+            PaT = PT[a_idx]
         elif dele[best]:
             pos = int(np.searchsorted(a_idx, best))
             a_idx = np.delete(a_idx, pos)
             w = np.delete(w, pos)
             alpha[best] = np.inf
             start = None  # f changes with the removed weight
+            PaT = PT[a_idx]
         else:
             alpha[best] = alpha_new[best]  # f, y, b, HB unchanged
     if not converged:
-        w = _mode_rows(PT[a_idx], t, alpha[a_idx], w, irls_max_iter, 1e-8, start).w
+        w = _mode_rows(PaT, t, alpha[a_idx], w, irls_max_iter, 1e-8, start).w
     return BinaryRVMResult(
         active=a_idx, weights=w, alpha=alpha[a_idx].copy(), n_iter=n_iter, converged=converged
     )
