@@ -152,7 +152,9 @@ def frontier_row(
     dict
         ``policy``, ``share``, ``n``; ``false_positive_release`` (a rate dict: ``k``, ``n``,
         ``rate``, Wilson ``low`` / ``high``) and how many of those releases were weak grasps
-        (``fp_weak``), bumps (``fp_bump``) and other behaviours (``fp_other``);
+        (``fp_weak``), bumps (``fp_bump``) and other behaviours (``fp_other``), and how many
+        of them ended ``dropped`` (``fp_dropped``; the others ended with the object still in
+        the partner's weak grip);
         ``handed_over`` (obstacle-free firm grasps ending handed over, a rate dict);
         ``release_delay_from_contact`` (median, s, :data:`DELAY_DEFINITION`) with
         ``release_delay_n`` releases; ``weak_false_positive`` (weak grasps released
@@ -173,6 +175,7 @@ def frontier_row(
         "fp_weak": sum(r.behaviour == WEAK for r in fp),
         "fp_bump": sum(r.behaviour == BUMP for r in fp),
         "fp_other": sum(r.behaviour not in (WEAK, BUMP) for r in fp),
+        "fp_dropped": sum(r.outcome == "dropped" for r in fp),
         "handed_over": _rate(Rate.of(r.outcome == "handed_over" for r in firm)),
         "release_delay_from_contact": _median(s.release_delay_from_contact),
         "release_delay_n": s.release_delay_from_contact.n,
@@ -203,10 +206,11 @@ def conclusion(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``weak_safe_share``: the smallest oracle share whose weak-grasp drops are at most
-        :data:`WEAK_DROP_BUDGET` of its episodes (``None``: none of the shares tried), with
-        that row's ``weak_safe_row``; ``fp_safe_share`` the same for all false-positive
-        releases (weak grasps, bumps and the rest); ``shares_tried``; and ``meeting``:
+        ``weak_safe_share``: the smallest oracle share whose weak grasps released without a
+        secure grasp are at most :data:`WEAK_DROP_BUDGET` of its episodes (``None``: none of
+        the shares tried), with that row's ``weak_safe_row``; ``fp_safe_share`` the same for
+        all false-positive releases (weak grasps, bumps and the rest); ``shares_tried``; and
+        ``meeting``:
         ``{policy name: labels of the rows that meet both of its targets}``.
     """
     oracle = sorted((r for r in rows if r["share"] is not None), key=lambda r: r["share"])
@@ -272,14 +276,15 @@ def conclusion_text(rows: Sequence[Mapping[str, Any]], summary: Mapping[str, Any
     label = summary["weak_safe_row"]
     if label is None:
         parts.append(
-            f"None of the shares tried ({tried}) keeps the sensor-limited oracle's weak-grasp "
-            f"drops within {budget} of the episodes."
+            f"None of the shares tried ({tried}) keeps the sensor-limited oracle's "
+            f"false-positive releases of weak grasps within {budget} of the episodes."
         )
     else:
         row = by_label[label]
         parts.append(
-            f"The smallest share of the sensor-limited oracle whose weak-grasp drops stay "
-            f"within {budget} of the episodes is {row['share']:g} ({row['fp_weak']} of "
+            f"The smallest share of the sensor-limited oracle whose false-positive releases "
+            f"of weak grasps stay within {budget} of the episodes is {row['share']:g} "
+            f"({row['fp_weak']} of "
             f"{row['n']}); there the firm grasps' median release delay from first contact is "
             f"{_delay(row['firm_release_delay_from_contact'])} and the median over all "
             f"releases {_delay(row['release_delay_from_contact'])}."
@@ -324,25 +329,28 @@ def markdown(payload: Mapping[str, Any]) -> str:
         "the object's weight passes X (the bound of any release rule reading the load share).",
         "",
         "| policy | n | false-pos. release % [95 % CI] (k/n) | of them weak grasps "
-        "| of them bumps | obstacle-free firm grasps handed over % | release delay from first "
-        "contact median (s) | weak grasps dropped % (k/weak) | firm grasps' release delay "
-        "from first contact median (s) |",
-        "|" + " --- |" * 9,
+        "| of them bumps | of them ended dropped | obstacle-free firm grasps handed over % "
+        "| release delay from first contact median (s) | weak grasps released without a "
+        "secure grasp % (k/weak) | firm grasps' release delay from first contact median (s) |",
+        "|" + " --- |" * 10,
     ]
     for row in payload["rows"]:
         lines.append(
             f"| {row['policy']} | {row['n']} | {_pct(row['false_positive_release'])} "
-            f"| {row['fp_weak']} | {row['fp_bump']} | {_count(row['handed_over'])} "
+            f"| {row['fp_weak']} | {row['fp_bump']} | {row['fp_dropped']} "
+            f"| {_count(row['handed_over'])} "
             f"| {_sec(row['release_delay_from_contact'])} "
             f"| {_count(row['weak_false_positive'])} "
             f"| {_sec(row['firm_release_delay_from_contact'])} |"
         )
     lines += [
         "",
-        "False-positive release: the robot let go without a secure grasp (before it, or with "
-        "none): the object drops; rate over all episodes, 95 % Wilson interval. Release "
-        f"delay from first contact: {payload['delay_definition']}. Weak grasps dropped: weak "
-        "grasps released without a secure grasp, of the weak grasps. Firm grasps: the "
+        "False-positive release (the issue's measure): the robot let go without a secure grasp "
+        "(before it, or with none); rate over all episodes, 95 % Wilson interval. Most of "
+        "these objects fall (outcome `dropped`, counted apart); the others stay in the "
+        "partner's weak grip until the episode ends. Release delay from first contact: "
+        f"{payload['delay_definition']}. Weak grasps released without a secure grasp: of the "
+        "weak grasps. Firm grasps: the "
         "obstacle-free firm grasps (handed over: of them; their delay: median over their "
         "releases).",
         "",

@@ -92,6 +92,7 @@ def test_row_counts_drops_by_behaviour_and_splits_the_delays() -> None:
     assert (fp["k"], fp["n"]) == (3, 10)
     assert (fp["low"], fp["high"]) == pytest.approx(wilson_interval(3, 10))
     assert (row["fp_weak"], row["fp_bump"], row["fp_other"]) == (2, 1, 0)
+    assert row["fp_dropped"] == 3
     # obstacle-free firm grasps: 4 handed over, 1 timed out; the table hit is not one
     assert (row["handed_over"]["k"], row["handed_over"]["n"]) == (4, 5)
     assert (row["weak_false_positive"]["k"], row["weak_false_positive"]["n"]) == (2, 2)
@@ -182,7 +183,7 @@ def test_markdown_has_one_line_per_row_and_the_plot_draws(tmp_path: Path) -> Non
     rows = [*_rows([0.5, 0.9]), frontier.frontier_row("never-release", [firm(0, None)])]
     payload = _payload(rows)
     text = frontier.markdown(payload)
-    assert "| o0.5 | 10 | 30.0 [10.8, 60.3] (3/10) | 2 | 1 | 80.0 (4/5) |" in text
+    assert "| o0.5 | 10 | 30.0 [10.8, 60.3] (3/10) | 2 | 1 | 3 | 80.0 (4/5) |" in text
     assert "| never-release | 1 | 0.0" in text
     assert "seeds 5-14" in text and "`handover-gym release-frontier --out x`" in text
     assert payload["conclusion_text"] in text
