@@ -56,6 +56,7 @@ __all__ = [
     "BASELINES",
     "CANDIDATES",
     "CONTACT_NOISE",
+    "SELECTION_POLICY",
     "TRAIN_COUNTS",
     "TRIGGER_SEEDS",
     "TRIGGER_TARGETS",
@@ -95,6 +96,10 @@ CONTACT_NOISE = 600
 #: suite (100000+ standard, 200000+ others), the heldout suite (300000+), the sensitivity
 #: study (400000+) and the loop recordings.
 TRIGGER_SEEDS = range(500_000, 500_000 + 10_000)
+#: Detector-trigger arguments the detectors are compared and chosen with: the policy's
+#: defaults without its load-share gate, so the detector's own calls decide (the gate holds
+#: every detector's early releases alike and would hide their differences).
+SELECTION_POLICY: dict[str, Any] = {"load_share": None}
 #: Issue 10's targets for the detector-trigger policy on standard-v1 (fractions, s).
 TRIGGER_TARGETS: dict[str, tuple[str, float]] = {
     "firm_handed_over": (">=", 0.95),
@@ -293,7 +298,7 @@ def compare(
     trigger_seeds : sequence of int
         Held-out seeds of the trigger episodes.
     policy_kwargs : mapping, optional
-        Detector-trigger policy arguments.
+        Detector-trigger policy arguments (default :data:`SELECTION_POLICY`).
     sample_seed : int, default 0
         Seed of the training-window sample.
     test_per_class : int, default 80
@@ -311,6 +316,7 @@ def compare(
         (:func:`decision_scores`), "trigger" (:func:`trigger_scores` without rows),
         "n_vectors" (relevance / support vectors when the classifier has them)}.
     """
+    policy_kwargs = SELECTION_POLICY if policy_kwargs is None else policy_kwargs
     train = data.windows("train", per_class=per_class, rng=sample_seed, contact_noise=contact_noise)
     test = data.windows("test", per_class=_test_count(data, test_per_class), rng=sample_seed + 1)
     X_te = windows_to_channels(test.windows)
@@ -382,7 +388,9 @@ def markdown(
         The bundled candidate's name (marked), if any.
     meta : mapping
         ``command``, ``n_train_episodes``, ``n_test_episodes``, ``n_trigger``, ``per_class``,
-        ``trigger_seeds`` (first, last), label constants, ``policy`` arguments.
+        ``trigger_seeds`` (first, last), label constants, ``policy`` arguments (text), and
+        optionally ``extra_trigger_rows`` {label: :func:`trigger_scores` summary} for rows of
+        the trigger table only (the bundled file with the policy's defaults).
     """
     lines = [
         "## In the loop: HandOver-v1 (issue 10)",
@@ -431,8 +439,9 @@ def markdown(
         "false neg. % | median delay from contact (s) | collisions stopped % |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for name, row in table.items():
-        t = row["trigger"]
+    trigger_rows = [(name, row["trigger"]) for name, row in table.items()]
+    trigger_rows += list(meta.get("extra_trigger_rows", {}).items())
+    for name, t in trigger_rows:
         label = f"**{name}** (bundled)" if name == chosen else name
         delay = t["median_delay_from_contact_s"]
         lines.append(

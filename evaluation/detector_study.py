@@ -67,6 +67,7 @@ def _inloop(args: argparse.Namespace, data: Any) -> tuple[str, dict[str, Any]]:
     from handover_gym.detectors import load_detector
     from handover_gym.detectors.model_io import load_spec
     from handover_gym.detectors.pipeline import make_paper_detector
+    from handover_gym.policies.scripted import LOAD_SHARE_GATE
 
     from . import detector_inloop as il
     from .detector_loop import COLLISION_HOLD, GRASP_SHARE
@@ -85,8 +86,16 @@ def _inloop(args: argparse.Namespace, data: Any) -> tuple[str, dict[str, Any]]:
     )
     bundled = load_detector("wpt-rvm")
     card = load_spec("wpt-rvm").metadata
-    trig = il.trigger_scores(bundled, seeds, progress=not args.no_progress, desc="wpt-rvm file")
+    trig = il.trigger_scores(
+        bundled,
+        seeds,
+        policy_kwargs=il.SELECTION_POLICY,
+        progress=not args.no_progress,
+        desc="wpt-rvm file",
+    )
     trig.pop("rows")
+    gated = il.trigger_scores(bundled, seeds, progress=not args.no_progress, desc="wpt-rvm gated")
+    gated.pop("rows")
     table["bundled wpt-rvm (model file)"] = {
         "fit_seconds": float(card.get("fit_seconds") or float("nan")),
         "n_train": None,
@@ -107,6 +116,14 @@ def _inloop(args: argparse.Namespace, data: Any) -> tuple[str, dict[str, Any]]:
         "grasp_share": GRASP_SHARE,
         "collision_hold": COLLISION_HOLD,
         "bundled_variant": card.get("variant"),
+        "policy": (
+            "without its load-share gate (`load_share=None`: the detector's own calls decide; "
+            "the other arguments are the defaults); the last row is the bundled file with "
+            f"every default, its gate at {100 * LOAD_SHARE_GATE:.0f} % of the weight"
+        ),
+        "extra_trigger_rows": {
+            f"bundled wpt-rvm (model file), load-share gate {100 * LOAD_SHARE_GATE:.0f} %": gated
+        },
     }
     text = il.markdown(table, chosen=card.get("variant"), meta=meta)
     results = {

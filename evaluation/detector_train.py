@@ -161,7 +161,8 @@ def train_loop_model(
         "protocol": "loop",
         "how_chosen": (
             "evaluation.detector_inloop.choose: most issue-10 trigger targets met on held-out "
-            f"HandOver-v1 trigger episodes (seeds {seeds[0]}-{seeds[-1]}), then fewer "
+            f"HandOver-v1 trigger episodes (seeds {seeds[0]}-{seeds[-1]}; detector-trigger "
+            "without its load-share gate, so the detector's own calls decide), then fewer "
             "false-positive releases, then the shorter median delay, then the higher "
             "per-decision macro recall on the held-out loop recordings; no bundled suite is used"
         ),

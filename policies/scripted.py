@@ -42,6 +42,10 @@ from handover_gym.envs.spaces import (
 #: Tolerance on time comparisons: the observation's clock is float32 (s).
 _TIME_TOL = 1e-5
 _REAL = (int, float, np.integer, np.floating)
+#: Default load-share gate of :class:`DetectorTriggerPolicy`: hold the release until the
+#: wrist has passed 75 % of the object's weight to the partner (chosen on held-out seeds, see
+#: the class docstring; a weak grip in this scene holds at most 70 %).
+LOAD_SHARE_GATE = 0.75
 #: Below this estimated object weight (N) the payload holds no object (the lightest object
 #: weighs 5.2 N; an empty gripper's estimate is off by the bias, a few tenths of a newton).
 _MIN_OBJECT_WEIGHT = 1.0
@@ -196,6 +200,14 @@ class DetectorTriggerPolicy(ScriptedPolicy):
     (60 and 150 episodes) for 0.05 s more median delay. (The HandOver-v0 model's
     defaults were threshold 0.6, chosen on seeds 7000-7149.)
 
+    The load-share gate (default :data:`LOAD_SHARE_GATE`, 75 %) was chosen on the same kind
+    of held-out episodes with the bundled model: on seeds 500000-500099 (the whole sampler)
+    no gate dropped 2 objects of 100 (false positives 3 %, median delay from first contact
+    0.554 s), a 65 % gate 1 (0.563 s), 70-80 % none (0.603 / 0.624 / 0.664 s); on 80
+    weak grasps (seeds 500100-500179) a 70 % gate still dropped 2 (the partner's true share
+    at the release 67-69 %: the wrist reads a few per cent high), 75 % none. A weak grip
+    holds at most 70 % of the weight in this scene (``envs/scenario.py``).
+
     Parameters
     ----------
     threshold : float
@@ -237,7 +249,7 @@ class DetectorTriggerPolicy(ScriptedPolicy):
         detector: str = "wpt-rvm",
         stop_on_collision: bool = True,
         collision_consecutive: int = 1,
-        load_share: float | None = None,
+        load_share: float | None = LOAD_SHARE_GATE,
     ) -> None:
         super().__init__()
         load_share = None if load_share is None else _number("load_share", load_share)

@@ -121,3 +121,10 @@ def test_compare_scores_in_the_loop_and_the_report_names_the_bundled(
     text = il.markdown(table, chosen="E+S+L", meta=meta)
     assert "**E+S+L** (bundled)" in text and "handover-gym detector-report --out X" in text
     assert text.count("| **E+S+L** (bundled) |") == 2  # both tables
+    # rows of the trigger table only (the bundled file with the policy's gated defaults)
+    meta["extra_trigger_rows"] = {"bundled file, gated": trig}
+    gated = il.markdown(table, chosen="E+S+L", meta=meta)
+    assert gated.count("| bundled file, gated |") == 1
+    assert gated.count("| **E+S+L** (bundled) |") == 2
+    # the detectors are compared on their own calls: the selection policy has no gate
+    assert il.SELECTION_POLICY == {"load_share": None}

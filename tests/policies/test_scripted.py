@@ -68,15 +68,15 @@ def test_contract_order_of_the_detector_classes() -> None:
     # the policy's labels are the contract's: a probability in the grasp slot is a grasp
     probs = np.zeros(len(DETECTOR_CLASSES))
     probs[DETECTOR_CLASSES.index("grasp")] = 1.0
-    p = DetectorTriggerPolicy(consecutive=1, contact_force=None)
+    p = DetectorTriggerPolicy(consecutive=1, contact_force=None, load_share=None)
     assert actions(p, [make_obs(0.0, probs)]) == [R]
     probs = np.roll(probs, 1)  # the same value in the next slot is no grasp
-    q = DetectorTriggerPolicy(consecutive=1, contact_force=None)
+    q = DetectorTriggerPolicy(consecutive=1, contact_force=None, load_share=None)
     assert actions(q, [make_obs(0.0, probs)]) != [R]
 
 
 def test_detector_trigger_needs_consecutive_grasp_decisions() -> None:
-    p = DetectorTriggerPolicy(threshold=0.6, consecutive=3, contact_force=None)
+    p = DetectorTriggerPolicy(threshold=0.6, consecutive=3, contact_force=None, load_share=None)
     assert actions(p, [make_obs(DT * i, GRASP) for i in range(3)]) == [C, C, R]
     # after the release: continue, whatever the detector says (the env brakes and retracts)
     assert actions(p, [make_obs(0.06, COLLISION), make_obs(0.08, GRASP)]) == [C, C]
@@ -88,33 +88,33 @@ def test_detector_trigger_needs_consecutive_grasp_decisions() -> None:
 
 def test_detector_trigger_fires_on_the_winning_class_only() -> None:
     # both collision and grasp clear the threshold: the larger one (collision) fires
-    p = DetectorTriggerPolicy(threshold=0.6, consecutive=1, contact_force=None)
+    p = DetectorTriggerPolicy(threshold=0.6, consecutive=1, contact_force=None, load_share=None)
     assert actions(p, [make_obs(0.0, (0.7, 0.65, 0.0))]) == [S]
     # all-zero probabilities (no decision yet) are no decision at all
-    q = DetectorTriggerPolicy(threshold=0.6, consecutive=1, contact_force=None)
+    q = DetectorTriggerPolicy(threshold=0.6, consecutive=1, contact_force=None, load_share=None)
     assert actions(q, [make_obs(DT * i, (0.0, 0.0, 0.0)) for i in range(5)]) == [C] * 5
 
 
 def test_detector_trigger_stops_on_collision_and_holds_until_a_release() -> None:
-    p = DetectorTriggerPolicy(consecutive=1)
+    p = DetectorTriggerPolicy(consecutive=1, load_share=None)
     seq = [make_obs(0.0, COLLISION), make_obs(0.02, NOISE), make_obs(0.04, GRASP, force=5.0)]
     assert actions(p, seq) == [S, S, R]
     assert p.env_kwargs() == {"detector": "wpt-rvm"}
-    q = DetectorTriggerPolicy(consecutive=1, stop_on_collision=False)
+    q = DetectorTriggerPolicy(consecutive=1, stop_on_collision=False, load_share=None)
     assert actions(q, [make_obs(0.0, COLLISION)]) == [C]
-    r = DetectorTriggerPolicy(collision_consecutive=2)
+    r = DetectorTriggerPolicy(collision_consecutive=2, load_share=None)
     assert actions(r, [make_obs(0.0, COLLISION), make_obs(0.02, COLLISION)]) == [C, S]
 
 
 def test_detector_trigger_contact_gate_latches_and_leaves_collisions_alone() -> None:
-    p = DetectorTriggerPolicy(consecutive=1, contact_force=2.0)
+    p = DetectorTriggerPolicy(consecutive=1, contact_force=2.0, load_share=None)
     seq = [
         make_obs(0.0, GRASP, force=1.0),  # no contact yet: the grasp call is ignored
         make_obs(0.02, NOISE, force=2.5),  # contact seen
         make_obs(0.04, GRASP, force=0.0),  # the gate stays open once contact was seen
     ]
     assert actions(p, seq) == [C, C, R]
-    q = DetectorTriggerPolicy(consecutive=1, contact_force=2.0)
+    q = DetectorTriggerPolicy(consecutive=1, contact_force=2.0, load_share=None)
     assert actions(q, [make_obs(0.0, COLLISION, force=0.5)]) == [S]
 
 
@@ -204,11 +204,16 @@ def test_never_release_and_oracle() -> None:
 READS: dict[str, tuple[Callable[[], ScriptedPolicy], set[str], list[dict[str, Any]]]] = {
     "detector-trigger": (
         lambda: DetectorTriggerPolicy(consecutive=2),
+        {"time", "released", "detector", "force_peak", "held_load", "payload_weight"},
+        [{"probs": GRASP, "force": 4.0, "load": 9.0, "payload": 14.0}] * 2 + [{"probs": COLLISION}],
+    ),
+    "detector-trigger-ungated": (
+        lambda: DetectorTriggerPolicy(consecutive=2, load_share=None),
         {"time", "released", "detector", "force_peak"},
         [{"probs": GRASP, "force": 4.0}] * 2 + [{"probs": COLLISION}],
     ),
     "detector-trigger-stop": (
-        lambda: DetectorTriggerPolicy(),
+        lambda: DetectorTriggerPolicy(load_share=None),
         {"time", "released", "detector", "force_peak"},
         [{"probs": COLLISION}] + [{"probs": GRASP, "force": 4.0}] * 4,
     ),
@@ -243,7 +248,7 @@ def test_reads_only_its_entries(case: str) -> None:
 
 
 def test_batch_predict_and_episode_start() -> None:
-    p = DetectorTriggerPolicy(consecutive=2, contact_force=None)
+    p = DetectorTriggerPolicy(consecutive=2, contact_force=None, load_share=None)
     batch = np.stack([make_obs(0.0, GRASP), make_obs(0.0)])
     a, state = p.predict(batch)
     assert a.shape == (2,) and state is None
