@@ -72,6 +72,12 @@ __all__ = [
 
 _Float = NDArray[np.float64]
 
+# the reductions behind ndarray.sum / max / any / all, without their Python wrappers
+_add_reduce = np.add.reduce
+_max_reduce = np.maximum.reduce
+_any_reduce = np.logical_or.reduce
+_all_reduce = np.logical_and.reduce
+
 
 def kernel_matrix(X: _Float, Y: _Float, kernel: str, gamma: float) -> _Float:
     """Kernel between the rows of ``X`` and ``Y``.
@@ -190,11 +196,12 @@ class _Mode(NamedTuple):
     HB: _Float  # BPT @ PaT.T: the Hessian without the prior, (k, k)
     L: _Float  # lower Cholesky factor of HB + diag(alpha), (k, k)
     loglik: float  # log p(t | w) = sum(t f - log(1 + e^f))
+    obj: float = float("nan")  # loglik - w.(alpha w) / 2: the log posterior at w (+ const)
 
 
 def _log_likelihood(t: _Float, f: _Float) -> float:
     """Bernoulli log likelihood sum(t f - log(1 + e^f)) of targets ``t`` at logits ``f``."""
-    return float(t @ f + log_expit(-f).sum())
+    return float(t @ f + _add_reduce(log_expit(-f)))
 
 
 def _mode_rows(
@@ -205,6 +212,7 @@ def _mode_rows(
     max_iter: int,
     tol: float,
     start: _Mode | None = None,
+    work: _Float | None = None,
 ) -> _Mode:
     """IRLS / Newton for the mode of p(w | t, alpha), basis given as rows ``PaT`` (k, n).
 
@@ -213,7 +221,8 @@ def _mode_rows(
     factor are then evaluated at the final ``w``. ``start`` (optional) holds the
     weight-independent quantities at ``w`` already (f, y, b, HB, loglik) so that the first
     step does not recompute them; its ``w``, ``L`` and ``BPT`` are ignored (``BPT`` is
-    recomputed from ``b``, and may be None).
+    recomputed from ``b``, and may be None). ``work`` (optional, C-contiguous, at least k
+    rows of n) receives BPT, which is then a view of it (no large temporary per step).
 
     Every floating-point operation is the one of the plain loop (same operands, same order):
     the loop only avoids repeated work (``lr * step`` is ``step`` for ``lr = 1``, whose
@@ -221,22 +230,27 @@ def _mode_rows(
     """
     k = PaT.shape[0]
     PaT_T = PaT.T
+    BPT_out = np.empty_like(PaT) if work is None else work[:k]
     if start is None:
         f = w @ PaT
         y = expit(f)
         b = y * (1.0 - y)
-        BPT = PaT * b
+        BPT = np.multiply(PaT, b, out=BPT_out)
         HB = BPT @ PaT_T
         loglik = _log_likelihood(t, f)
     else:
         f, y, b, HB, loglik = start.f, start.y, start.b, start.HB, start.loglik
-        BPT = PaT * b if max_iter < 1 else None  # else recomputed by the first step
+        # recomputed by the first step
+        BPT = np.multiply(PaT, b, out=BPT_out) if max_iter < 1 else None
     obj = loglik - 0.5 * float((alpha * w) @ w)
     for _ in range(max_iter):
         grad = PaT @ (t - y) - alpha * w
         H = HB.copy(order="C")
         H.reshape(-1)[:: k + 1] += alpha  # H[diag] += alpha, through a view
-        step = dpotrs(_cholesky(H), grad, lower=1)[0]
+        L, info = dpotrf(H, lower=1, clean=1)
+        if info != 0:  # numerically not positive definite: with jitter
+            L = _cholesky(H)
+        step = dpotrs(L, grad, lower=1)[0]
         # full step first (1.0 * step == step exactly), then halving as before
         w_new = w + step
         f_new = w_new @ PaT
@@ -253,18 +267,18 @@ def _mode_rows(
                 if obj_new >= obj - 1e-12 * abs(obj) or lr < 1e-6:
                     break
             step = lr * step
-        converged = np.abs(step).max() < tol * (1.0 + np.abs(w).max())
+        converged = _max_reduce(np.abs(step)) < tol * (1.0 + _max_reduce(np.abs(w)))
         w, f, obj, loglik = w_new, f_new, obj_new, loglik_new
         y = expit(f)
         b = y * (1.0 - y)
-        BPT = PaT * b
+        BPT = np.multiply(PaT, b, out=BPT_out)
         HB = BPT @ PaT_T
         if converged:
             break
     H = HB.copy(order="C")
     H.reshape(-1)[:: k + 1] += alpha
     assert BPT is not None
-    return _Mode(w, f, y, b, BPT, HB, _cholesky(H), loglik)
+    return _Mode(w, f, y, b, BPT, HB, _cholesky(H), loglik, obj)
 
 
 def _posterior_mode(
@@ -311,23 +325,30 @@ def _binary_rvm_steps(
     history: list[float] = []  # Laplace log marginal likelihood per iteration
     start: _Mode | None = None  # what the last mode search leaves valid for the next
     PaT = PT[a_idx]  # the active rows, kept in step with a_idx
+    # workspaces (rows 0..k used): BPT of the mode search, the request rows R
+    work = np.empty((0, n))
+    R_work = np.empty((0, n))
     for n_iter in range(1, max_iter + 1):  # noqa: B007 - used after the loop
         k = a_idx.size
+        if work.shape[0] < k + 1:
+            work = np.empty((2 * k + 8, n))
+            R_work = np.empty((2 * k + 8, n))
         alpha_a = alpha[a_idx]
-        mode = _mode_rows(PaT, t, alpha_a, w, irls_max_iter, 1e-8, start)
+        mode = _mode_rows(PaT, t, alpha_a, w, irls_max_iter, 1e-8, start, work)
         w = mode.w
+        # mode.obj is mode.loglik - 0.5 * float((alpha_a * w) @ w), computed by the search
         history.append(
-            mode.loglik
-            - 0.5 * float((alpha_a * w) @ w)
-            - float(np.sum(np.log(np.diag(mode.L))))
-            + 0.5 * float(np.sum(np.log(alpha_a)))
+            mode.obj
+            - float(_add_reduce(np.log(mode.L.diagonal())))
+            + 0.5 * float(_add_reduce(np.log(alpha_a)))
         )
-        R = np.empty((k + 1, n))
+        R = R_work[: k + 1]
         # L^-1 P_A^T B, as the right-side solve X L^T = B P_A (X = its transpose), in place
         assert mode.BPT is not None
         R[:k] = mode.BPT
-        X = dtrsm(1.0, mode.L, R[:k].T, side=1, lower=1, trans_a=1, overwrite_b=1)
-        if not np.may_share_memory(X, R):  # f2py copied after all
+        RkT = R[:k].T
+        X = dtrsm(1.0, mode.L, RkT, side=1, lower=1, trans_a=1, overwrite_b=1)
+        if X is not RkT:  # f2py copied after all
             R[:k] = X.T
         np.subtract(t, mode.y, out=R[k])
         G, S0 = yield R, mode.b
@@ -337,57 +358,66 @@ def _binary_rvm_steps(
         Q = G[k]
         np.maximum(S, 1e-300, out=S)
         in_a = np.isfinite(alpha)
-        s = S.copy()
-        q = Q.copy()
-        al = alpha[in_a]
-        S_a = S[in_a]
+        # The active set's factors in compact arrays (act: its columns, increasing, as the
+        # mask in_a orders them); off it s = S, q = Q. Every value is computed as in the
+        # plain masked form (the same elementwise operations on the same operands).
+        act = in_a.nonzero()[0]
+        al = alpha[act]
+        S_a = S[act]
         # alpha > S holds for an active basis (S = alpha s / (alpha + s)); guard rounding
         denom = np.maximum(al - S_a, 1e-12 * al)
-        s[in_a] = al * S_a / denom
-        q[in_a] = al * Q[in_a] / denom
-        theta = q * q - s
-        pos_theta = theta > 0
+        s_a = al * S_a / denom
+        q_a = al * Q[act] / denom
+        theta = Q * Q - S  # q * q - s off the active set
+        theta_a = q_a * q_a - s_a
+        theta[act] = theta_a
 
-        gain = np.full(m, -np.inf)
+        gain = np.empty(m)
+        gain.fill(-np.inf)
         # add
-        add = pos_theta & ~in_a
+        add = (theta > 0) & ~in_a
         S_add = S[add]
         Qa2 = Q[add] ** 2
         gain[add] = 0.5 * ((Qa2 - S_add) / S_add + np.log(S_add / Qa2))
         # re-estimate
-        re = in_a & pos_theta
-        alpha_new = np.full(m, np.inf)
-        alpha_new[re] = s[re] ** 2 / theta[re]
-        re_prune = re & (alpha_new > alpha_max)
-        re_prune[0] = False
+        bias_active = act.size > 0 and act[0] == 0
+        re = theta_a > 0
+        alpha_new_a = np.empty(act.size)
+        alpha_new_a.fill(np.inf)
+        alpha_new_a[re] = s_a[re] ** 2 / theta_a[re]
+        re_prune = re & (alpha_new_a > alpha_max)
+        if bias_active:
+            re_prune[0] = False
         re &= ~re_prune
-        alpha_re = alpha[re]
-        alpha_new_re = alpha_new[re]
-        S_re = S[re]
+        alpha_re = al[re]
+        alpha_new_re = alpha_new_a[re]
+        S_re = S_a[re]
+        Q_a = Q[act]
         delta = 1.0 / alpha_new_re - 1.0 / alpha_re
         with np.errstate(divide="ignore", invalid="ignore"):
-            g = 0.5 * (Q[re] ** 2 * delta / (S_re * delta + 1.0) - np.log1p(S_re * delta))
+            g = 0.5 * (Q_a[re] ** 2 * delta / (S_re * delta + 1.0) - np.log1p(S_re * delta))
         # nan_to_num(nan=0) (also +-inf to the largest finite floats) when anything is not finite
-        gain[re] = g if np.isfinite(g).all() else np.nan_to_num(g, nan=0.0)
+        gain[act[re]] = g if _all_reduce(np.isfinite(g)) else np.nan_to_num(g, nan=0.0)
         # delete (the bias never)
-        dele = (in_a & (theta <= 0)) | re_prune
-        dele[0] = False
+        dele = (theta_a <= 0) | re_prune
+        if bias_active:
+            dele[0] = False
         if k > 1:
-            ad = alpha[dele]
-            S_del = S[dele]
+            ad = al[dele]
+            S_del = S_a[dele]
             ratio = np.minimum(S_del / ad, 1.0 - 1e-12)
-            gain[dele] = 0.5 * (Q[dele] ** 2 / (S_del - ad) - np.log1p(-ratio))
-            any_dele = bool(dele.any())
+            gain[act[dele]] = 0.5 * (Q_a[dele] ** 2 / (S_del - ad) - np.log1p(-ratio))
+            any_dele = bool(_any_reduce(dele))
         else:
             dele[:] = False
             any_dele = False
 
-        if not add.any() and not any_dele:
+        if not _any_reduce(add) and not any_dele:
             dlog = np.abs(np.log(alpha_new_re) - np.log(alpha_re))
-            if dlog.size == 0 or dlog.max() < tol:
+            if dlog.size == 0 or _max_reduce(dlog) < tol:
                 converged = True
                 break
-        best = int(np.argmax(gain + jitter))
+        best = int((gain + jitter).argmax())
         gain_best = gain[best]
         if not np.isfinite(gain_best) or gain_best < min_gain:
             converged = True
@@ -398,7 +428,7 @@ def _binary_rvm_steps(
             converged = True
             break
         if add[best]:
-            alpha[best] = s[best] ** 2 / theta[best]
+            alpha[best] = S[best] ** 2 / theta[best]  # s = S off the active set
             pos = int(np.searchsorted(a_idx, best))
             a_idx = np.insert(a_idx, pos, best)
             w = np.insert(w, pos, 0.0)
@@ -418,7 +448,7 @@ def _binary_rvm_steps(
             HB[pos, pos] = (p_new * mode.b) @ p_new
             start = mode._replace(BPT=None, HB=HB)
             PaT = PT[a_idx]
-        elif dele[best]:
+        elif dele[j := int(act.searchsorted(best))]:  # best is active here
             pos = int(np.searchsorted(a_idx, best))
             a_idx = np.delete(a_idx, pos)
             w = np.delete(w, pos)
@@ -426,9 +456,9 @@ def _binary_rvm_steps(
             start = None  # f changes with the removed weight
             PaT = PT[a_idx]
         else:
-            alpha[best] = alpha_new[best]  # f, y, b, HB unchanged
+            alpha[best] = alpha_new_a[j]  # f, y, b, HB unchanged
     if not converged:
-        w = _mode_rows(PaT, t, alpha[a_idx], w, irls_max_iter, 1e-8, start).w
+        w = _mode_rows(PaT, t, alpha[a_idx], w, irls_max_iter, 1e-8, start, work).w
     return BinaryRVMResult(
         active=a_idx, weights=w, alpha=alpha[a_idx].copy(), n_iter=n_iter, converged=converged
     )
@@ -500,10 +530,22 @@ def fit_binary_rvms(
     ]
     results: list[BinaryRVMResult | None] = [None] * len(steps)
     pending = {i: next(gen) for i, gen in enumerate(steps)}  # max_iter >= 1: a first request
+    # reused buffers for the stacked requests and the product (no large temporaries); the
+    # problems use their slice of G only until their next request
+    req = np.empty((0, P.shape[0]))
+    G_buf = np.empty((0, m))
     while pending:
         order = list(pending)
         rows = [pending[i][0] for i in order]
-        G = np.vstack(rows) @ P if len(rows) > 1 else rows[0] @ P
+        n_rows = sum(r.shape[0] for r in rows)
+        if G_buf.shape[0] < n_rows:
+            req = np.empty((2 * n_rows, P.shape[0]))
+            G_buf = np.empty((2 * n_rows, m))
+        G = G_buf[:n_rows]
+        if len(rows) > 1:
+            np.matmul(np.concatenate(rows, out=req[:n_rows]), P, out=G)
+        else:
+            np.matmul(rows[0], P, out=G)
         S0 = np.vstack([pending[i][1] for i in order]) @ P2
         start = 0
         for j, i in enumerate(order):
