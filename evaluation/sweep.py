@@ -42,6 +42,8 @@ key                     required  meaning
 ``n_envs``              no        in-process vectorised envs per trial, as ``--n-envs``
 ``net_arch``            no        hidden layer sizes, e.g. ``[64, 64]``
 ``stop_gate``           no        force gate in N, as ``--stop-gate`` (``null``: no gate)
+``release_gate``        no        load-share gate in (0, 1], as ``--release-gate``
+                                  (``null``: no gate)
 ``seed``                no        seed of every trial when ``grid`` has no ``seed``
 ``hyperparameters``     no        fixed SB3 hyper-parameters, over the algorithm's defaults
 ``max_concurrent``      no        trials at once (integer >= 1; default: as many as CPUs)
@@ -143,6 +145,7 @@ _OPTIONAL = (
     "n_envs",
     "net_arch",
     "stop_gate",
+    "release_gate",
     "seed",
     "hyperparameters",
     "max_concurrent",
@@ -326,6 +329,11 @@ def parse_sweep(
         if gate is not None and not (_is_number(gate) and gate >= 0):
             raise ValueError(f"stop_gate must be null or a finite force >= 0 N, got {gate!r}")
         train_kwargs["stop_gate"] = gate
+    if "release_gate" in doc:
+        share = doc["release_gate"]
+        if share is not None and not (_is_number(share) and 0 < share <= 1):
+            raise ValueError(f"release_gate must be null or a share in (0, 1], got {share!r}")
+        train_kwargs["release_gate"] = share
     seed = _check_int(doc.get("seed", 0), "seed", 0)
     net_arch = _check_net_arch(doc["net_arch"], "net_arch") if "net_arch" in doc else None
     max_concurrent = doc.get("max_concurrent")
@@ -421,6 +429,9 @@ def trial_command(kwargs: Mapping[str, Any], out: Path) -> list[str]:
     if "stop_gate" in kwargs:
         gate = kwargs["stop_gate"]
         cmd += ["--stop-gate", "-1" if gate is None else str(gate)]
+    if "release_gate" in kwargs:
+        share = kwargs["release_gate"]
+        cmd += ["--release-gate", "-1" if share is None else str(share)]
     for key, value in kwargs["hyperparameters"].items():
         cmd += ["--set", f"{key}={json.dumps(value)}"]
     cmd += ["--eval-suite", kwargs["eval_suite"], "--checkpoint-freq", "0", "--out", str(out)]

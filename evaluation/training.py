@@ -44,7 +44,7 @@ from handover_gym.evaluation.metrics import summarise
 from handover_gym.evaluation.runner import PolicySpec, package_versions, read_results, run_suite
 from handover_gym.evaluation.suites import load_suite
 from handover_gym.evaluation.sweep import import_tune, load_sweep, run_sweep
-from handover_gym.policies.learned import LearnedPolicy, gate_stop
+from handover_gym.policies.learned import LearnedPolicy, gate_release, gate_stop
 from handover_gym.policies.policy_file import (
     DEFAULT_ACTIVATION,
     MAX_WEIGHTS_BYTES,
@@ -55,6 +55,7 @@ from handover_gym.policies.policy_file import (
     network_fields,
     read_zip_member,
 )
+from handover_gym.policies.scripted import LOAD_SHARE_GATE
 
 #: Start method of the ``--envs N`` worker processes: never ``fork`` (a forked MuJoCo or torch
 #: state is not safe); ``forkserver`` where the platform has it (Linux, macOS), else ``spawn``.
@@ -94,16 +95,22 @@ DEFAULTS: dict[str, dict[str, Any]] = {
 }
 
 
-class StopGate(gym.Wrapper):
-    """Applies :func:`handover_gym.policies.learned.gate_stop` to every action in training.
+class ActionGates(gym.Wrapper):
+    """Applies the learned policy's gates to every action in training.
 
-    No *stop* or *retract* while the compensated force is at most ``gate`` N; the learned
-    policy applies the same function when it acts, so the rule is defined once.
+    :func:`~handover_gym.policies.learned.gate_stop` (no *stop* or *retract* while the
+    compensated force is at most ``gate`` N) and
+    :func:`~handover_gym.policies.learned.gate_release` (no *release* while the partner
+    carries less than ``release_gate`` of the weight); the learned policy applies the same
+    functions when it acts, so each rule is defined once. ``None`` disables a gate.
     """
 
-    def __init__(self, env: gym.Env, gate: float) -> None:
+    def __init__(
+        self, env: gym.Env, gate: float | None = None, release_gate: float | None = None
+    ) -> None:
         super().__init__(env)
-        self.gate = float(gate)
+        self.gate = None if gate is None else float(gate)
+        self.release_gate = None if release_gate is None else float(release_gate)
         self._obs: Any = None
 
     def reset(self, **kwargs: Any) -> Any:
@@ -112,7 +119,8 @@ class StopGate(gym.Wrapper):
         return obs, info
 
     def step(self, action: Any) -> Any:
-        gated = int(gate_stop(np.asarray(action), self._obs, self.gate))
+        gated = gate_stop(np.asarray(action), self._obs, self.gate)
+        gated = int(gate_release(gated, self._obs, self.release_gate))
         obs, reward, terminated, truncated, info = self.env.step(gated)
         self._obs = obs
         return obs, reward, terminated, truncated, info
@@ -225,6 +233,14 @@ def _parser() -> argparse.ArgumentParser:
         "a negative value disables the gate",
     )
     p.add_argument(
+        "--release-gate",
+        type=float,
+        default=LOAD_SHARE_GATE,
+        help="no 'release' while the partner carries less than this share of the object's "
+        "weight, as the wrist measures it, in training and acting (default "
+        f"{LOAD_SHARE_GATE}); a negative value disables the gate",
+    )
+    p.add_argument(
         "--set",
         action="append",
         default=[],
@@ -278,6 +294,7 @@ SWEEP_SETS = (
     "env_kwargs",
     "net_arch",
     "stop_gate",
+    "release_gate",
     "set",
     "checkpoint_freq",
     "checkpoint_dir",
@@ -342,6 +359,7 @@ def train(
     env_kwargs: dict[str, Any] | None = None,
     net_arch: list[int] | None = None,
     stop_gate: float | None = 3.0,
+    release_gate: float | None = LOAD_SHARE_GATE,
     hyperparameters: dict[str, Any] | None = None,
     out: str | Path = "runs/policies/release.zip",
     checkpoint_freq: int = 20_000,
@@ -359,7 +377,7 @@ def train(
     ``--envs``: 1 steps ``n_envs`` envs (default 4) in this process with ``DummyVecEnv``; N > 1
     steps N envs, one per worker subprocess, with ``SubprocVecEnv`` (start method
     :data:`SUBPROC_START_METHOD`); ``n_envs`` must then be None or N. Either way env ``i`` is
-    seeded ``seed + i`` at its first reset and carries the same Monitor and stop-gate wrappers.
+    seeded ``seed + i`` at its first reset and carries the same Monitor and action-gate wrappers.
     """
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
@@ -375,6 +393,12 @@ def train(
         not isinstance(stop_gate, int | float) or not math.isfinite(stop_gate) or stop_gate < 0
     ):
         raise ValueError(f"stop_gate must be None or a finite force >= 0 N, got {stop_gate!r}")
+    if release_gate is not None and (
+        not isinstance(release_gate, int | float)
+        or not math.isfinite(release_gate)
+        or not 0 < release_gate <= 1
+    ):
+        raise ValueError(f"release_gate must be None or a share in (0, 1], got {release_gate!r}")
     torch.set_num_threads(1)
     out_path = Path(out)
     if out_path.suffix != ".zip":
@@ -385,6 +409,7 @@ def train(
     arch = list(net_arch or [64, 64])
     activation = DEFAULT_ACTIVATION[algo]  # SB3's MlpPolicy default, written down in the card
     subproc = envs > 1
+    gated = stop_gate is not None or release_gate is not None
     vec = make_vec_env(
         # in workers, a picklable module-level factory (same env as SB3 makes from the id)
         cast(Any, functools.partial(make_env, env_id)) if subproc else env_id,
@@ -393,8 +418,8 @@ def train(
         env_kwargs=kwargs,
         vec_env_cls=SubprocVecEnv if subproc else DummyVecEnv,
         vec_env_kwargs={"start_method": SUBPROC_START_METHOD} if subproc else None,
-        wrapper_class=cast(Any, StopGate) if stop_gate is not None else None,
-        wrapper_kwargs={"gate": stop_gate} if stop_gate is not None else None,
+        wrapper_class=cast(Any, ActionGates) if gated else None,
+        wrapper_kwargs={"gate": stop_gate, "release_gate": release_gate} if gated else None,
     )
     try:  # the env workers stop also when training fails
         model = ALGO_CLASSES[algo](
@@ -437,6 +462,7 @@ def train(
             algo, arch, activation, weights, spaces=(model.observation_space, model.action_space)
         ),
         "stop_gate": stop_gate,
+        "release_gate": release_gate,
         "hyperparameters": params,
         "env_id": env_id,
         "env_kwargs": {k: v for k, v in kwargs.items() if k != "detector"},
@@ -513,6 +539,7 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs=env_kwargs,
         net_arch=net_arch,
         stop_gate=None if args.stop_gate < 0 else args.stop_gate,
+        release_gate=None if args.release_gate < 0 else args.release_gate,
         hyperparameters=params,
         out=args.out,
         checkpoint_freq=args.checkpoint_freq,

@@ -18,6 +18,7 @@ import numpy as np
 
 from handover_gym.envs.spaces import OBS, Action
 from handover_gym.policies.policy_file import PolicyCard, load_policy_file
+from handover_gym.policies.scripted import partner_share
 
 #: The policy shipped with the package (reproduced by ``handover-gym train-policy``, see its
 #: card for the exact command).
@@ -48,11 +49,40 @@ def gate_stop(action: np.ndarray, observation: np.ndarray, gate: float | None) -
     return action
 
 
+def gate_release(action: np.ndarray, observation: np.ndarray, share: float | None) -> np.ndarray:
+    """Turn *release* into *continue* while the partner carries less than ``share`` of the
+    object's weight, as the wrist measures it (:func:`~handover_gym.policies.scripted.
+    partner_share`; NaN, no object, never passes).
+
+    The one definition of the release gate, like :func:`gate_stop`: training applies it to
+    every action it sends to the env and :class:`LearnedPolicy` to every action it returns.
+    A weak grip in HandOver-v1 holds at most 70 % of the weight and follows a firm one's load
+    transfer until it gives out, so a release below that share can drop the object whatever
+    the policy has seen; the gate (default
+    :data:`~handover_gym.policies.scripted.LOAD_SHARE_GATE`) rules it out. ``None`` disables
+    it. Works on one observation ``(29,)`` or a batch ``(n, 29)``.
+
+    >>> from handover_gym.envs.spaces import GRAVITY, GRIPPER_MASS
+    >>> obs = np.zeros((2, 29), dtype=np.float32)
+    >>> obs[:, OBS.payload_weight] = GRIPPER_MASS * GRAVITY + 8.0
+    >>> obs[:, OBS.held_load] = [[GRIPPER_MASS * GRAVITY + 6.0], [GRIPPER_MASS * GRAVITY]]
+    >>> gate_release(np.array([Action.RELEASE, Action.RELEASE]), obs, 0.75).tolist()
+    [0, 1]
+    """
+    if share is None:
+        return action
+    passed = np.asarray(partner_share(observation)) >= share
+    action = np.asarray(action).copy()
+    action[(action == Action.RELEASE) & ~passed] = Action.CONTINUE
+    return action
+
+
 class LearnedPolicy:
     """An SB3 policy network behind the same interface as the scripted policies.
 
     Build with :meth:`load`. ``predict`` forwards to the network (greedy by default) and
-    applies the card's ``stop_gate`` (:func:`gate_stop`); ``reset`` is a no-op (the policies
+    applies the card's ``stop_gate`` (:func:`gate_stop`) and ``release_gate``
+    (:func:`gate_release`); ``reset`` is a no-op (the policies
     are feed-forward).
 
     Parameters
@@ -157,6 +187,7 @@ class LearnedPolicy:
             "total_timesteps": self.card.fields.get("total_timesteps"),
             "seed": self.card.fields.get("seed"),
             "stop_gate": self.card.stop_gate,
+            "release_gate": self.card.release_gate,
             "deterministic": self.deterministic,
         }
 
@@ -182,7 +213,8 @@ class LearnedPolicy:
             action, new_state = self.policy.predict(
                 observation, state=state, episode_start=episode_start, deterministic=greedy
             )
-        return gate_stop(np.asarray(action), observation, self.card.stop_gate), new_state
+        action = gate_stop(np.asarray(action), observation, self.card.stop_gate)
+        return gate_release(action, observation, self.card.release_gate), new_state
 
     def __repr__(self) -> str:
         return f"LearnedPolicy({str(self.path)!r}, algo={self.card.algo!r})"

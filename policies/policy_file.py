@@ -35,6 +35,8 @@ Version 2 (``"format_version": 2``) has these fields that loading reads; everyth
 ``observation_space``          ``{"shape": [29], "dtype": "float32"}``
 ``action_space``               ``{"n": 4}``
 ``stop_gate``                  N or ``null`` (see :func:`~handover_gym.policies.learned.gate_stop`)
+``release_gate``               share in (0, 1] or ``null``; absent: ``null`` (see
+                               :func:`~handover_gym.policies.learned.gate_release`)
 ``detector``                   the detector the policy was trained with, or ``null``
                                (absent: ``"wpt-rvm"``)
 ``weights``                    ``{"member": "policy.pth", "sha256": <hex>, "bytes": <int>}``:
@@ -150,6 +152,7 @@ class PolicyCard:
     activation_fn: str
     share_features_extractor: bool
     stop_gate: float | None
+    release_gate: float | None
     detector: str | None
     weights_sha256: str | None
     version: int
@@ -233,6 +236,11 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
     gate = fields.get("stop_gate")
     if gate is not None and (type(gate) not in (int, float) or not math.isfinite(gate) or gate < 0):
         raise ValueError(f"policy card {source}: stop_gate must be null or a finite N >= 0")
+    release = fields.get("release_gate")  # absent: no release gate (cards before it)
+    if release is not None and (
+        type(release) not in (int, float) or not math.isfinite(release) or not 0 < release <= 1
+    ):
+        raise ValueError(f"policy card {source}: release_gate must be null or a share in (0, 1]")
     detector = fields.get("detector", "wpt-rvm")  # absent: the bundled detector
     if detector is not None and (not isinstance(detector, str) or not detector):
         raise ValueError(f"policy card {source}: detector must be null or a non-empty string")
@@ -257,6 +265,7 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
         activation_fn=activation,
         share_features_extractor=share,
         stop_gate=None if gate is None else float(gate),
+        release_gate=None if release is None else float(release),
         detector=detector,
         weights_sha256=sha,
         version=version,

@@ -80,7 +80,7 @@ def _flag(name: str, value: Any) -> bool:
     raise ValueError(f"{name} must be true or false, got {value!r}")
 
 
-def partner_share(obs: np.ndarray) -> float:
+def partner_share(obs: np.ndarray) -> Any:
     """Share of the object's weight the wrist no longer carries, from the observation alone.
 
     ``(payload_weight - held_load) / (payload_weight - GRIPPER_MASS g)``: the robot estimated
@@ -88,18 +88,21 @@ def partner_share(obs: np.ndarray) -> float:
     and reads the vertical load on the wrist. 0 while the robot carries the whole object, 1
     once the partner carries it; the arm's own accelerations and the sensor's noise and bias
     come through as they would on a real robot. NaN when the payload holds no object (after
-    a release, the robot compensates for the gripper alone).
+    a release, the robot compensates for the gripper alone). One observation ``(29,)`` gives a
+    float, a batch ``(n, 29)`` an array of ``n``.
 
     >>> obs = np.zeros(OBS_SIZE, dtype=np.float32)
     >>> obs[OBS.payload_weight], obs[OBS.held_load] = 13.0, 10.0
     >>> round(partner_share(obs), 3)  # 3 N of the 4.86 N object have gone to the partner
     0.618
     """
-    payload = float(obs[OBS.payload_weight][0])
+    o = np.asarray(obs, dtype=np.float64)
+    payload = o[..., OBS.payload_weight][..., 0]
     object_weight = payload - GRIPPER_MASS * GRAVITY
-    if not object_weight > _MIN_OBJECT_WEIGHT:
-        return math.nan
-    return (payload - float(obs[OBS.held_load][0])) / object_weight
+    has_object = object_weight > _MIN_OBJECT_WEIGHT
+    taken = payload - o[..., OBS.held_load][..., 0]
+    share = np.divide(taken, object_weight, out=np.full_like(taken, np.nan), where=has_object)
+    return float(share) if share.ndim == 0 else share
 
 
 class ScriptedPolicy:

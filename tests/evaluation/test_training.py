@@ -22,13 +22,14 @@ from handover_gym.evaluation.suites import Suite, save_suite
 from handover_gym.evaluation.training import (
     ALGO_CLASSES,
     SUBPROC_START_METHOD,
-    StopGate,
+    ActionGates,
     main,
     train,
 )
 from handover_gym.policies import make_policy
-from handover_gym.policies.learned import gate_stop
+from handover_gym.policies.learned import gate_release, gate_stop
 from handover_gym.policies.policy_file import CARD_VERSION, card_path
+from handover_gym.policies.scripted import LOAD_SHARE_GATE
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "policies"))
 FAKE = "fake_handover:FakeHandOver-v0"
@@ -89,7 +90,9 @@ def test_train_writes_a_card_that_loads_safely_and_acts_as_sb3(algo: str, tmp_pa
     obs = np.random.default_rng(0).normal(scale=5.0, size=(64, OBS_SIZE)).astype(np.float32)
     obs[:, OBS.force_peak] = np.abs(obs[:, OBS.force_peak])
     raw, _ = reference.predict(obs, deterministic=True)
-    assert policy.predict(obs)[0].tolist() == gate_stop(raw, obs, 3.0).tolist()
+    expected = gate_release(gate_stop(raw, obs, 3.0), obs, LOAD_SHARE_GATE)
+    assert card["release_gate"] == LOAD_SHARE_GATE
+    assert policy.predict(obs)[0].tolist() == expected.tolist()
 
 
 @pytest.mark.slow  # ~10 s: starting the workers imports the package in each
@@ -142,8 +145,21 @@ def test_in_process_default_is_four_envs(tmp_path: Path) -> None:
     assert (card["n_envs"], card["vec_env"]) == (4, "DummyVecEnv")
 
 
+def test_release_gate_wrapper_holds_releases_until_the_share_passes() -> None:
+    env = ActionGates(
+        gym.make(FAKE, behaviours=("firm_grasp",), disable_env_checker=True), None, 0.75
+    )
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(Action.RELEASE)  # the robot carries all of it: held
+    assert info["release_time"] is None
+    free = ActionGates(gym.make(FAKE, behaviours=("firm_grasp",), disable_env_checker=True))
+    free.reset(seed=0)
+    _, _, _, _, info = free.step(Action.RELEASE)  # no gates: the release goes through
+    assert info["release_time"] is not None
+
+
 def test_stop_gate_wrapper_gates_what_reaches_the_env() -> None:
-    env = StopGate(gym.make(FAKE, behaviours=("firm_grasp",), disable_env_checker=True), 3.0)
+    env = ActionGates(gym.make(FAKE, behaviours=("firm_grasp",), disable_env_checker=True), 3.0)
     env.reset(seed=0)
     _, _, _, _, info = env.step(Action.STOP)  # no force yet: the stop becomes continue
     assert info["stop_time"] is None
@@ -159,6 +175,7 @@ def test_stop_gate_wrapper_gates_what_reaches_the_env() -> None:
         (["--env-kwargs", "[1]"], "JSON object"),
         (["--out", "policy.txt"], r"must end in \.zip"),
         (["--stop-gate", "nan"], "stop_gate"),
+        (["--release-gate", "1.5"], "release_gate"),
         (["--timesteps", "0"], ">= 1"),
         (["--set", "novalue"], "KEY=VALUE"),
         (["--envs", "0"], "--envs must be an integer >= 1"),

@@ -24,7 +24,15 @@ from hypothesis import strategies as st
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.dqn.policies import DQNPolicy
 
-from handover_gym.envs.spaces import OBS, OBS_SIZE, Action, action_space, observation_space
+from handover_gym.envs.spaces import (
+    GRAVITY,
+    GRIPPER_MASS,
+    OBS,
+    OBS_SIZE,
+    Action,
+    action_space,
+    observation_space,
+)
 from handover_gym.policies import LearnedPolicy, make_policy
 from handover_gym.policies import policy_file as pf
 from handover_gym.policies.learned import BUNDLED_POLICY, gate_stop
@@ -139,6 +147,28 @@ def test_learned_policy_applies_its_cards_stop_gate(tmp_path: Path, action: int)
     assert make_policy("learned", path=ungated).predict(obs)[0].tolist() == [action] * 3
     release = write_policy(tmp_path, always(tiny_network(), Action.RELEASE), name="r")
     assert make_policy("learned", path=release).predict(obs)[0].tolist() == [Action.RELEASE] * 3
+
+
+def test_learned_policy_applies_its_cards_release_gate(tmp_path: Path) -> None:
+    path = write_policy(
+        tmp_path, always(tiny_network(), Action.RELEASE), name="g", card={"release_gate": 0.75}
+    )
+    policy = make_policy("learned", path=path)
+    assert policy.params()["release_gate"] == 0.75
+    gripper = GRIPPER_MASS * GRAVITY
+    obs = np.zeros((3, OBS_SIZE), dtype=np.float32)
+    obs[:, OBS.payload_weight.start] = gripper + 8.0  # an 8 N object
+    obs[:, OBS.held_load.start] = [gripper + 8.0, gripper + 2.2, gripper + 1.9]  # 0, 72, 76 %
+    assert policy.predict(obs)[0].tolist() == [Action.CONTINUE, Action.CONTINUE, Action.RELEASE]
+    # after a release the payload is the gripper alone: no share, no release
+    obs[:, OBS.payload_weight.start] = gripper
+    assert policy.predict(obs)[0].tolist() == [Action.CONTINUE] * 3
+    for bad in (0, 1.5, "0.7", float("inf")):
+        broken = write_policy(
+            tmp_path, always(tiny_network(), Action.RELEASE), name="b", card={"release_gate": bad}
+        )
+        with pytest.raises(ValueError, match="release_gate must be null or a share"):
+            make_policy("learned", path=broken)
 
 
 # -- the bundled policy -------------------------------------------------------------------------
