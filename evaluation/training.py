@@ -119,8 +119,8 @@ class ActionGates(gym.Wrapper):
         return obs, info
 
     def step(self, action: Any) -> Any:
-        gated = gate_stop(np.asarray(action), self._obs, self.gate)
-        gated = int(gate_release(gated, self._obs, self.release_gate))
+        stop_gated = gate_stop(np.asarray(action), self._obs, self.gate)
+        gated = int(gate_release(stop_gated, self._obs, self.release_gate))
         obs, reward, terminated, truncated, info = self.env.step(gated)
         self._obs = obs
         return obs, reward, terminated, truncated, info
