@@ -246,7 +246,8 @@ def _mode_rows(
     for _ in range(max_iter):
         grad = PaT @ (t - y) - alpha * w
         H = HB.copy(order="C")
-        H.reshape(-1)[:: k + 1] += alpha  # H[diag] += alpha, through a view
+        diag = H.reshape(-1)[:: k + 1]  # a view of the diagonal
+        np.add(diag, alpha, out=diag)  # H[diag] += alpha
         L, info = dpotrf(H, lower=1, clean=1)
         if info != 0:  # numerically not positive definite: with jitter
             L = _cholesky(H)
@@ -276,7 +277,8 @@ def _mode_rows(
         if converged:
             break
     H = HB.copy(order="C")
-    H.reshape(-1)[:: k + 1] += alpha
+    diag = H.reshape(-1)[:: k + 1]
+    np.add(diag, alpha, out=diag)
     assert BPT is not None
     return _Mode(w, f, y, b, BPT, HB, _cholesky(H), loglik, obj)
 
@@ -325,14 +327,13 @@ def _binary_rvm_steps(
     history: list[float] = []  # Laplace log marginal likelihood per iteration
     start: _Mode | None = None  # what the last mode search leaves valid for the next
     PaT = PT[a_idx]  # the active rows, kept in step with a_idx
-    # workspaces (rows 0..k used): BPT of the mode search, the request rows R
+    # workspace (rows 0..k used): BPT of the mode search, then turned in place into the
+    # request rows R = [L^-1 BPT; t - y] (so the mode's BPT is gone once R is made)
     work = np.empty((0, n))
-    R_work = np.empty((0, n))
     for n_iter in range(1, max_iter + 1):  # noqa: B007 - used after the loop
         k = a_idx.size
         if work.shape[0] < k + 1:
             work = np.empty((2 * k + 8, n))
-            R_work = np.empty((2 * k + 8, n))
         alpha_a = alpha[a_idx]
         mode = _mode_rows(PaT, t, alpha_a, w, irls_max_iter, 1e-8, start, work)
         w = mode.w
@@ -342,15 +343,15 @@ def _binary_rvm_steps(
             - float(_add_reduce(np.log(mode.L.diagonal())))
             + 0.5 * float(_add_reduce(np.log(alpha_a)))
         )
-        R = R_work[: k + 1]
+        R = work[: k + 1]
         # L^-1 P_A^T B, as the right-side solve X L^T = B P_A (X = its transpose), in place
-        assert mode.BPT is not None
-        R[:k] = mode.BPT
+        assert mode.BPT is not None  # a view of R[:k] (work)
         RkT = R[:k].T
         X = dtrsm(1.0, mode.L, RkT, side=1, lower=1, trans_a=1, overwrite_b=1)
         if X is not RkT:  # f2py copied after all
             R[:k] = X.T
         np.subtract(t, mode.y, out=R[k])
+        mode = mode._replace(BPT=None)
         G, S0 = yield R, mode.b
         start = mode
         Z = G[:k]
@@ -435,7 +436,7 @@ def _binary_rvm_steps(
             # f, y, b unchanged (new weight 0): extend HB by the new row and column (the
             # mode search recomputes BPT from b)
             p_new = PT[best]
-            h_new = mode.BPT @ p_new
+            h_new = (PaT * mode.b) @ p_new  # the mode's BPT, recomputed (same products)
             HB = np.empty((k + 1, k + 1))
             HB[:pos, :pos] = mode.HB[:pos, :pos]
             HB[:pos, pos + 1 :] = mode.HB[:pos, pos:]
