@@ -34,6 +34,11 @@ Cholesky factor of the Hessian) plus ``b @ P**2``; this product is most of the f
 one-vs-rest problems run side by side (:func:`fit_binary_rvms`) so that each iteration reads
 P once for all of them. ``tests/detectors/test_rvm.py`` checks the result against the
 algorithm written out plainly (same iterations and relevance vectors, weights to 1e-6).
+The loop is tuned without changing any floating-point operation (the bundled model and what
+was trained on it depend on the exact fit): reused workspaces instead of large per-step
+temporaries, the triangular solve in place, the active set's factors in compact arrays,
+reductions without their Python wrappers; ``tests/detectors/test_rvm_exact.py`` checks the
+fit bit for bit against its earlier straightforward form.
 
 Choosing the RBF width: ``gamma="scale"`` (1 / (n_features * X.var()), as in scikit-learn's
 SVC) is the default; the estimator is a plain scikit-learn classifier, so
