@@ -56,9 +56,9 @@ def gate_release(action: np.ndarray, observation: np.ndarray, share: float | Non
 
     The one definition of the release gate, like :func:`gate_stop`: training applies it to
     every action it sends to the env and :class:`LearnedPolicy` to every action it returns.
-    A weak grip in HandOver-v1 holds at most 70 % of the weight and follows a firm one's load
-    transfer until it gives out, so a release below that share can drop the object whatever
-    the policy has seen; the gate (default
+    A weak grip's friction in HandOver-v1 holds at most 70 % of the weight, and its load
+    transfer follows a firm one's until the grip gives out, so a release below that share can
+    drop the object whatever the policy has seen; the gate (default
     :data:`~handover_gym.policies.scripted.LOAD_SHARE_GATE`) rules it out. ``None`` disables
     it. Works on one observation ``(29,)`` or a batch ``(n, 29)``.
 

@@ -44,7 +44,7 @@ _TIME_TOL = 1e-5
 _REAL = (int, float, np.integer, np.floating)
 #: Default load-share gate of :class:`DetectorTriggerPolicy`: hold the release until the
 #: wrist has passed 75 % of the object's weight to the partner (chosen on held-out seeds, see
-#: the class docstring; a weak grip in this scene holds at most 70 %).
+#: the class docstring; a weak grip's friction in this scene holds at most 70 %).
 LOAD_SHARE_GATE = 0.75
 #: Below this estimated object weight (N) the payload holds no object (the lightest object
 #: weighs 5.2 N; an empty gripper's estimate is off by the bias, a few tenths of a newton).
@@ -208,8 +208,12 @@ class DetectorTriggerPolicy(ScriptedPolicy):
     no gate dropped 2 objects of 100 (false positives 3 %, median delay from first contact
     0.554 s), a 65 % gate 1 (0.563 s), 70-80 % none (0.603 / 0.624 / 0.664 s); on 80
     weak grasps (seeds 500100-500179) a 70 % gate still dropped 2 (the partner's true share
-    at the release 67-69 %: the wrist reads a few per cent high), 75 % none. A weak grip
-    holds at most 70 % of the weight in this scene (``envs/scenario.py``).
+    at the release 67-69 %: the wrist reads a few per cent high), 75 % none. A weak grip's
+    friction holds at most 70 % of the weight in this scene (``envs/scenario.py``). The gate
+    does not make every release safe: some weak grasps end up carrying the object on the
+    palm (true share past 90 %, no secure grip); a release then leaves the object in the
+    partner's hand, and the metrics count it as a false-positive release all the same (5 of
+    those 80 weak grasps with the 75 % gate; ``docs/reports/frontier/``).
 
     Parameters
     ----------
