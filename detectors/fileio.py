@@ -28,6 +28,7 @@ import importlib.metadata as md
 import io
 import json
 import os
+import platform
 import stat
 import tempfile
 import zipfile
@@ -308,6 +309,23 @@ def read_npz_pair(
     if hashlib.sha256(blob).hexdigest() != meta.get("npz_sha256"):
         raise ValueError(f"{npz_path} does not match its .json (hash; truncated or replaced)")
     return _load_npz(blob, str(npz_path), max_bytes), meta
+
+
+def machine() -> dict[str, Any]:
+    """CPU model, ``nproc`` (CPUs this process may use) and the 1-min load average: the
+    machine an absolute time was measured on, for reports and benchmarks."""
+    model = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.lower().startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    nproc = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return {"cpu": model, "nproc": nproc, "load_avg_1min": round(load, 2)}
 
 
 def package_versions(names: Sequence[str] = DEFAULT_PACKAGES) -> dict[str, str | None]:

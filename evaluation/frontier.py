@@ -38,8 +38,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import platform
 import shlex
 import sys
 import time
@@ -47,7 +45,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from handover_gym.detectors.fileio import atomic_write
+from handover_gym.detectors.fileio import atomic_write, machine
 from handover_gym.evaluation.metrics import (
     HANDOVER_BEHAVIOURS,
     DelayStats,
@@ -447,22 +445,6 @@ def plot(payload: Mapping[str, Any], path: str | Path) -> Path:
     ax.legend(fontsize="small")
     fig.savefig(path, dpi=120)
     return Path(path)
-
-
-def machine() -> dict[str, Any]:
-    """CPU model, ``nproc`` (CPUs this process may use) and the 1-min load average."""
-    model = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.lower().startswith("model name"):
-                    model = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    nproc = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
-    return {"cpu": model, "nproc": nproc, "load_avg_1min": round(load, 2)}
 
 
 # -- the study ------------------------------------------------------------------------------
