@@ -49,7 +49,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
-import platform  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -61,6 +60,7 @@ from sklearn.pipeline import Pipeline  # noqa: E402
 
 from handover_gym.detectors.dataset import make_synthetic_dataset  # noqa: E402
 from handover_gym.detectors.features import force_torque_signals, windows_to_channels  # noqa: E402
+from handover_gym.detectors.fileio import machine  # noqa: E402
 from handover_gym.detectors.model_io import load_detector  # noqa: E402
 from handover_gym.detectors.pipeline import make_paper_detector  # noqa: E402
 from handover_gym.detectors.rvm import RVMClassifier  # noqa: E402
@@ -101,22 +101,6 @@ def _median_us(fn: Any, n: int) -> tuple[float, float]:
         fn()
         times.append(time.perf_counter() - t)
     return statistics.median(times) * 1e6, (time.process_time() - cpu) / n * 1e6
-
-
-def machine() -> dict[str, Any]:
-    """CPU model, ``nproc`` (CPUs this process may use) and the 1-min load average."""
-    model = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.lower().startswith("model name"):
-                    model = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    nproc = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return {"cpu": model, "nproc": nproc, "load_avg_1min": round(load, 2)}
 
 
 def mcnemar_p(a_right: np.ndarray, b_right: np.ndarray) -> float:
