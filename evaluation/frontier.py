@@ -344,9 +344,9 @@ def markdown(payload: Mapping[str, Any]) -> str:
     lines += [
         "",
         "False-positive release (the issue's measure): the robot let go without a secure grasp "
-        "(before it, or with none); rate over all episodes, 95 % Wilson interval. Most of "
+        "(before it, or with none); rate over all episodes, 95 % Wilson interval. Some of "
         "these objects fall (outcome `dropped`, counted apart); the others stay in the "
-        "partner's weak grip until the episode ends. Release delay from first contact: "
+        "partner's hand (a weak grip, the object on the palm) until the episode ends. Release delay from first contact: "
         f"{payload['delay_definition']}. Weak grasps released without a secure grasp: of the "
         "weak grasps. Firm grasps: the "
         "obstacle-free firm grasps (handed over: of them; their delay: median over their "
