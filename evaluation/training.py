@@ -235,10 +235,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--release-gate",
         type=float,
-        default=LOAD_SHARE_GATE,
+        default=-1.0,
         help="no 'release' while the partner carries less than this share of the object's "
-        "weight, as the wrist measures it, in training and acting (default "
-        f"{LOAD_SHARE_GATE}); a negative value disables the gate",
+        "weight, as the wrist measures it, in training and acting (e.g. "
+        f"{LOAD_SHARE_GATE}, the detector-trigger's gate); default: no gate, as the bundled "
+        "policy was trained",
     )
     p.add_argument(
         "--set",
@@ -359,7 +360,7 @@ def train(
     env_kwargs: dict[str, Any] | None = None,
     net_arch: list[int] | None = None,
     stop_gate: float | None = 3.0,
-    release_gate: float | None = LOAD_SHARE_GATE,
+    release_gate: float | None = None,
     hyperparameters: dict[str, Any] | None = None,
     out: str | Path = "runs/policies/release.zip",
     checkpoint_freq: int = 20_000,

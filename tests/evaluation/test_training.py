@@ -23,11 +23,12 @@ from handover_gym.evaluation.training import (
     ALGO_CLASSES,
     SUBPROC_START_METHOD,
     ActionGates,
+    _parser,
     main,
     train,
 )
 from handover_gym.policies import make_policy
-from handover_gym.policies.learned import gate_release, gate_stop
+from handover_gym.policies.learned import BUNDLED_POLICY, gate_release, gate_stop
 from handover_gym.policies.policy_file import CARD_VERSION, card_path
 from handover_gym.policies.scripted import LOAD_SHARE_GATE
 
@@ -75,6 +76,7 @@ def test_train_writes_a_card_that_loads_safely_and_acts_as_sb3(algo: str, tmp_pa
         eval_suite=str(fake_suite_file(tmp_path)) if algo == "ppo" else None,
         progress=False,
         env_id=FAKE,
+        release_gate=LOAD_SHARE_GATE,
     )
     card = json.loads(card_path(out).read_text())
     assert card["format_version"] == CARD_VERSION and card["algo"] == algo
@@ -143,6 +145,13 @@ def test_in_process_default_is_four_envs(tmp_path: Path) -> None:
     )
     card = json.loads(card_path(out).read_text())
     assert (card["n_envs"], card["vec_env"]) == (4, "DummyVecEnv")
+
+
+def test_release_gate_is_off_by_default_as_the_bundled_policy_was_trained() -> None:
+    # the bundled card's command must rebuild the bundled policy: no release gate
+    bundled = json.loads(card_path(BUNDLED_POLICY).read_text())
+    assert bundled.get("release_gate") is None and "--release-gate" not in bundled["command"]
+    assert _parser().parse_args([]).release_gate < 0
 
 
 def test_release_gate_wrapper_holds_releases_until_the_share_passes() -> None:
