@@ -60,7 +60,8 @@ def gate_release(action: np.ndarray, observation: np.ndarray, share: float | Non
     transfer follows a firm one's until the grip gives out, so a release below that share can
     drop the object whatever the policy has seen; a gate past it (the detector-trigger's is
     :data:`~handover_gym.policies.scripted.LOAD_SHARE_GATE`) rules that out. ``None``
-    disables it (the bundled policy has none). Works on one observation ``(29,)`` or a batch ``(n, 29)``.
+    disables it (the bundled policy has none). Works on one observation ``(29,)`` or a
+    batch ``(n, 29)``.
 
     >>> from handover_gym.envs.spaces import GRAVITY, GRIPPER_MASS
     >>> obs = np.zeros((2, 29), dtype=np.float32)
