@@ -93,13 +93,15 @@ TRAIN_COUNTS: dict[str, int] = {"collision": 213, "grasp": 213, "noise": 900}
 #: Noise windows (of ``TRAIN_COUNTS["noise"]``) drawn from decisions after the first contact.
 CONTACT_NOISE = 600
 #: Seeds of the held-out trigger episodes (the env's whole sampler): outside every bundled
-#: suite (100000+ standard, 200000+ others), the heldout suite (300000+), the sensitivity
-#: study (400000+) and the loop recordings.
+#: suite (standard 100000+, collisions 200000+, weak grasps 300000+, quick 400000+, heldout
+#: 800000+), the sensitivity study (900000+) and the loop recordings (10000000+).
 TRIGGER_SEEDS = range(500_000, 500_000 + 10_000)
-#: Detector-trigger arguments the detectors are compared and chosen with: the policy's
-#: defaults without its load-share gate, so the detector's own calls decide (the gate holds
-#: every detector's early releases alike and would hide their differences).
-SELECTION_POLICY: dict[str, Any] = {"load_share": None}
+#: Detector-trigger arguments the detectors are compared and chosen with: the paper's rule,
+#: without the policy's load-share gate, so the detector's own calls decide (the gate holds
+#: every detector's early releases alike and would hide their differences), and with the
+#: grasp threshold 0.8 the bundled detector was chosen with (the policy's default grasp
+#: threshold, 0.6, was chosen later, with the gate, for the bundled detector).
+SELECTION_POLICY: dict[str, Any] = {"load_share": None, "threshold": 0.8}
 #: Issue 10's targets for the detector-trigger policy on standard-v1 (fractions, s).
 TRIGGER_TARGETS: dict[str, tuple[str, float]] = {
     "firm_handed_over": (">=", 0.95),

@@ -67,7 +67,7 @@ def _inloop(args: argparse.Namespace, data: Any) -> tuple[str, dict[str, Any]]:
     from handover_gym.detectors import load_detector
     from handover_gym.detectors.model_io import load_spec
     from handover_gym.detectors.pipeline import make_paper_detector
-    from handover_gym.policies.scripted import LOAD_SHARE_GATE
+    from handover_gym.policies.scripted import GRASP_THRESHOLD, LOAD_SHARE_GATE
 
     from . import detector_inloop as il
     from .detector_loop import COLLISION_HOLD, GRASP_SHARE
@@ -117,12 +117,15 @@ def _inloop(args: argparse.Namespace, data: Any) -> tuple[str, dict[str, Any]]:
         "collision_hold": COLLISION_HOLD,
         "bundled_variant": card.get("variant"),
         "policy": (
-            "without its load-share gate (`load_share=None`: the detector's own calls decide; "
-            "the other arguments are the defaults); the last row is the bundled file with "
-            f"every default, its gate at {100 * LOAD_SHARE_GATE:.0f} % of the weight"
+            "without its load-share gate (`load_share=None`: the detector's own calls decide) "
+            f"and with a grasp threshold of {il.SELECTION_POLICY['threshold']:g} (the other "
+            "arguments are the defaults); the last row is the bundled file with every "
+            f"default: grasp threshold {GRASP_THRESHOLD:g}, load-share gate at "
+            f"{100 * LOAD_SHARE_GATE:.0f} % of the weight"
         ),
         "extra_trigger_rows": {
-            f"bundled wpt-rvm (model file), load-share gate {100 * LOAD_SHARE_GATE:.0f} %": gated
+            f"bundled wpt-rvm (model file), grasp threshold {GRASP_THRESHOLD:g}, load-share "
+            f"gate {100 * LOAD_SHARE_GATE:.0f} %": gated
         },
     }
     text = il.markdown(table, chosen=card.get("variant"), meta=meta)

@@ -46,6 +46,10 @@ _REAL = (int, float, np.integer, np.floating)
 #: wrist has passed 75 % of the object's weight to the partner (chosen on held-out seeds, see
 #: the class docstring; a weak grip's friction in this scene holds at most 70 %).
 LOAD_SHARE_GATE = 0.75
+#: Default *grasp* and *collision* probability thresholds of :class:`DetectorTriggerPolicy`
+#: (chosen on held-out seeds, see the class docstring).
+GRASP_THRESHOLD = 0.6
+COLLISION_THRESHOLD = 0.8
 #: Below this estimated object weight (N) the payload holds no object (the lightest object
 #: weighs 5.2 N; an empty gripper's estimate is off by the bias, a few tenths of a newton).
 _MIN_OBJECT_WEIGHT = 1.0
@@ -192,16 +196,29 @@ class DetectorTriggerPolicy(ScriptedPolicy):
     """The LAAS robot: release on a *grasp* decision, stop on a *collision* decision.
 
     Reads the detector's class probabilities (collision, grasp, noise) from the observation;
-    the env must run a detector (``detector="wpt-rvm"`` by default). A class fires when its
-    probability is at least ``threshold`` and the largest of the three, for ``consecutive``
-    control periods in a row (one detector decision each at the paper's 50 Hz).
+    the env must run a detector (``detector="wpt-rvm"`` by default). A class fires when it is
+    the largest of the three and its probability is at least its threshold (``threshold`` for
+    a grasp, ``collision_threshold`` for a collision), for ``consecutive`` (grasp) or
+    ``collision_consecutive`` control periods in a row (one detector decision each at the
+    paper's 50 Hz).
 
-    The defaults (threshold 0.8, 4 periods for a grasp, 1 for a collision, 3 N gate) were
-    chosen for the bundled HandOver-v1 model on held-out episodes (seeds 500000+, outside every
-    bundled suite; ``docs/reports/detector``): with a standardised E+S+L candidate of the
-    in-loop family, threshold 0.6 released on 10 % of 60 of them (weak grasps), 0.8 on 3-4 %
-    (60 and 150 episodes) for 0.05 s more median delay. (The HandOver-v0 model's
-    defaults were threshold 0.6, chosen on seeds 7000-7149.)
+    The defaults were chosen for the bundled HandOver-v1 model on held-out episodes (seeds
+    500000+, outside every bundled suite and every training set):
+
+    - 4 periods for a grasp, 1 for a collision, the 3 N contact gate, and threshold 0.8 for
+      both classes at first (``docs/reports/detector``): before the load-share gate existed,
+      a grasp threshold of 0.6 released on 10 % of 60 weak grasps, 0.8 on 3-4 %.
+    - With the load-share gate in place the grasp threshold was chosen again
+      (``docs/reports/policy-selection``: ``handover-gym benchmark --suite
+      policy-selection-v1.json --heldout trigger-selection-v1.json`` over thresholds
+      0.5-0.8 and 2-4 periods). At 0.8 the detector missed 6 of 100 obstacle-free firm
+      grasps (light objects whose grasp probability peaks at 0.65-0.8; they time out); at
+      0.6 it missed 3, released 0.035 s sooner, and dropped no more objects (none of 80 weak
+      grasps). Below 0.6, or with 2 periods at 0.6, a weak grasp was dropped. The
+      collision threshold stays 0.8: a single-threshold 0.6 stopped the arm before any
+      contact in 5 % of the episodes against 2 %.
+
+    (The HandOver-v0 model's defaults were threshold 0.6, chosen on seeds 7000-7149.)
 
     The load-share gate (default :data:`LOAD_SHARE_GATE`, 75 %) was chosen on the same kind
     of held-out episodes with the bundled model: on seeds 500000-500099 (the whole sampler)
@@ -218,7 +235,9 @@ class DetectorTriggerPolicy(ScriptedPolicy):
     Parameters
     ----------
     threshold : float
-        Minimum class probability, in (0, 1].
+        Minimum *grasp* probability, in (0, 1].
+    collision_threshold : float
+        Minimum *collision* probability, in (0, 1].
     consecutive : int
         Number of consecutive periods a *grasp* must hold before the release, >= 1.
     collision_consecutive : int
@@ -250,13 +269,14 @@ class DetectorTriggerPolicy(ScriptedPolicy):
 
     def __init__(
         self,
-        threshold: float = 0.8,
+        threshold: float = GRASP_THRESHOLD,
         consecutive: int = 4,
         contact_force: float | None = 3.0,
         detector: str = "wpt-rvm",
         stop_on_collision: bool = True,
         collision_consecutive: int = 1,
         load_share: float | None = LOAD_SHARE_GATE,
+        collision_threshold: float = COLLISION_THRESHOLD,
     ) -> None:
         super().__init__()
         load_share = None if load_share is None else _number("load_share", load_share)
@@ -270,6 +290,10 @@ class DetectorTriggerPolicy(ScriptedPolicy):
         threshold = _number("threshold", threshold)
         if not 0.0 < threshold <= 1.0:
             raise ValueError(f"threshold must be in (0, 1], got {threshold}")
+        collision_threshold = _number("collision_threshold", collision_threshold)
+        if not 0.0 < collision_threshold <= 1.0:
+            raise ValueError(f"collision_threshold must be in (0, 1], got {collision_threshold}")
+        self.collision_threshold = collision_threshold
         if not isinstance(detector, str) or not detector:
             raise ValueError(f"detector must be a detector name or model path, got {detector!r}")
         self.threshold = threshold
@@ -284,6 +308,7 @@ class DetectorTriggerPolicy(ScriptedPolicy):
     def params(self) -> dict[str, Any]:
         return {
             "threshold": self.threshold,
+            "collision_threshold": self.collision_threshold,
             "consecutive": self.consecutive,
             "collision_consecutive": self.collision_consecutive,
             "contact_force": self.contact_force,
@@ -297,8 +322,10 @@ class DetectorTriggerPolicy(ScriptedPolicy):
             memory["contact"] = True
         probs = obs[OBS.detector]
         winner = int(np.argmax(probs))
-        fired = probs[winner] >= self.threshold and probs.sum() > 0
-        label = DETECTOR_CLASSES[winner] if fired else "noise"
+        label = DETECTOR_CLASSES[winner]
+        bound = self.collision_threshold if label == "collision" else self.threshold
+        if not (probs[winner] >= bound and probs.sum() > 0):
+            label = "noise"
         if label == "grasp" and not memory.get("contact"):
             label = "noise"
         if label != "noise" and label == memory.get("label"):

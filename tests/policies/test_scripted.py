@@ -88,7 +88,9 @@ def test_detector_trigger_needs_consecutive_grasp_decisions() -> None:
 
 def test_detector_trigger_fires_on_the_winning_class_only() -> None:
     # both collision and grasp clear the threshold: the larger one (collision) fires
-    p = DetectorTriggerPolicy(threshold=0.6, consecutive=1, contact_force=None, load_share=None)
+    p = DetectorTriggerPolicy(
+        threshold=0.6, collision_threshold=0.6, consecutive=1, contact_force=None, load_share=None
+    )
     assert actions(p, [make_obs(0.0, (0.7, 0.65, 0.0))]) == [S]
     # all-zero probabilities (no decision yet) are no decision at all
     q = DetectorTriggerPolicy(threshold=0.6, consecutive=1, contact_force=None, load_share=None)
@@ -341,3 +343,18 @@ def test_bad_arguments_name_the_argument(name: str, kwargs: dict[str, Any]) -> N
     (argument,) = kwargs
     with pytest.raises(ValueError, match=argument):
         make_policy(name, **kwargs)
+
+
+def test_detector_trigger_has_a_threshold_per_class() -> None:
+    # the defaults: a grasp fires from 0.6, a collision only from 0.8
+    p = DetectorTriggerPolicy(consecutive=1, contact_force=None, load_share=None)
+    assert (p.threshold, p.collision_threshold) == (0.6, 0.8)
+    assert actions(p, [make_obs(0.0, (0.7, 0.3, 0.0))]) == [C]
+    assert actions(p, [make_obs(0.02, (0.81, 0.19, 0.0))]) == [S]
+    q = DetectorTriggerPolicy(consecutive=1, contact_force=None, load_share=None)
+    assert actions(q, [make_obs(0.0, (0.3, 0.65, 0.05))]) == [R]
+    r = DetectorTriggerPolicy(threshold=0.7, consecutive=1, contact_force=None, load_share=None)
+    assert actions(r, [make_obs(0.0, (0.3, 0.65, 0.05))]) == [C]
+    with pytest.raises(ValueError, match="collision_threshold"):
+        DetectorTriggerPolicy(collision_threshold=1.5)
+    assert DetectorTriggerPolicy().params()["collision_threshold"] == 0.8
