@@ -211,11 +211,12 @@ class DetectorTriggerPolicy(ScriptedPolicy):
     - With the load-share gate in place the grasp threshold was chosen again
       (``docs/reports/policy-selection``: ``handover-gym benchmark --suite
       policy-selection-v1.json --heldout trigger-selection-v1.json`` over thresholds
-      0.5-0.8 and 2-4 periods). At 0.8 the detector missed 6 of 100 obstacle-free firm
-      grasps (light objects whose grasp probability peaks at 0.65-0.8; they time out); at
-      0.6 it missed 3, released 0.035 s sooner, and dropped no more objects (none of 80 weak
+      0.5-0.8 and 2-4 periods). At 0.8 the policy missed 6 of 100 obstacle-free firm
+      grasps (mostly light objects whose grasp probability hovers at 0.65-0.8 without
+      holding 0.8 for 4 periods; they time out); at 0.6 it missed 2, released 0.035 s
+      sooner (median from first contact), and dropped no more objects (none of 80 weak
       grasps). Below 0.6, or with 2 periods at 0.6, a weak grasp was dropped. The
-      collision threshold stays 0.8: a single-threshold 0.6 stopped the arm before any
+      collision threshold stays 0.8: a single threshold of 0.6 stopped the arm before any
       contact in 5 % of the episodes against 2 %.
 
     (The HandOver-v0 model's defaults were threshold 0.6, chosen on seeds 7000-7149.)

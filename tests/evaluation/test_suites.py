@@ -175,3 +175,24 @@ def test_condition_field_round_trips_and_is_checked(tmp_path: Path) -> None:
         data["episodes"][0]["condition"] = bad
         with pytest.raises(ValueError, match=r"episodes\[0\]\.condition"):
             Suite.from_dict(data)
+
+
+_SELECTION = Path(__file__).resolve().parents[2] / "docs" / "reports" / "policy-selection"
+
+
+@pytest.mark.parametrize("name", ["policy-selection-v1", "trigger-selection-v1"])
+def test_selection_suites_use_only_the_held_out_detector_block(name: str) -> None:
+    # the seeds the policies' arguments were chosen on: never a bundled suite's
+    suite = load_suite(str(_SELECTION / f"{name}.json"))
+    seeds = [e.seed for e in suite.episodes]
+    assert len(set(seeds)) == len(seeds)
+    assert all(s in _DETECTOR_SEEDS for s in seeds)
+    for other in BUILTIN_SUITES:
+        assert not set(seeds) & {e.seed for e in load_suite(other).episodes}, other
+
+
+def test_the_two_selection_suites_do_not_share_seeds() -> None:
+    first = {e.seed for e in load_suite(str(_SELECTION / "policy-selection-v1.json")).episodes}
+    second = load_suite(str(_SELECTION / "trigger-selection-v1.json"))
+    assert not first & {e.seed for e in second.episodes}
+    assert {e.condition for e in second.episodes} == {"weak grasps", "firm, no obstacle"}
