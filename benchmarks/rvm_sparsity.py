@@ -90,6 +90,9 @@ from handover_gym.evaluation.detector_inloop import (  # noqa: E402
     fit_detector,
 )
 from handover_gym.evaluation.detector_loop import (  # noqa: E402
+    HOP,
+    SAMPLE_RATE_HZ,
+    WINDOW,
     LoopDataset,
     load_loop_dataset,
     record_loop_dataset,
@@ -116,6 +119,8 @@ CARD_ROWS: dict[str, tuple[str, str | None]] = {
     "E+S+L": ("E+S+L", None),
     "E+S+L, standardised": ("E+S+L", "standard"),
 }
+#: Time between two decisions (ms).
+HOP_MS = 1000.0 * HOP / SAMPLE_RATE_HZ
 #: The target (issue 10, deliverable 6).
 TARGET_VECTORS = 15
 TARGET_ACCURACY = 0.97
@@ -355,6 +360,18 @@ def _context_row(
 # -- where the errors are ------------------------------------------------------------------------
 
 
+def previous_labels(data: LoopDataset, windows: WindowDataset) -> NDArray[np.str_]:
+    """The label of the decision before each window's (same episode, :data:`HOP` samples
+    earlier: the two windows share ``WINDOW - HOP`` samples); ``""`` for an episode's first
+    decision (or an ignored one)."""
+    out = np.full(len(windows.labels), "", dtype="<U9")
+    pairs = zip(windows.arrays["episode"], windows.arrays["decision"], strict=True)
+    for k, (e, d) in enumerate(pairs):
+        if int(d) > 0:
+            out[k] = data.episodes[int(e)].labels[int(d) - 1]
+    return out
+
+
 def window_facts(data: LoopDataset, test: WindowDataset) -> dict[str, NDArray[Any]]:
     """Per held-out window: time from the grasp point ``t_grasp`` and from the latest impact
     (s; ``nan`` if none before / ever), whether it ends after the first contact, the partner's
@@ -364,6 +381,7 @@ def window_facts(data: LoopDataset, test: WindowDataset) -> dict[str, NDArray[An
     out: dict[str, NDArray[Any]] = {
         k: np.full(n, np.nan) for k in ("from_grasp_s", "from_impact_s", "share", "touched")
     }
+    out["previous"] = previous_labels(data, test)
     out["seed"] = np.zeros(n, dtype=np.int64)
     out["kind"] = np.full(n, "", dtype=object)
     out["robot"] = np.full(n, "", dtype=object)
@@ -430,18 +448,25 @@ def error_analysis(
                 f"point {_q(facts['from_grasp_s'][mask])} s; after the latest impact "
                 f"{_q(facts['from_impact_s'][mask])} s; load share {_q(facts['share'][mask])}"
             )
+    onset = facts["previous"] != y
+    lines.append(
+        f"- windows at their label's onset (the decision {HOP_MS:.0f} ms earlier is labelled "
+        f"otherwise): {int(np.sum(wrong & onset))} of the {int(wrong.sum())} wrong ones, "
+        f"{int(np.sum(~wrong & onset))} of the {int(np.sum(~wrong))} right ones"
+    )
     idx = np.flatnonzero(wrong)
     if idx.size:
         lines += [
             "",
-            "| true | predicted | episode seed | behaviour / obstacle | robot | after grasp point "
-            "(s) | after impact (s) | load share |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- |",
+            "| true | predicted | previous decision's label | episode seed | behaviour / "
+            "obstacle | robot | after grasp point (s) | after impact (s) | load share |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         ]
         order = sorted(idx.tolist(), key=lambda i: (y[i], pred[i], int(facts["seed"][i])))
         for i in order[:max_listed]:
             lines.append(
-                f"| {y[i]} | {pred[i]} | {int(facts['seed'][i])} | {facts['kind'][i]} | "
+                f"| {y[i]} | {pred[i]} | {facts['previous'][i] or '–'} | "
+                f"{int(facts['seed'][i])} | {facts['kind'][i]} | "
                 f"{facts['robot'][i]} | {_f(facts['from_grasp_s'][i])} | "
                 f"{_f(facts['from_impact_s'][i])} | {facts['share'][i]:.2f} |"
             )
@@ -449,6 +474,27 @@ def error_analysis(
             lines.append(f"\n({idx.size - max_listed} more not listed)")
     lines.append("")
     return lines
+
+
+def onset_summary(
+    prev_train: NDArray[np.str_],
+    y_train: NDArray[np.str_],
+    prev_test: NDArray[np.str_],
+    y_test: NDArray[np.str_],
+) -> list[str]:
+    """Markdown lines: how many windows sit at their label's onset, per class and part."""
+
+    def part(prev: NDArray[np.str_], y: NDArray[np.str_]) -> str:
+        return ", ".join(
+            f"{int(np.sum((y == c) & (prev != c)))} of {int(np.sum(y == c))} {c}"
+            for c in y_classes()
+        )
+
+    return [
+        f"Windows at their label's onset (the decision {HOP_MS:.0f} ms before is labelled "
+        f"otherwise, yet the two windows share {WINDOW - HOP} of their {WINDOW} samples): held-out "
+        f"{part(prev_test, y_test)}; training {part(prev_train, y_train)}.",
+    ]
 
 
 # -- the report ----------------------------------------------------------------------------------
@@ -656,6 +702,8 @@ def report(
         "Times: from the window's last sample to the grasp point `t_grasp` (later of the secure "
         "grasp and the partner carrying 50 % of the weight; negative: before it) or back to the "
         "latest impact; load share at the window's last sample.",
+        "",
+        *onset_summary(previous_labels(data, train), train.labels, facts["previous"], y),
         "",
         *error_analysis(best_rvm, y, facts),
         *error_analysis(best_ctx, y, facts),
