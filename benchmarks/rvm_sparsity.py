@@ -79,21 +79,21 @@ from handover_gym.detectors.fileio import atomic_write, machine  # noqa: E402
 from handover_gym.detectors.pipeline import make_paper_detector  # noqa: E402
 from handover_gym.detectors.rvm import RVMClassifier, resolve_gamma  # noqa: E402
 from handover_gym.detectors.train import BUNDLED_STEM  # noqa: E402
-from handover_gym.envs.provenance import env_code_digest  # noqa: E402
 from handover_gym.evaluation.detector_inloop import (  # noqa: E402
     BASELINES,
     CANDIDATES,
     CONTACT_NOISE,
     TRAIN_COUNTS,
-    _test_count,
     compare,
     fit_detector,
+    held_out_window_count,
 )
 from handover_gym.evaluation.detector_loop import (  # noqa: E402
     HOP,
     SAMPLE_RATE_HZ,
     WINDOW,
     LoopDataset,
+    check_env_digest,
     load_loop_dataset,
     record_loop_dataset,
 )
@@ -144,31 +144,12 @@ class Row:
     predictions: NDArray[np.str_]
 
 
-def check_digest(data: LoopDataset, where: str) -> None:
-    """Refuse recordings made by other env code than the current one.
-
-    Raises
-    ------
-    ValueError
-        The dataset's ``env_code_digest`` is missing or differs from
-        :func:`~handover_gym.envs.provenance.env_code_digest`.
-    """
-    theirs, ours = data.meta.get("env_code_digest"), env_code_digest()
-    if theirs != ours:
-        raise ValueError(
-            f"{where} was recorded by env code {str(theirs)[:16]}..., the current env code is "
-            f"{ours[:16]}...: its windows are not what the env produces now; record a new "
-            "one (run without --loop-dataset, or `handover-gym train-detector "
-            "--save-loop-dataset PATH`)"
-        )
-
-
 def load_or_record(path: str | None, seed: int, progress: bool) -> tuple[LoopDataset, str]:
     """The loop recordings (a digest-checked file, or recorded as ``train-detector`` does)."""
     t = time.perf_counter()
     if path:
         data = load_loop_dataset(path)
-        check_digest(data, f"loop dataset {path}")
+        check_env_digest(data, f"loop dataset {path}")
         return data, f"loaded `{path}` in {time.perf_counter() - t:.1f} s"
     data = record_loop_dataset(
         LOOP_DEFAULTS["train_episodes"],
@@ -190,7 +171,7 @@ def draw_windows(data: LoopDataset, seed: int) -> tuple[WindowDataset, WindowDat
     """
     test_per_class = inspect.signature(compare).parameters["test_per_class"].default
     train = data.windows("train", per_class=TRAIN_COUNTS, rng=seed, contact_noise=CONTACT_NOISE)
-    test = data.windows("test", per_class=_test_count(data, test_per_class), rng=seed + 1)
+    test = data.windows("test", per_class=held_out_window_count(data, test_per_class), rng=seed + 1)
     return train, test
 
 

@@ -33,14 +33,13 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from types import MappingProxyType
 from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-import handover_gym.envs
+import handover_gym.envs  # noqa: F401  (registers the ids)
 from handover_gym.detectors.dataset import (
     CLASSES,
     DATASET_PACKAGES,
@@ -48,7 +47,8 @@ from handover_gym.detectors.dataset import (
     make_synthetic_dataset,
     save_dataset,
 )
-from handover_gym.detectors.fileio import code_digest, package_versions
+from handover_gym.detectors.fileio import package_versions
+from handover_gym.envs.provenance import env_code_digest as provenance_digest
 from handover_gym.envs.spaces import Action
 from handover_gym.evaluation import detector_loop
 
@@ -87,11 +87,11 @@ SAMPLE_RATE_HZ = 1000.0
 
 
 def env_code_digest() -> str:
-    """:func:`~handover_gym.detectors.fileio.code_digest` of the envs package: its ``*.py``
-    files and ``assets/*.xml`` scenes (the recordings depend on them; the package version does
-    not pin them while the scene is developed)."""
-    root = Path(handover_gym.envs.__file__).resolve().parent
-    return code_digest([*root.glob("*.py"), *root.glob("assets/*.xml")], root=root)
+    """The envs package's code digest (:func:`handover_gym.envs.provenance.env_code_digest`:
+    its ``*.py`` files, ``assets/*.xml`` scenes and ``data/*/*.tsv`` tables), the one the loop
+    recordings, results files and model cards record too (the recordings depend on them; the
+    package version does not pin them while the scene is developed)."""
+    return provenance_digest()
 
 
 class Episode(NamedTuple):

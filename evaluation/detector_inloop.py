@@ -320,7 +320,9 @@ def compare(
     """
     policy_kwargs = SELECTION_POLICY if policy_kwargs is None else policy_kwargs
     train = data.windows("train", per_class=per_class, rng=sample_seed, contact_noise=contact_noise)
-    test = data.windows("test", per_class=_test_count(data, test_per_class), rng=sample_seed + 1)
+    test = data.windows(
+        "test", per_class=held_out_window_count(data, test_per_class), rng=sample_seed + 1
+    )
     X_te = windows_to_channels(test.windows)
     out: dict[str, dict[str, Any]] = {}
     for name, est in estimators.items():
@@ -351,7 +353,7 @@ def compare(
     return out
 
 
-def _test_count(data: LoopDataset, wanted: int) -> int:
+def held_out_window_count(data: LoopDataset, wanted: int) -> int:
     """``wanted``, or the smallest class count of the held-out decisions if below it."""
     labels = np.concatenate([ep.labels for ep in data.episodes if ep.part == "test"])
     return int(min([wanted, *(int(np.sum(labels == c)) for c in DETECTOR_CLASSES)]))

@@ -130,6 +130,7 @@ __all__ = [
     "LoopEpisode",
     "RecordingRobot",
     "ReplayResult",
+    "check_env_digest",
     "decision_indices",
     "label_decisions",
     "load_loop_dataset",
@@ -977,6 +978,32 @@ def save_loop_dataset(path: str | os.PathLike[str], ds: LoopDataset) -> Path:
         "episode_list": _json_safe(episodes),
     }
     return write_npz_pair(path, arrays, meta, compress=True)
+
+
+def check_env_digest(data: LoopDataset, where: str) -> None:
+    """Refuse recordings made by other env code than the current one.
+
+    Parameters
+    ----------
+    data : LoopDataset
+    where : str
+        What to call the recordings in the error (e.g. ``"loop dataset PATH"``).
+
+    Raises
+    ------
+    ValueError
+        The recordings' ``env_code_digest`` is missing or differs from
+        :func:`~handover_gym.envs.provenance.env_code_digest`: their windows are not what the
+        env produces now.
+    """
+    theirs, ours = data.meta.get("env_code_digest"), env_code_digest()
+    if theirs != ours:
+        raise ValueError(
+            f"{where} was recorded by env code {str(theirs)[:16]}..., the current env code is "
+            f"{ours[:16]}...: its windows are not what the env produces now; record a new "
+            "one (run without --loop-dataset, or `handover-gym train-detector "
+            "--save-loop-dataset PATH`)"
+        )
 
 
 def load_loop_dataset(

@@ -128,7 +128,12 @@ def train_loop_model(
         :func:`~handover_gym.evaluation.detector_inloop.compare`'s result.
     """
     from .detector_inloop import CANDIDATES, TRIGGER_SEEDS, choose, compare
-    from .detector_loop import load_loop_dataset, record_loop_dataset, save_loop_dataset
+    from .detector_loop import (
+        check_env_digest,
+        load_loop_dataset,
+        record_loop_dataset,
+        save_loop_dataset,
+    )
 
     t_start = time.perf_counter()
     names = list(candidates or CANDIDATES)
@@ -137,6 +142,7 @@ def train_loop_model(
         raise ValueError(f"unknown candidate(s) {unknown}; known: {list(CANDIDATES)}")
     if loop_dataset:
         data = load_loop_dataset(loop_dataset)
+        check_env_digest(data, f"loop dataset {loop_dataset}")
     else:
         data = record_loop_dataset(train_episodes, test_episodes, seed=seed, progress=progress)
         if save_loop:

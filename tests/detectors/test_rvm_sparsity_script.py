@@ -17,7 +17,7 @@ from handover_gym.detectors.features import windows_to_channels
 from handover_gym.detectors.pipeline import make_paper_detector
 from handover_gym.envs.provenance import env_code_digest
 from handover_gym.evaluation.detector_inloop import fit_detector
-from handover_gym.evaluation.detector_loop import LoopDataset
+from handover_gym.evaluation.detector_loop import LoopDataset, check_env_digest
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "rvm_sparsity.py"
 
@@ -60,11 +60,11 @@ def test_sweep_is_the_whole_pipeline(script: ModuleType, scaling: str | None) ->
     assert row.accuracy == pytest.approx(float(np.mean(pred == test.labels)))
 
 
-def test_refuses_recordings_of_other_env_code(script: ModuleType) -> None:
-    script.check_digest(LoopDataset([], {"env_code_digest": env_code_digest()}), "ds")
+def test_refuses_recordings_of_other_env_code() -> None:
+    check_env_digest(LoopDataset([], {"env_code_digest": env_code_digest()}), "ds")
     for meta in ({"env_code_digest": "0" * 64}, {}):
         with pytest.raises(ValueError, match="env code"):
-            script.check_digest(LoopDataset([], meta), "ds")
+            check_env_digest(LoopDataset([], meta), "ds")
 
 
 def test_verdict_follows_the_target(script: ModuleType) -> None:

@@ -16,6 +16,7 @@ from handover_gym.detectors.window_stream import WindowStreamingDetector
 from handover_gym.evaluation import detector_inloop as il
 from handover_gym.evaluation import detector_loop as dl
 from handover_gym.evaluation.suites import BUILTIN_SUITES, load_suite
+from handover_gym.policies.scripted import DetectorTriggerPolicy
 
 #: Short episodes with firm grasps and bumps: every class appears in a few decisions.
 SHORT: dict[str, Any] = {
@@ -126,5 +127,7 @@ def test_compare_scores_in_the_loop_and_the_report_names_the_bundled(
     gated = il.markdown(table, chosen="E+S+L", meta=meta)
     assert gated.count("| bundled file, gated |") == 1
     assert gated.count("| **E+S+L** (bundled) |") == 2
-    # the detectors are compared on their own calls: the selection policy has no gate
-    assert il.SELECTION_POLICY == {"load_share": None}
+    # the detectors are compared on their own calls: the selection policy has no gate, and
+    # keeps the grasp threshold the bundled detector was chosen with (not today's default)
+    assert il.SELECTION_POLICY == {"load_share": None, "threshold": 0.8}
+    assert DetectorTriggerPolicy(**il.SELECTION_POLICY).collision_threshold == 0.8

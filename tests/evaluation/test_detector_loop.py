@@ -331,3 +331,15 @@ def test_make_dataset_protocol_loop_cli(tmp_path: Path, capsys: pytest.CaptureFi
         dl.record_loop_dataset(-1, 1, progress=False)
     with pytest.raises(ValueError, match="detector"):
         dl.record_loop_dataset(1, 0, progress=False, env_kwargs={"detector": "wpt-rvm"})
+
+
+def test_train_detector_refuses_recordings_of_other_env_code(
+    firm: dl.LoopDataset, tmp_path: Path
+) -> None:
+    from handover_gym.evaluation.detector_train import train_loop_model
+
+    dl.check_env_digest(firm, "fresh")  # recorded by this code: accepted
+    stale = dl.LoopDataset(firm.episodes, {**firm.meta, "env_code_digest": "0" * 64})
+    path = dl.save_loop_dataset(tmp_path / "stale", stale)
+    with pytest.raises(ValueError, match="recorded by env code 0000"):
+        train_loop_model(loop_dataset=str(path), progress=False)
