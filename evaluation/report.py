@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from handover_gym.detectors.fileio import atomic_write
 from handover_gym.envs.calibration import load_kth, measure_kth
 from handover_gym.evaluation.metrics import (
     HALF_SHARE,
@@ -488,6 +489,16 @@ def generalisation_markdown(rows: Sequence[Mapping[str, Any]], title: str = "") 
     return "\n".join(lines)
 
 
+#: What the dropped-objects table of a HandOver-v1 leaderboard counts.
+DROPPED_NOTE = (
+    "Dropped: the object fell (outcome `dropped`: it reached the floor, or fell with neither "
+    "the gripper nor the partner's pads touching it), of the episodes. A false-positive "
+    "release (the robot let go without a secure grasp) that did not drop the object either "
+    "left it held up until the episode ended (outcome `kept`: in the partner's weak grip, on "
+    "the palm, or on an obstacle) or was followed by a secure grasp (`handed_over`)."
+)
+
+
 def write_leaderboard(
     rows: Sequence[Mapping[str, Any]],
     out_dir: str | Path,
@@ -498,10 +509,12 @@ def write_leaderboard(
 ) -> Path:
     """Write ``leaderboard.md`` and ``leaderboard.json`` into ``out_dir``; return the .md.
 
-    With ``runs``, the markdown also gets success and false-positive release per behaviour;
-    with ``generalisation`` (:func:`generalisation_rows` of a held-out conditions suite) the
-    generalisation table under ``generalisation_title``, and the JSON a ``generalisation``
-    entry. Without them both files are what they always were.
+    With ``runs``, the markdown also gets success and false-positive release per behaviour,
+    and, when the runs have load-transfer ground truth (HandOver-v1), the objects dropped per
+    behaviour (:data:`DROPPED_NOTE`); with ``generalisation`` (:func:`generalisation_rows` of
+    a held-out conditions suite) the generalisation table under ``generalisation_title``, and
+    the JSON a ``generalisation`` entry. Without them both files are what they always were.
+    Both files are written atomically.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -510,9 +523,11 @@ def write_leaderboard(
     if runs:
         text += "\n\n" + behaviour_table(runs, "success")
         text += "\n\n" + behaviour_table(runs, "false_positive_release")
+        if any(summarise(results).has_load_truth for results in runs.values()):
+            text += "\n\n" + behaviour_table(runs, "dropped") + "\n\n" + DROPPED_NOTE
     if generalisation:
         text += "\n\n" + generalisation_markdown(generalisation, generalisation_title)
-    md.write_text(text + "\n")
+    atomic_write(md, (text + "\n").encode())
     payload: dict[str, Any] = {"title": title, "rows": list(rows), "targets": target_check(rows)}
     if generalisation:
         payload["generalisation"] = {
@@ -525,7 +540,7 @@ def write_leaderboard(
     except (OSError, ValueError):
         payload["human"] = None
     payload["paper_mean_reaction_delay"] = PAPER_MEAN_REACTION_DELAY
-    (out / "leaderboard.json").write_text(json.dumps(payload, indent=2) + "\n")
+    atomic_write(out / "leaderboard.json", (json.dumps(payload, indent=2) + "\n").encode())
     return md
 
 

@@ -138,3 +138,18 @@ def test_mixed_board_shows_dashes_for_v0_rows() -> None:
     md = report.wrist_truth_markdown(report.leaderboard(mixed))
     line = next(t for t in md.splitlines() if t.startswith("| oracle"))
     assert line.count("–") == 8
+
+
+def test_only_a_v1_leaderboard_counts_the_dropped_objects(tmp_path: Path) -> None:
+    v1 = runs(V1_ENV, ["fixed-delay", "never-release"])
+    md = report.write_leaderboard(
+        report.leaderboard(v1), tmp_path / "v1", "fake v1", v1
+    ).read_text()
+    dropped = md.split("| dropped % |")[1].split("\n\n")[0].splitlines()
+    row = {ln.split("|")[1].strip(): ln for ln in dropped if ln.startswith("| ")}
+    # fixed delay lets go of the weak grasp, which falls; never-release drops nothing
+    assert any("(1/1)" in c for c in row["fixed-delay"].split("|"))
+    assert "(1/" not in row["never-release"] and report.DROPPED_NOTE in md
+    v0 = runs(V0_ENV, ["oracle", "never-release"])
+    md0 = report.write_leaderboard(report.leaderboard(v0), tmp_path / "v0", "v0", v0).read_text()
+    assert "| dropped % |" not in md0 and report.DROPPED_NOTE not in md0
