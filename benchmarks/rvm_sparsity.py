@@ -248,19 +248,18 @@ def sweep(
                 cpu, ok = _fit_timed(tail, F_tr, y_tr)
                 pred = _score(tail, F_te, y_te)
                 rows.append(
-                    Row(
-                        model="RVM",
+                    _row(
+                        "RVM",
+                        tail,
+                        pred,
+                        y_te,
+                        cpu,
+                        converged=ok,
                         features=fname,
                         scaling=scaling or "raw",
                         kernel=kernel,
                         gamma=gamma,
                         gamma_factor=factor,
-                        n_vectors=_n_vectors(tail),
-                        accuracy=float(np.mean(pred == y_te)),
-                        recall=_recall(y_te, pred),
-                        fit_cpu_s=cpu,
-                        converged=ok,
-                        predictions=pred,
                     )
                 )
                 bar.update()
@@ -306,34 +305,46 @@ def context(
         est, _ = fit_detector(factory(), train)
         cpu = time.process_time() - t
         pred = _score(est, X_te, test.labels)
-        rows.append(_context_row(f"{name} (report baseline)", est, pred, test.labels, cpu))
+        rows.append(_row(f"{name} (report baseline)", est, pred, test.labels, cpu))
         bar.update()
     for name, (fset, factory) in extra.items():
         F_tr, F_te = cached[fset]
         est = factory()
         cpu, _ = _fit_timed(est, F_tr, train.labels)
         pred = _score(est, F_te, test.labels)
-        rows.append(_context_row(name, est, pred, test.labels, cpu))
+        rows.append(_row(name, est, pred, test.labels, cpu))
         bar.update()
     bar.close()
     return rows
 
 
-def _context_row(
-    name: str, est: Any, pred: NDArray[np.str_], y: NDArray[np.str_], cpu: float
+def _row(
+    name: str,
+    est: Any,
+    pred: NDArray[np.str_],
+    y: NDArray[np.str_],
+    cpu: float,
+    *,
+    converged: bool = True,
+    features: str = "",
+    scaling: str = "",
+    kernel: str = "",
+    gamma: float | None = None,
+    gamma_factor: float | None = None,
 ) -> Row:
+    """One table row: ``est``'s predictions ``pred`` of the held-out labels ``y``."""
     return Row(
         model=name,
-        features="",
-        scaling="",
-        kernel="",
-        gamma=None,
-        gamma_factor=None,
+        features=features,
+        scaling=scaling,
+        kernel=kernel,
+        gamma=gamma,
+        gamma_factor=gamma_factor,
         n_vectors=_n_vectors(est),
         accuracy=float(np.mean(pred == y)),
         recall=_recall(y, pred),
         fit_cpu_s=cpu,
-        converged=True,
+        converged=converged,
         predictions=pred,
     )
 
