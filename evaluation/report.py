@@ -523,7 +523,7 @@ def write_leaderboard(
     if runs:
         text += "\n\n" + behaviour_table(runs, "success")
         text += "\n\n" + behaviour_table(runs, "false_positive_release")
-        if any(summarise(results).has_load_truth for results in runs.values()):
+        if any(r.has_load_truth for results in runs.values() for r in results):
             text += "\n\n" + behaviour_table(runs, "dropped") + "\n\n" + DROPPED_NOTE
     if generalisation:
         text += "\n\n" + generalisation_markdown(generalisation, generalisation_title)

@@ -1,5 +1,6 @@
 """benchmarks/rvm_sparsity.py: its shortcut (features once per set) is the whole pipeline's fit,
-it refuses recordings of other env code, and its verdict follows the target."""
+and its verdict follows the target (its refusal of stale recordings is
+``detector_loop.check_env_digest``, tested in ``tests/evaluation/test_detector_loop.py``)."""
 
 from __future__ import annotations
 
@@ -15,9 +16,7 @@ import pytest
 from handover_gym.detectors.dataset import WindowDataset, synthetic_windows
 from handover_gym.detectors.features import windows_to_channels
 from handover_gym.detectors.pipeline import make_paper_detector
-from handover_gym.envs.provenance import env_code_digest
 from handover_gym.evaluation.detector_inloop import fit_detector
-from handover_gym.evaluation.detector_loop import LoopDataset, check_env_digest
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "rvm_sparsity.py"
 
@@ -58,13 +57,6 @@ def test_sweep_is_the_whole_pipeline(script: ModuleType, scaling: str | None) ->
     assert row.gamma == pytest.approx(whole.named_steps["clf"].gamma_, rel=1e-12)
     np.testing.assert_array_equal(row.predictions, pred)
     assert row.accuracy == pytest.approx(float(np.mean(pred == test.labels)))
-
-
-def test_refuses_recordings_of_other_env_code() -> None:
-    check_env_digest(LoopDataset([], {"env_code_digest": env_code_digest()}), "ds")
-    for meta in ({"env_code_digest": "0" * 64}, {}):
-        with pytest.raises(ValueError, match="env code"):
-            check_env_digest(LoopDataset([], meta), "ds")
 
 
 def test_verdict_follows_the_target(script: ModuleType) -> None:

@@ -339,6 +339,9 @@ def test_train_detector_refuses_recordings_of_other_env_code(
     from handover_gym.evaluation.detector_train import train_loop_model
 
     dl.check_env_digest(firm, "fresh")  # recorded by this code: accepted
+    for meta in ({"env_code_digest": "0" * 64}, {}):
+        with pytest.raises(ValueError, match="env code"):
+            dl.check_env_digest(dl.LoopDataset([], meta), "ds")
     stale = dl.LoopDataset(firm.episodes, {**firm.meta, "env_code_digest": "0" * 64})
     path = dl.save_loop_dataset(tmp_path / "stale", stale)
     with pytest.raises(ValueError, match="recorded by env code 0000"):
