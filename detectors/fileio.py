@@ -27,11 +27,13 @@ import hashlib
 import importlib.metadata as md
 import io
 import json
+import math
 import os
 import platform
 import stat
 import tempfile
 import zipfile
+import zlib
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -246,26 +248,88 @@ def parse_json_bytes(raw: bytes, label: str, max_depth: int = MAX_JSON_DEPTH) ->
         raise ValueError(f"{label} is not valid JSON ({err})") from None
 
 
-def _load_npz(blob: bytes, label: str, max_bytes: int) -> dict[str, np.ndarray]:
-    """Arrays of an npz held in memory, members' sizes checked before decompression."""
+#: Largest npy header read (bytes); numpy's own default limit.
+MAX_NPY_HEADER_BYTES = 10_000
+
+
+def npy_header(fh: Any, label: str) -> tuple[tuple[int, ...], np.dtype[Any], int]:
+    """Shape, dtype and data size (bytes) an ``.npy`` stream declares, read from its header
+    alone (nothing is allocated for the data).
+
+    Only format versions 1.0 and 2.0 are read (what :func:`numpy.save` writes for plain
+    arrays); object dtypes are refused. Raises ``ValueError`` naming ``label``.
+
+    >>> buf = io.BytesIO(); np.save(buf, np.zeros((2, 3))); _ = buf.seek(0)
+    >>> npy_header(buf, "x")
+    ((2, 3), dtype('float64'), 48)
+    """
     try:
-        with zipfile.ZipFile(io.BytesIO(blob)) as zf:
-            infos = zf.infolist()
-    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as exc:
-        raise ValueError(f"{label}: corrupt .npz ({exc})") from exc
+        version = np.lib.format.read_magic(fh)
+        if version == (1, 0):
+            shape, _, dtype = np.lib.format.read_array_header_1_0(fh, MAX_NPY_HEADER_BYTES)
+        elif version == (2, 0):
+            shape, _, dtype = np.lib.format.read_array_header_2_0(fh, MAX_NPY_HEADER_BYTES)
+        else:
+            raise ValueError(f"npy format version {version} is not read (1.0 or 2.0 only)")
+    except (OSError, EOFError, SyntaxError, TypeError, KeyError) as exc:
+        raise ValueError(f"{label}: corrupt npy header ({type(exc).__name__}: {exc})") from None
+    except ValueError as exc:
+        raise ValueError(f"{label}: corrupt npy header ({exc})") from None
+    if dtype.hasobject:
+        raise ValueError(
+            f"{label}: corrupt .npz (dtype {dtype} holds Python objects: needs pickle)"
+        )
+    if not all(type(n) is int and n >= 0 for n in shape):
+        raise ValueError(f"{label}: npy header declares the shape {shape!r}")
+    return tuple(shape), dtype, math.prod(shape) * dtype.itemsize
+
+
+def _check_npz_members(zf: zipfile.ZipFile, label: str, max_bytes: int) -> None:
+    """Every member's declared size (zip directory) and its npy header's shape and dtype
+    checked against ``max_bytes`` and against the bytes the member holds, before any array
+    is allocated: a header may declare any shape, whatever the file's size."""
     total = 0
-    for info in infos:
+    for info in zf.infolist():
         total += info.file_size
         if info.file_size > max_bytes or total > max_bytes:
             raise ValueError(
                 f"{label}: .npz member {info.filename!r} decompresses to {info.file_size} bytes "
                 f"(total {total}), above the limit of {max_bytes}"
             )
+    for info in zf.infolist():
+        where = f"{label}: .npz member {info.filename!r}"
+        with zf.open(info) as fh:
+            shape, dtype, nbytes = npy_header(fh, where)
+            header_bytes = fh.tell()
+        data_bytes = info.file_size - header_bytes
+        if nbytes != data_bytes:
+            raise ValueError(
+                f"{where} declares shape {shape} of {dtype} ({nbytes} bytes) but holds "
+                f"{data_bytes} bytes of data"
+            )
+
+
+def _load_npz(blob: bytes, label: str, max_bytes: int) -> dict[str, np.ndarray]:
+    """Arrays of an npz held in memory, members' sizes and npy headers checked first."""
+    try:
+        with zipfile.ZipFile(io.BytesIO(blob)) as zf:
+            _check_npz_members(zf, label, max_bytes)
+    except (
+        zipfile.BadZipFile,
+        zipfile.LargeZipFile,
+        OSError,
+        EOFError,
+        NotImplementedError,
+        zlib.error,
+    ) as exc:
+        raise ValueError(f"{label}: corrupt .npz ({exc})") from exc
     try:
         with np.load(io.BytesIO(blob), allow_pickle=False) as z:
             return {k: np.array(z[k]) for k in z.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError, zlib.error) as exc:
         raise ValueError(f"{label}: corrupt .npz ({exc})") from exc
+    except MemoryError:  # the checks above bound every array by the file's size
+        raise ValueError(f"{label}: its arrays do not fit in memory") from None
 
 
 def read_npz_pair(

@@ -214,3 +214,55 @@ def test_fuzzed_dataset_json_loads_or_raises_value_error(
         load_dataset(path)
     except ValueError:
         pass
+
+
+def _npz_declaring(shape: tuple[int, ...], descr: str = "<f8", data: bytes = b"\0" * 32) -> bytes:
+    """An npz whose one member's npy header declares ``shape`` over a few bytes of data."""
+    npy = io.BytesIO()
+    header = {"descr": descr, "fortran_order": False, "shape": shape}
+    np.lib.format.write_array_header_1_0(npy, header)
+    npy.write(data)
+    zbuf = io.BytesIO()
+    with zipfile.ZipFile(zbuf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("x.npy", npy.getvalue())
+    return zbuf.getvalue()
+
+
+@pytest.mark.parametrize(
+    "shape",
+    [(150_000_000_000,), (2**40, 2**40), (3,), (0,), (5, 0, 10**20)],
+    ids=["1.2TiB", "overflowing", "too-few-bytes-for-data", "empty-with-data", "zero-sized"],
+)
+def test_npy_header_is_bounded_by_the_bytes_the_member_holds(tmp_path: Path, shape: tuple) -> None:
+    # 32 bytes of data hold 4 float64: every other declared shape is refused from the header,
+    # before anything is allocated (a 1.2 TiB header once raised MemoryError)
+    _write_raw(tmp_path / "h", _npz_declaring(shape), {"format": "handover-gym-detector"})
+    with pytest.raises(ValueError, match=r"x\.npy' declares shape .* holds 32 bytes"):
+        read_npz_pair(tmp_path / "h")
+    with pytest.raises(ValueError, match=r"h\.npz.*declares shape"):
+        load_detector(tmp_path / "h")
+    _write_raw(tmp_path / "d", _npz_declaring(shape), {"format": "handover-gym-windows"})
+    with pytest.raises(ValueError, match="declares shape"):
+        load_dataset(tmp_path / "d")
+
+
+def test_npy_header_of_a_huge_structured_dtype_or_other_version_is_refused(tmp_path: Path) -> None:
+    _write_raw(tmp_path / "v", _npz_declaring((), descr="|V2000000000"))
+    with pytest.raises(ValueError, match="declares shape"):
+        read_npz_pair(tmp_path / "v")
+    npy = io.BytesIO()
+    np.save(npy, np.arange(4.0))
+    raw = bytearray(npy.getvalue())
+    raw[6] = 9  # npy format version 9.0
+    zbuf = io.BytesIO()
+    with zipfile.ZipFile(zbuf, "w") as zf:
+        zf.writestr("x.npy", bytes(raw))
+    _write_raw(tmp_path / "n", zbuf.getvalue())
+    with pytest.raises(ValueError, match="corrupt npy header"):
+        read_npz_pair(tmp_path / "n")
+
+
+def test_npy_header_exact_size_loads(tmp_path: Path) -> None:
+    _write_raw(tmp_path / "ok", _npz_declaring((4,)))
+    arrays, _ = read_npz_pair(tmp_path / "ok")
+    assert arrays["x"].tolist() == [0.0, 0.0, 0.0, 0.0]
