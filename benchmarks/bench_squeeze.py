@@ -7,10 +7,10 @@ Run (from the repository root, on an otherwise idle machine; ``taskset`` pins on
     taskset -c 0 python benchmarks/bench_squeeze.py --quick    # fewer repetitions
     python benchmarks/bench_squeeze.py --json out.json         # also write the figures
 
-For each dataset of the CTU study's protocol (:func:`handover_gym.evaluation.squeeze_protocol.
+For each dataset of the CTU study's protocol (:func:`handover_gym.evaluation.squeeze.protocol.
 study_protocol`: the 2F-85 at its four speeds, the RG6's rising thresholds, the SoftHand's
 waypoints, the Barrett Hand's two actions at two velocities) it times
-:func:`handover_gym.envs.squeeze_model.simulate_squeeze` with the lumped model (objects cycling
+:func:`handover_gym.envs.squeeze.model.simulate_squeeze` with the lumped model (objects cycling
 through the dataset's set, full squeeze and release, recording and sensor model included;
 the Barrett Hand's 107 channels too); then the MuJoCo flex validation model and the
 cross-check ``model="lumped-mujoco"`` at each hand's fastest study speed, and the Squeeze-v0
@@ -27,10 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from handover_gym.envs.squeeze_grippers import GRIPPERS
-from handover_gym.envs.squeeze_model import SqueezeCommand, simulate_squeeze
-from handover_gym.envs.squeeze_objects import OBJECT_SETS
-from handover_gym.evaluation.squeeze_protocol import DatasetSpec, study_protocol
+from handover_gym.envs.squeeze.grippers import GRIPPERS
+from handover_gym.envs.squeeze.model import SqueezeCommand, simulate_squeeze
+from handover_gym.envs.squeeze.objects import OBJECT_SETS
+from handover_gym.evaluation.squeeze.protocol import DatasetSpec, study_protocol
 
 #: Target of the lumped model, squeezes per second per hand (issue 13).
 TARGET = 20.0

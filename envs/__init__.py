@@ -23,7 +23,7 @@ ALL_ENVS: tuple[str, ...] = (*HANDOVER_ENVS, "handover_gym/Squeeze-v0")
 _ENTRY_POINTS = {
     "handover_gym/HandOver-v0": ("handover_gym.envs.handover_v0:HandOverEnv", MAX_EPISODE_STEPS),
     "handover_gym/HandOver-v1": ("handover_gym.envs.handover_v1:HandOverV1Env", MAX_EPISODE_STEPS),
-    "handover_gym/Squeeze-v0": ("handover_gym.envs.squeeze_v0:SqueezeEnv", 200),
+    "handover_gym/Squeeze-v0": ("handover_gym.envs.squeeze.squeeze_v0:SqueezeEnv", 200),
 }
 
 for _env_id, (_entry_point, _max_steps) in _ENTRY_POINTS.items():

@@ -598,7 +598,7 @@ def load_share(t: ArrayLike, profile: PartnerForceProfile) -> FloatArray:
 # 4. Datasheet figures for the HandOver-v1 world
 # --------------------------------------------------------------------------------------------
 
-#: Robotiq 2F-85 stroke, m (datasheet: 85 mm; as already quoted in envs/squeeze_grippers.py).
+#: Robotiq 2F-85 stroke, m (datasheet: 85 mm; as already quoted in envs/squeeze/grippers.py).
 ROBOTIQ_2F85_STROKE_M = 0.085
 #: Robotiq 2F-85 closing/opening speed range, m/s (datasheet: 20-150 mm/s).
 ROBOTIQ_2F85_SPEED_M_S = (0.020, 0.150)

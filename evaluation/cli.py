@@ -57,7 +57,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "train a release policy with stable-baselines3",
     ),
     "squeeze-study": (
-        "handover_gym.evaluation.squeeze_study",
+        "handover_gym.evaluation.squeeze.study",
         "reproduce the CTU haptic classification study on Squeeze-v0",
     ),
     "validate-physics": (

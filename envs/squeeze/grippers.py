@@ -1,6 +1,6 @@
 """Gripper specifications for Squeeze-v0: the four hands of the CTU study (section 2.2).
 
-Figures of the study are from its README (``envs/data/ctu-squeeze/README.md``); others are
+Figures of the study are from its README (``envs/squeeze/data/ctu-squeeze/README.md``); others are
 datasheet figures or plausible values, each marked where it is set.
 
 =============  ========================  ==================================================

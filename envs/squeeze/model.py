@@ -42,8 +42,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import lfilter
 
-from handover_gym.envs.squeeze_grippers import GripperSpec, get_gripper
-from handover_gym.envs.squeeze_objects import SoftObject, get_object
+from handover_gym.envs.squeeze.grippers import GripperSpec, get_gripper
+from handover_gym.envs.squeeze.objects import SoftObject, get_object
 
 __all__ = [
     "FLEX_LARGE_STRAIN_FACTOR",
@@ -57,6 +57,9 @@ __all__ = [
     "iso3386_cv40",
     "simulate_squeeze",
 ]
+
+#: The MJCF templates of the flex and lumped-MuJoCo scenes (package data of this sub-package).
+ASSETS = resources.files("handover_gym.envs.squeeze").joinpath("assets")
 
 FloatArray = NDArray[np.float64]
 
@@ -88,7 +91,7 @@ AFTER_RELEASE = 0.3
 #: MuJoCo flex (trilinear, linear elasticity): ratio of the plate force at 40 % compression to
 #: E·0.4·A for a block between frictionless plates. Measured here with mujoco 4.0.1: 0.97-1.01
 #: (the flex's elasticity is close to linear in engineering strain up to 40 %);
-#: tests/envs/test_squeeze_model.py re-measures it through the ISO 3386 test.
+#: tests/envs/squeeze/test_squeeze_model.py re-measures it through the ISO 3386 test.
 FLEX_LARGE_STRAIN_FACTOR = 1.0
 
 
@@ -188,7 +191,7 @@ def elastic_stress(obj: SoftObject, strain: FloatArray | float, scale: float = 1
 
     Examples
     --------
-    >>> from handover_gym.envs.squeeze_objects import get_object
+    >>> from handover_gym.envs.squeeze.objects import get_object
     >>> float(elastic_stress(get_object("T3240"), 0.4))
     4000.0
     """
@@ -741,7 +744,7 @@ class _FlexScene:
         kv = 2.0 * math.sqrt(kp * FLEX_PLATE_MASS)
         half_t = 0.005
         spacing = [sz / (FLEX_COUNT - 1) for sz in (p.width, o.size[1], o.size[2])]
-        template = resources.files("handover_gym.envs.assets").joinpath("squeeze_flex.xml")
+        template = ASSETS.joinpath("squeeze_flex.xml")
         xml = template.read_text().format(
             timestep=FLEX_TIMESTEP,
             left_x=-(start_gap / 2 + half_t),
@@ -889,7 +892,7 @@ class _LumpedScene:
         g = p.gripper
         # each fingertip's servo carries half of the gap's compliance: kp = 2 k_series
         kp = 2.0 * g.series_stiffness if math.isfinite(g.series_stiffness) else LUMPED_MJ_RIGID_KP
-        template = resources.files("handover_gym.envs.assets").joinpath("squeeze_lumped.xml")
+        template = ASSETS.joinpath("squeeze_lumped.xml")
         xml = template.read_text().format(
             timestep=LUMPED_MJ_TIMESTEP,
             left_x=-(start_gap / 2 + 0.005),

@@ -1,8 +1,8 @@
 """Catalogue of the soft objects squeezed in Squeeze-v0: the CTU study's own objects and foams.
 
-Three object sets, read from the tables bundled in ``envs/data/ctu-squeeze/`` (copied from the
-study, M. Pliska, bachelor's thesis, CTU Prague 2021; its Tables 2.1-2.3 come from M. Mareš's
-bachelor's thesis; see that folder's ``README.md``):
+Three object sets, read from the tables bundled in ``envs/squeeze/data/ctu-squeeze/`` (copied
+from the study, M. Pliska, bachelor's thesis, CTU Prague 2021; its Tables 2.1-2.3 come from
+M. Mareš's bachelor's thesis; see that folder's ``README.md``):
 
 * ``"everyday"``: the 9 ordinary objects of Table 2.1 (``objects.tsv``: description, label,
   dimensions). The source gives no stiffness for them: ``everyday_model.tsv`` is our

@@ -11,16 +11,16 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from handover_gym.envs.squeeze_grippers import GripperSpec, get_gripper
-from handover_gym.envs.squeeze_model import (
+from handover_gym.envs.squeeze.grippers import GripperSpec, get_gripper
+from handover_gym.envs.squeeze.model import (
     MODELS,
     SqueezeCommand,
     SqueezeResult,
     fits,
     simulate_squeeze,
 )
-from handover_gym.envs.squeeze_objects import SoftObject, get_object
-from handover_gym.envs.squeeze_objects import object_set as _object_set
+from handover_gym.envs.squeeze.objects import SoftObject, get_object
+from handover_gym.envs.squeeze.objects import object_set as _object_set
 
 __all__ = ["DEFAULT_FORCE_LEVELS", "OBS_INDEX", "OBS_TABLE", "PHASES", "SqueezeEnv"]
 
@@ -127,7 +127,7 @@ class SqueezeEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
 
     A simulated version of the CTU thesis's haptic classification set-up. One of the study's
     hands (Robotiq 2F-85, OnRobot RG6, qb SoftHand or Barrett Hand BH8-282, see
-    :mod:`handover_gym.envs.squeeze_grippers`) squeezes one soft object from an object set
+    :mod:`handover_gym.envs.squeeze.grippers`) squeezes one soft object from an object set
     (the study's 9 ordinary objects, 20 polyurethane foams or 6-foam subset, its Tables
     2.1-2.3) and releases it, recording the hand's channels at its rate (2 channels at 50 Hz
     for the 2F-85 and RG6, 2 at 10 Hz for the SoftHand, 107 at 40 Hz for the Barrett Hand).
@@ -136,7 +136,7 @@ class SqueezeEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
     label, a cost for time and for squeezing harder than the object tolerates.
 
     One episode is one squeeze. The squeeze is simulated by
-    :func:`handover_gym.envs.squeeze_model.simulate_squeeze` (the lumped viscoelastic model
+    :func:`handover_gym.envs.squeeze.model.simulate_squeeze` (the lumped viscoelastic model
     by default, MuJoCo flex solids with ``model="flex"``), the same function the dataset
     generator uses; the env reveals its recording one control period at a time.
 
@@ -384,12 +384,12 @@ class SqueezeEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
     def render(self) -> NDArray[np.uint8] | None:
         """``render_mode="rgb_array"``: the fingertips, the object and the force now.
 
-        A (240, 320, 3) uint8 top view (:func:`handover_gym.envs.squeeze_render.draw_squeeze`);
+        A (240, 320, 3) uint8 top view (:func:`handover_gym.envs.squeeze.render.draw_squeeze`);
         None without a render mode.
         """
         if self.render_mode is None:
             return None
-        from handover_gym.envs.squeeze_render import draw_squeeze
+        from handover_gym.envs.squeeze.render import draw_squeeze
 
         o, sq, k = self._object, self._squeeze, self._cursor
         if sq is None or k == 0:

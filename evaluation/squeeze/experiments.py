@@ -21,10 +21,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from handover_gym.detectors.haptic import SVM_GRID, LSTMClassifier, RawKNNClassifier
+from handover_gym.detectors.haptic.classifiers import SVM_GRID, LSTMClassifier, RawKNNClassifier
 from handover_gym.detectors.timeseries import time_domain_features
-from handover_gym.envs.squeeze_grippers import get_gripper
-from handover_gym.evaluation.squeeze_protocol import (
+from handover_gym.envs.squeeze.grippers import get_gripper
+from handover_gym.evaluation.squeeze.protocol import (
     DatasetSpec,
     SqueezeDataset,
     generate_dataset,
@@ -218,7 +218,7 @@ def _generate(cfg: StudyConfig, progress: bool) -> tuple[dict[str, SqueezeDatase
     if cfg.save_data:
         from pathlib import Path
 
-        from handover_gym.evaluation.squeeze_protocol import save_dataset
+        from handover_gym.evaluation.squeeze.protocol import save_dataset
 
         for k, d in out.items():
             save_dataset(d, Path(cfg.save_data) / k.replace(" ", "_").replace("%", "pct"))
@@ -370,7 +370,7 @@ def _icub(res: StudyResults) -> None:
     """The classifiers on the bundled real iCub grasps, stratified k-fold cross-validation."""
     from sklearn.model_selection import StratifiedKFold
 
-    from handover_gym.detectors.icub import grasps_to_series, load_icub_dataset
+    from handover_gym.detectors.haptic.icub import grasps_to_series, load_icub_dataset
     from handover_gym.envs.realdata import data_dir
 
     root = data_dir("icub-grasp") / "iCubGraspDataset"

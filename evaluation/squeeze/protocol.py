@@ -3,7 +3,7 @@
 One :class:`DatasetSpec` per dataset of the study: a hand, an object set, a command (speed,
 force limit or waypoint closure) and the study's train / validation / test sizes (totals over
 all objects, split as evenly as the objects allow). The sizes, speeds and actions are those of
-``envs/data/ctu-squeeze/README.md``; where the source gives a range of sizes (the 6 foams at
+``envs/squeeze/data/ctu-squeeze/README.md``; where the source gives a range of sizes (the 6 foams at
 four speeds: 143-167 train; the SoftHand: 540-600; the Barrett Hand: 333-346) its midpoint is
 used. Merged datasets (the Barrett Hand's a1, a3 and all) are unions of the per-(action,
 velocity) datasets, so their sizes follow. The SoftHand's two parts, "s" (squeeze only) and
@@ -35,9 +35,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handover_gym.detectors.fileio import package_versions, read_npz_pair, write_npz_pair
-from handover_gym.envs.squeeze_grippers import GRIPPERS, get_gripper
-from handover_gym.envs.squeeze_model import SqueezeCommand, simulate_squeeze
-from handover_gym.envs.squeeze_objects import OBJECT_SETS, object_set
+from handover_gym.envs.squeeze.grippers import GRIPPERS, get_gripper
+from handover_gym.envs.squeeze.model import SqueezeCommand, simulate_squeeze
+from handover_gym.envs.squeeze.objects import OBJECT_SETS, object_set
+from handover_gym.envs.squeeze.provenance import squeeze_code_digest
 
 __all__ = [
     "DATASET_FORMAT",
@@ -173,7 +174,8 @@ class SqueezeDataset(NamedTuple):
     release_index : ndarray (n,) of int
         First sample of the release (the "s" part is the samples before it).
     meta : dict
-        JSON-able description (spec, gripper, objects, seed, versions).
+        JSON-able description (spec, gripper, objects, seed, versions, the squeeze env's
+        code digest).
     """
 
     X: NDArray[np.float32]
@@ -271,6 +273,7 @@ def generate_dataset(spec: DatasetSpec, seed: int = 0, progress: bool = False) -
         "part": "sq",
         "layout": "channel-major rows, right-padded with NaN",
         "versions": package_versions(),
+        "squeeze_code_digest": squeeze_code_digest(),
     }
     return SqueezeDataset(
         X.reshape(len(records), -1),

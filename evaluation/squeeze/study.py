@@ -5,11 +5,13 @@ Run::
     handover-gym squeeze-study --out docs/reports/squeeze          # the study's sizes
     handover-gym squeeze-study --out runs/squeeze --quick          # small run (about 1 min)
 
-Three stages, one module each: :mod:`~handover_gym.evaluation.squeeze_protocol` (the study's
-datasets, Tables 3.1-3.4, and their file format), :mod:`~handover_gym.evaluation.
-squeeze_experiments` (classifiers chosen on validation, scored on test, transfer, PCA, the iCub
-recordings -> a :class:`StudyResults`), :mod:`~handover_gym.evaluation.squeeze_report`
-(findings table, figures, ``report.md``). This module runs them and prints the findings.
+Three stages, one module each, run here (which prints the findings):
+
+- :mod:`~handover_gym.evaluation.squeeze.protocol`: the study's datasets (Tables 3.1-3.4) and
+  their file format;
+- :mod:`~handover_gym.evaluation.squeeze.experiments`: classifiers chosen on validation, scored
+  on test, transfer, PCA, the iCub recordings -> a :class:`StudyResults`;
+- :mod:`~handover_gym.evaluation.squeeze.report`: findings table, figures, ``report.md``.
 """
 
 from __future__ import annotations
@@ -19,20 +21,20 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from handover_gym.evaluation.squeeze_experiments import (
+from handover_gym.evaluation.squeeze.experiments import (
     QUICK,
     StudyConfig,
     StudyResults,
     run_experiments,
 )
-from handover_gym.evaluation.squeeze_protocol import (
+from handover_gym.evaluation.squeeze.protocol import (
     SqueezeDataset,
     generate_dataset,
     load_dataset,
     save_dataset,
     study_protocol,
 )
-from handover_gym.evaluation.squeeze_report import write_figures, write_report
+from handover_gym.evaluation.squeeze.report import write_figures, write_report
 
 __all__ = [
     "QUICK",

@@ -24,7 +24,7 @@ from handover_gym.envs.handover_v0 import HandOverEnv
 from handover_gym.envs.handover_v1 import HandOverV1Env
 from handover_gym.envs.scenario import draw_scenario
 from handover_gym.envs.spaces import BEHAVIOURS, OBSTACLES, ORIENTATIONS, RINGS, SPEEDS
-from handover_gym.envs.squeeze_v0 import SqueezeEnv
+from handover_gym.envs.squeeze.squeeze_v0 import SqueezeEnv
 
 FUZZ = settings.get_profile("handover-fuzz")
 HANDOVER_CLASSES = (HandOverEnv, HandOverV1Env)

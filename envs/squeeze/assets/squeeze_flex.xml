@@ -1,6 +1,6 @@
 <!-- Squeeze-v0 validation scene: a MuJoCo flex solid between two fingertip plates.
 
-  A Python str.format template filled by handover_gym.envs.squeeze_model (double braces are
+  A Python str.format template filled by handover_gym.envs.squeeze.model (double braces are
   literal). The plates slide along x and are driven by position actuators whose gain is the
   gripper's transmission stiffness; the object is a trilinear flex box with linear elasticity.
   MuJoCo 4 no longer integrates flex elasticity implicitly: integrator="discrete".

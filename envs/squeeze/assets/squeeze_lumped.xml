@@ -1,6 +1,6 @@
 <!-- Squeeze-v0's lumped model stepped in MuJoCo (model="lumped-mujoco", a cross-check).
 
-  A Python str.format template filled by handover_gym.envs.squeeze_model. The fingertips are
+  A Python str.format template filled by handover_gym.envs.squeeze.model. The fingertips are
   slide joints driven by position actuators (gain: the gripper's transmission stiffness, or
   a stiff servo for rigid grippers); the object is the lumped viscoelastic force law, applied
   to the two fingertip joints through qfrc_applied at every step. No gravity: only the

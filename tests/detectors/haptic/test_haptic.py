@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from handover_gym.detectors import haptic
-from handover_gym.detectors.haptic import (
+from handover_gym.detectors.haptic import classifiers as haptic
+from handover_gym.detectors.haptic.classifiers import (
     FeatureKNNClassifier,
     FeatureSVMClassifier,
     LSTMClassifier,

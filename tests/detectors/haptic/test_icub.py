@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from handover_gym.detectors import icub
-from handover_gym.detectors.icub import (
+from handover_gym.detectors.haptic import icub
+from handover_gym.detectors.haptic.icub import (
     grasps_to_series,
     load_grasp_file,
     load_icub_dataset,

@@ -5,14 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from handover_gym.envs.squeeze_grippers import GRIPPERS, get_gripper
-from handover_gym.envs.squeeze_model import (
+from handover_gym.envs.squeeze.grippers import GRIPPERS, get_gripper
+from handover_gym.envs.squeeze.model import (
     SqueezeCommand,
     elastic_stress,
     iso3386_cv40,
     simulate_squeeze,
 )
-from handover_gym.envs.squeeze_objects import FOAM_TABLE, OBJECT_SETS, get_object
+from handover_gym.envs.squeeze.objects import FOAM_TABLE, OBJECT_SETS, get_object
 
 #: Agreement of flex and lumped force at 40 % compression (non-memory foams), relative.
 FLEX_TOLERANCE = 0.10
@@ -142,7 +142,7 @@ def test_same_seed_same_squeeze() -> None:
 
 def test_barrett_channels_follow_the_squeeze() -> None:
     """107 channels: joints close then stop at breakaway, torques and tactile cells track F."""
-    from handover_gym.envs.squeeze_grippers import BARRETT_CHANNELS
+    from handover_gym.envs.squeeze.grippers import BARRETT_CHANNELS
 
     g = GRIPPERS["barrett"]
     r = simulate_squeeze(g, "kinova_cube", SqueezeCommand(0.072, 8.0), noise=False)

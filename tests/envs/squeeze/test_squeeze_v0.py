@@ -13,8 +13,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import handover_gym.envs  # noqa: F401  (registers the ids)
-from handover_gym.envs.squeeze_render import HEIGHT
-from handover_gym.envs.squeeze_v0 import OBS_INDEX, OBS_TABLE, SqueezeEnv
+from handover_gym.envs.squeeze.render import HEIGHT
+from handover_gym.envs.squeeze.squeeze_v0 import OBS_INDEX, OBS_TABLE, SqueezeEnv
 
 ENV_ID = "handover_gym/Squeeze-v0"
 NON_DEFAULT = {

@@ -10,13 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from handover_gym.evaluation.squeeze_experiments import (
+from handover_gym.envs.squeeze.provenance import squeeze_code_digest
+from handover_gym.evaluation.squeeze.experiments import (
     CLASSIFIERS,
     Score,
     StudyConfig,
     StudyResults,
 )
-from handover_gym.evaluation.squeeze_protocol import (
+from handover_gym.evaluation.squeeze.protocol import (
     DatasetSpec,
     generate_dataset,
     load_dataset,
@@ -24,8 +25,8 @@ from handover_gym.evaluation.squeeze_protocol import (
     save_dataset,
     study_protocol,
 )
-from handover_gym.evaluation.squeeze_report import FINDINGS
-from handover_gym.evaluation.squeeze_study import main
+from handover_gym.evaluation.squeeze.report import FINDINGS
+from handover_gym.evaluation.squeeze.study import main
 
 FIGURES = (
     "accuracy_2f85.png",
@@ -55,6 +56,7 @@ def test_dataset_sizes_round_trip_and_hash(tmp_path: Path) -> None:
     for a, b in zip(back[:5], ds[:5], strict=True):
         np.testing.assert_array_equal(a, b)
     assert back.meta["seed"] == 5 and back.meta["versions"]["numpy"] == np.__version__
+    assert back.meta["squeeze_code_digest"] == squeeze_code_digest()
     blob = bytearray(path.read_bytes())
     blob[-10] ^= 0xFF
     path.write_bytes(bytes(blob))
@@ -128,7 +130,7 @@ def test_findings_hold_and_differ() -> None:
 
 def findings_subset(res: StudyResults) -> list[dict]:
     """The findings that need only the datasets of :func:`_fake_results`."""
-    from handover_gym.evaluation import squeeze_report as rep
+    from handover_gym.evaluation.squeeze import report as rep
 
     return [f(res) for f in (rep._barrett, rep._rg6, rep._f85_speed, rep._pca, rep._training_time)]
 
