@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import hashlib
 import io
+import itertools
 import math
 import os
 import zipfile
@@ -82,7 +83,12 @@ POLICY_CLASSES: dict[str, str] = {"ppo": "ActorCriticPolicy", "dqn": "DQNPolicy"
 ACTIVATIONS: tuple[str, ...] = ("tanh", "relu", "elu", "leaky_relu", "gelu", "silu")
 #: SB3's ``MlpPolicy`` default activation per algorithm (used for version-1 cards).
 DEFAULT_ACTIVATION: dict[str, str] = {"ppo": "tanh", "dqn": "relu"}
-_MAX_LAYERS, _MAX_WIDTH = 16, 4096
+#: Most hidden layers and widest layer a card (and ``train-policy``) may ask for.
+MAX_LAYERS, MAX_WIDTH = 16, 4096
+#: Most parameters a card's network may hold: what :data:`MAX_WEIGHTS_BYTES` stores as
+#: float32, so a card cannot make the loader build a network larger than its weights may be
+#: (a 16 x 4096 card once built 2.3 GB before the weights were compared).
+MAX_PARAMETERS = MAX_WEIGHTS_BYTES // 4
 
 
 def activation_class(name: str) -> type[Any]:
@@ -162,12 +168,12 @@ class PolicyCard:
 def _layers(value: Any, source: str, key: str) -> list[int]:
     if (
         not isinstance(value, list)
-        or len(value) > _MAX_LAYERS
-        or not all(type(n) is int and 1 <= n <= _MAX_WIDTH for n in value)
+        or len(value) > MAX_LAYERS
+        or not all(type(n) is int and 1 <= n <= MAX_WIDTH for n in value)
     ):
         raise ValueError(
-            f"policy card {source}: {key} must be a list of at most {_MAX_LAYERS} layer sizes "
-            f"in 1..{_MAX_WIDTH}, got {value!r}"
+            f"policy card {source}: {key} must be a list of at most {MAX_LAYERS} layer sizes "
+            f"in 1..{MAX_WIDTH}, got {value!r}"
         )
     return list(value)
 
@@ -178,6 +184,47 @@ def _net_arch(value: Any, algo: str, source: str) -> list[int] | dict[str, list[
             raise ValueError(f"policy card {source}: net_arch must have keys 'pi' and 'vf'")
         return {k: _layers(value[k], source, f"net_arch[{k!r}]") for k in ("pi", "vf")}
     return _layers(value, source, "net_arch")
+
+
+def _mlp_parameters(n_in: int, layers: list[int], n_out: int) -> int:
+    """Weights and biases of a fully connected network ``n_in -> layers -> n_out``."""
+    sizes = [n_in, *layers, n_out]
+    return sum((a + 1) * b for a, b in itertools.pairwise(sizes))
+
+
+def parameter_count(algo: str, net_arch: list[int] | dict[str, list[int]]) -> int:
+    """Parameters of the SB3 network ``algo`` builds with ``net_arch`` on the env's spaces.
+
+    PPO: the policy and value heads (``net_arch`` for both, or ``{"pi": ..., "vf": ...}``);
+    DQN: the Q-network and its target copy. Counted from the sizes alone, so a card can be
+    refused before anything is built.
+
+    >>> parameter_count("ppo", [64, 64]) == sum(
+    ...     (a + 1) * b for a, b in [(29, 64), (64, 64), (64, 4), (29, 64), (64, 64), (64, 1)]
+    ... )
+    True
+    """
+    n_in = int(observation_space().shape[0])
+    n_actions = int(action_space().n)
+    if algo == "ppo":
+        pi, vf = (net_arch["pi"], net_arch["vf"]) if isinstance(net_arch, dict) else (net_arch,) * 2
+        return _mlp_parameters(n_in, pi, n_actions) + _mlp_parameters(n_in, vf, 1)
+    if isinstance(net_arch, dict):
+        raise ValueError(f"DQN net_arch must be a list of layer sizes, got {net_arch!r}")
+    return 2 * _mlp_parameters(n_in, net_arch, n_actions)
+
+
+def check_network_size(
+    algo: str, net_arch: list[int] | dict[str, list[int]], what: str = "net_arch"
+) -> int:
+    """``parameter_count`` if it is at most :data:`MAX_PARAMETERS`, else ``ValueError``."""
+    count = parameter_count(algo, net_arch)
+    if count > MAX_PARAMETERS:
+        raise ValueError(
+            f"{what} {net_arch!r} makes a {algo} network of {count} parameters, above the "
+            f"limit of {MAX_PARAMETERS} (what {MAX_WEIGHTS_BYTES} bytes of float32 weights hold)"
+        )
+    return count
 
 
 def _check_spaces(card: Mapping[str, Any], source: str) -> None:
@@ -219,6 +266,7 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
     if "net_arch" not in fields:
         raise ValueError(f"policy card {source}: net_arch is missing")
     net_arch = _net_arch(fields["net_arch"], algo, source)
+    check_network_size(algo, net_arch, f"policy card {source}: net_arch")
     activation = fields.get("activation_fn", DEFAULT_ACTIVATION[algo] if version == 1 else None)
     if activation not in ACTIVATIONS:
         raise ValueError(
@@ -332,10 +380,39 @@ def network_fields(
 
 
 # -- weights and the policy object ----------------------------------------------------------------
-def load_weights(raw: bytes, source: str) -> dict[str, Any]:
-    """A ``state_dict`` from ``policy.pth`` bytes, unpickling nothing but tensors."""
+def _check_tensor_archive(raw: bytes, source: str) -> None:
+    """``policy.pth`` is the zip ``torch.save`` writes, every record stored uncompressed (so
+    no record holds more bytes than the member itself)."""
+    try:
+        with zipfile.ZipFile(io.BytesIO(raw)) as archive:
+            infos = archive.infolist()
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, ValueError, EOFError) as err:
+        raise ValueError(
+            f"policy file {source}: {WEIGHTS_MEMBER!r} is not a plain tensor file ({err})"
+        ) from None
+    for info in infos:
+        if info.compress_type != zipfile.ZIP_STORED or info.file_size > len(raw):
+            raise ValueError(
+                f"policy file {source}: {WEIGHTS_MEMBER!r} record {info.filename!r} is "
+                f"compressed or larger than the file ({info.file_size} bytes); torch.save "
+                "writes stored records"
+            )
+
+
+def load_weights(
+    raw: bytes, source: str, expected: Mapping[str, tuple[int, ...]] | None = None
+) -> dict[str, Any]:
+    """A ``state_dict`` from ``policy.pth`` bytes, unpickling nothing but tensors.
+
+    Every tensor's layout is checked before any of its values is read: a dense,
+    floating-point, contiguous CPU tensor whose elements lie inside its own storage (an
+    ``expand``-ed tensor may declare billions of elements over a few bytes), the storages
+    together no larger than ``raw``; with ``expected`` (name -> shape, the card's network),
+    exactly those names and shapes. Only then are the values checked to be finite.
+    """
     import torch
 
+    _check_tensor_archive(raw, source)
     try:
         state = torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
     except Exception as err:  # torch raises UnpicklingError, RuntimeError, EOFError ...
@@ -345,10 +422,42 @@ def load_weights(raw: bytes, source: str) -> dict[str, Any]:
         ) from None
     if not isinstance(state, dict) or not state:
         raise ValueError(f"policy file {source}: {WEIGHTS_MEMBER!r} holds no state_dict")
+    storages: dict[int, int] = {}
     for key, value in state.items():
         if not isinstance(key, str) or not isinstance(value, torch.Tensor):
             raise ValueError(f"policy file {source}: {WEIGHTS_MEMBER!r} entry {key!r} is no tensor")
-        if not value.is_floating_point() or not bool(torch.isfinite(value).all()):
+        what = f"policy file {source}: weights {key!r}"
+        if value.layout != torch.strided or value.is_quantized or value.device.type != "cpu":
+            raise ValueError(f"{what} are not a dense CPU tensor ({value.layout})")
+        if not value.is_floating_point():
+            raise ValueError(f"{what} are not finite floating-point numbers ({value.dtype})")
+        shape = tuple(int(n) for n in value.shape)
+        if expected is not None and key in expected and shape != tuple(expected[key]):
+            raise ValueError(
+                f"{what} have shape {list(shape)}: they do not fit the network of its card, "
+                f"which needs {list(expected[key])}"
+            )
+        storage = value.untyped_storage()
+        needed = (value.storage_offset() + math.prod(shape)) * value.element_size()
+        if not value.is_contiguous() or needed > storage.nbytes():
+            raise ValueError(
+                f"{what} declare {math.prod(shape)} elements (shape {list(shape)}, strides "
+                f"{list(value.stride())}) over a storage of {storage.nbytes()} bytes"
+            )
+        storages[storage.data_ptr()] = storage.nbytes()
+    if sum(storages.values()) > len(raw):
+        raise ValueError(
+            f"policy file {source}: {WEIGHTS_MEMBER!r} declares {sum(storages.values())} bytes "
+            f"of tensors in {len(raw)} bytes"
+        )
+    if expected is not None and set(state) != set(expected):
+        missing, extra = sorted(set(expected) - set(state)), sorted(set(state) - set(expected))
+        raise ValueError(
+            f"policy file {source}: the weights do not fit the network of its card "
+            f"(missing {missing}, unexpected {extra})"
+        )
+    for key, value in state.items():
+        if not bool(torch.isfinite(value).all()):
             raise ValueError(
                 f"policy file {source}: weights {key!r} are not finite floating-point numbers"
             )
@@ -362,8 +471,12 @@ def _no_learning(_progress_remaining: float) -> float:
 
 def build_policy(card: PolicyCard, state: Mapping[str, Any], source: str) -> Any:
     """The SB3 policy object the card describes, with ``state`` loaded (strict)."""
-    import torch
+    return load_state(new_network(card, source), card, state, source)
 
+
+def new_network(card: PolicyCard, source: str) -> Any:
+    """The SB3 policy object the card describes, with fresh weights (its size was bounded by
+    :func:`check_network_size` when the card was read)."""
     activation = activation_class(card.activation_fn)
     policy: Any
     if card.algo == "ppo":
@@ -390,6 +503,13 @@ def build_policy(card: PolicyCard, state: Mapping[str, Any], source: str) -> Any
             net_arch=card.net_arch,
             activation_fn=activation,
         )
+    return policy
+
+
+def load_state(policy: Any, card: PolicyCard, state: Mapping[str, Any], source: str) -> Any:
+    """``policy`` with ``state`` loaded (strict), frozen for acting."""
+    import torch
+
     try:
         policy.load_state_dict(state, strict=True)
     except RuntimeError as err:
@@ -429,9 +549,11 @@ def load_policy_file(zip_path: Path) -> LoadedPolicy:
                 f"the one its card {card_path(zip_path).name!r} describes "
                 f"({card.weights_sha256[:16]}...)"
             )
-    state = load_weights(weights_raw, source)
+    network = new_network(card, source)
+    expected = {k: tuple(v.shape) for k, v in network.state_dict().items()}
+    state = load_weights(weights_raw, source, expected)
     return LoadedPolicy(
-        policy=build_policy(card, state, source),
+        policy=load_state(network, card, state, source),
         card=card,
         zip_sha256=hashlib.sha256(zip_raw).hexdigest(),
         card_sha256=hashlib.sha256(card_raw).hexdigest(),

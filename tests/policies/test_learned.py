@@ -429,3 +429,77 @@ def test_fuzzed_policy_files_load_or_raise_value_error(
     else:
         a, _ = policy.predict(np.zeros(OBS_SIZE, dtype=np.float32))
         assert 0 <= int(a) < 4
+
+
+# -- hostile tensors and networks -----------------------------------------------------------------
+def _state_with(network: Any, key: str, tensor: torch.Tensor) -> bytes:
+    state = dict(network.state_dict())
+    state[key] = tensor
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    return buf.getvalue()
+
+
+def test_an_expanded_tensor_of_the_right_shape_is_refused(tmp_path: Path) -> None:
+    # stride 0: one float stands for the whole [8, 29] layer; it used to load
+    network = tiny_network()
+    key = "mlp_extractor.policy_net.0.weight"
+    weights = _state_with(network, key, torch.zeros(1).expand(8, OBS_SIZE))
+    path = write_policy(tmp_path, network, weights=weights)
+    with pytest.raises(ValueError, match=r"declare 232 elements .* strides \[0, 0\]"):
+        make_policy("learned", path=path)
+
+
+def test_a_tensor_declaring_billions_of_elements_is_refused_cheaply(tmp_path: Path) -> None:
+    import resource
+
+    # a 1.6 kB file whose tensor declares 3e9 elements (12 GB) over one float: once it took
+    # 20 GB of memory; now its shape is compared with the card's network before any value
+    network = tiny_network()
+    key = "mlp_extractor.policy_net.0.weight"
+    for tensor in (torch.zeros(1).expand(3_000_000_000), torch.zeros(1).expand(8, 10**12)):
+        weights = _state_with(network, key, tensor)
+        path = write_policy(tmp_path, network, weights=weights)
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        with pytest.raises(ValueError, match=r"weights 'mlp_extractor.policy_net.0.weight'"):
+            make_policy("learned", path=path)
+        grown_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before
+        assert grown_kb < 200_000
+    # a tensor the network does not have, declaring 1e12 elements: refused from its layout
+    weights = _state_with(network, "extra", torch.zeros(1).expand(10**12))
+    with pytest.raises(ValueError, match=r"'extra' declare 1000000000000 elements"):
+        make_policy("learned", path=write_policy(tmp_path, network, weights=weights))
+
+
+def test_a_compressed_record_in_the_weights_is_refused(tmp_path: Path) -> None:
+    network = tiny_network()
+    raw = weights_bytes(network)
+    out = io.BytesIO()
+    with zipfile.ZipFile(io.BytesIO(raw)) as zin, zipfile.ZipFile(out, "w") as zout:
+        for info in zin.infolist():
+            zout.writestr(info.filename, zin.read(info), compress_type=zipfile.ZIP_DEFLATED)
+    path = write_policy(tmp_path, network, weights=out.getvalue())
+    with pytest.raises(ValueError, match="compressed"):
+        make_policy("learned", path=path)
+
+
+@pytest.mark.parametrize(
+    "net_arch", [[2048, 2048, 2048], [4096] * 16, {"pi": [4096] * 2, "vf": [8]}]
+)
+def test_a_card_asking_for_a_huge_network_is_refused_before_building(
+    tmp_path: Path, net_arch: Any
+) -> None:
+    path = write_policy(tmp_path, card={"net_arch": net_arch})
+    with pytest.raises(ValueError, match=r"net_arch .* parameters, above the limit of 8388608"):
+        make_policy("learned", path=path)
+
+
+@pytest.mark.parametrize(
+    ("algo", "net_arch"), [("ppo", [8, 4]), ("ppo", {"pi": [8], "vf": [6, 3]}), ("dqn", [5, 7])]
+)
+def test_parameter_count_is_the_networks(algo: str, net_arch: Any) -> None:
+    cls = ActorCriticPolicy if algo == "ppo" else DQNPolicy
+    network = cls(observation_space(), action_space(), _no_lr, net_arch=net_arch)
+    assert pf.parameter_count(algo, net_arch) == sum(
+        v.numel() for v in network.state_dict().values()
+    )
