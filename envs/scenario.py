@@ -488,6 +488,88 @@ def with_force_profile(s: Scenario, forces: PartnerForceProfile) -> Scenario:
     )
 
 
+def perturb_scenario(
+    s: Scenario,
+    *,
+    noise_std_factor: float = 1.0,
+    bias: Sequence[float] | None = None,
+    grip_rise_factor: float = 1.0,
+    contact_to_grip_factor: float = 1.0,
+    load_time_factor: float = 1.0,
+    peak_grip_factor: float = 1.0,
+    rings: int | None = None,
+) -> Scenario:
+    """``s`` with its wrist sensor, its partner's force profile or its mass changed.
+
+    The one place a scenario is perturbed (the loop recordings' domain randomisation,
+    ``evaluation.detector_loop.randomise_scenario``, and the sensitivity study,
+    ``studies/detector_sensitivity.py``); what is left at its default stays as drawn.
+
+    Parameters
+    ----------
+    s : Scenario
+        The scenario to change.
+    noise_std_factor : float
+        Factor on the sensor's white-noise std (force and torque).
+    bias : sequence of 6 floats, optional
+        Constant bias (N, N·m) replacing the drawn one.
+    grip_rise_factor, contact_to_grip_factor : float
+        Factors on the partner's grip rise (10-90 %) and touch-to-grip time.
+    load_time_factor : float
+        Factor on the partner's load-transfer times (10 / 50 / 90 %).
+    peak_grip_factor : float
+        Factor on the partner's peak grip ratio; the peak per pad stays capped at
+        :data:`MAX_PEAK_GRIP` (:func:`with_force_profile`).
+    rings : int, optional
+        Bronze rings on the object instead of the drawn number; a calibrated partner's peak
+        grip and pull follow the new weight as when it is drawn.
+
+    Raises
+    ------
+    ValueError
+        A partner factor on a scenario without a force profile (HandOver-v0's), or a change
+        the scenario refuses as unphysical.
+
+    >>> s = Scenario()
+    >>> perturb_scenario(s, noise_std_factor=2.0).noise.force_std == 2 * s.noise.force_std
+    True
+    >>> perturb_scenario(s, rings=2).rings, perturb_scenario(s) == s
+    (2, True)
+    """
+    timing = (grip_rise_factor, contact_to_grip_factor, load_time_factor, peak_grip_factor)
+    forces = s.forces
+    if forces is None and any(f != 1.0 for f in timing):
+        raise ValueError(
+            "a partner factor needs a calibrated partner (a HandOver-v1 scenario with a force "
+            "profile); this scenario has none"
+        )
+    out = s
+    if rings is not None:
+        out = dataclasses.replace(out, rings=int(rings))
+        if forces is not None:
+            out = dataclasses.replace(out, pull_force=float(max(s.pull_force, 1.3 * out.weight)))
+    if forces is not None and (rings is not None or any(f != 1.0 for f in timing)):
+        new_forces = dataclasses.replace(
+            forces,
+            grip_rise_s=forces.grip_rise_s * grip_rise_factor,
+            contact_to_grip_s=forces.contact_to_grip_s * contact_to_grip_factor,
+            load_t10_s=forces.load_t10_s * load_time_factor,
+            load_t50_s=forces.load_t50_s * load_time_factor,
+            load_t90_s=forces.load_t90_s * load_time_factor,
+            peak_grip_ratio=forces.peak_grip_ratio * peak_grip_factor,
+        )
+        out = with_force_profile(out, new_forces)
+    if noise_std_factor != 1.0 or bias is not None:
+        noise = dataclasses.replace(
+            s.noise,
+            force_std=s.noise.force_std * noise_std_factor,
+            torque_std=s.noise.torque_std * noise_std_factor,
+            bias=s.noise.bias if bias is None else tuple(float(b) for b in bias),
+        )
+        out = dataclasses.replace(out, noise=noise)
+    return out
+
+
 def _sample_v0(rng: np.random.Generator, dist: ScenarioDistribution) -> Scenario:
     behaviour = str(rng.choice(dist.behaviours))
     speed = str(rng.choice(dist.speeds))

@@ -29,8 +29,8 @@ generator, ``numpy.random.default_rng([seed, ROBOT_STREAM])``, stored in ``robot
 
 **Domain randomisation** (deliverable 5; ``randomise=True``, draws from
 ``default_rng([seed, RANDOMISATION_STREAM])``, stored in ``randomisation``): the scenario the
-env would draw for the seed is perturbed with :func:`dataclasses.replace` and passed as
-``options={"scenario": ...}``:
+env would draw for the seed is perturbed with
+:func:`~handover_gym.envs.scenario.perturb_scenario` and passed as ``options={"scenario": ...}``:
 
 * sensor white noise: ``force_std`` and ``torque_std`` times a factor drawn log-uniformly in
   :data:`NOISE_STD_FACTOR`;
@@ -82,7 +82,6 @@ Examples::
 from __future__ import annotations
 
 import copy
-import dataclasses
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -102,7 +101,7 @@ from handover_gym.detectors.dataset import DATASET_PACKAGES, WindowDataset
 from handover_gym.detectors.fileio import package_versions, read_npz_pair, write_npz_pair
 from handover_gym.envs.calibration import KTH_GIVER_RELEASE_SHARE
 from handover_gym.envs.provenance import env_code_digest
-from handover_gym.envs.scenario import Scenario, draw_scenario, with_force_profile
+from handover_gym.envs.scenario import Scenario, draw_scenario, perturb_scenario
 from handover_gym.envs.sensor import MINI45_RESOLUTION
 from handover_gym.envs.spaces import Action
 
@@ -382,22 +381,7 @@ def randomise_scenario(
             "peak_grip_factor": float(rng.uniform(*GRIP_FORCE_FACTOR)),
         }
         try:
-            new_forces = dataclasses.replace(
-                forces,
-                grip_rise_s=forces.grip_rise_s * d["grip_rise_factor"],
-                contact_to_grip_s=forces.contact_to_grip_s * d["contact_to_grip_factor"],
-                load_t10_s=forces.load_t10_s * d["load_time_factor"],
-                load_t50_s=forces.load_t50_s * d["load_time_factor"],
-                load_t90_s=forces.load_t90_s * d["load_time_factor"],
-                peak_grip_ratio=forces.peak_grip_ratio * d["peak_grip_factor"],
-            )
-            noise = dataclasses.replace(
-                scenario.noise,
-                force_std=scenario.noise.force_std * d["noise_std_factor"],
-                torque_std=scenario.noise.torque_std * d["noise_std_factor"],
-                bias=tuple(d["bias"]),
-            )
-            out = dataclasses.replace(with_force_profile(scenario, new_forces), noise=noise)
+            out = perturb_scenario(scenario, **d)
         except ValueError:
             continue
         return out, {**d, "redraws": redraws, "applied": True}

@@ -629,10 +629,17 @@ def episode_setup(
     return base, {"scenario": draw_scenario(int(seed), dist)}
 
 
-def _work(task: tuple[int, int, dict[str, Any]]) -> dict[str, Any]:
-    index, seed, env_kwargs = task
+#: One episode to play: suite index, seed, env keyword arguments, the episode's own ``reset``
+#: options (None: the seed's scenario).
+Task = tuple[int, int, dict[str, Any], dict[str, Any] | None]
+
+
+def _work(task: Task) -> dict[str, Any]:
+    index, seed, env_kwargs, episode_options = task
     cache: EnvCache = _WORKER["envs"]
     build_kwargs, options = episode_setup(cache.env_id, env_kwargs, seed)
+    if episode_options:  # the suite's scenario replaces the one the seed draws
+        options = {**(options or {}), **episode_options}
     result = run_episode(
         cache.get(build_kwargs),
         _WORKER["policy"],
@@ -646,7 +653,7 @@ def _work(task: tuple[int, int, dict[str, Any]]) -> dict[str, Any]:
 
 
 def _play_serial(
-    tasks: list[tuple[int, int, dict[str, Any]]], spec: PolicySpec, env_id: str, label: str
+    tasks: list[Task], spec: PolicySpec, env_id: str, label: str
 ) -> Iterator[dict[str, Any]]:
     _init_worker(spec, env_id, label, single_thread=False)
     try:
@@ -657,7 +664,7 @@ def _play_serial(
 
 
 def _play_parallel(
-    tasks: list[tuple[int, int, dict[str, Any]]],
+    tasks: list[Task],
     spec: PolicySpec,
     env_id: str,
     label: str,
@@ -694,9 +701,7 @@ def import_ray() -> Any:
     return ray
 
 
-def _ray_work(
-    run_id: str, spec: PolicySpec, env_id: str, label: str, task: tuple[int, int, dict[str, Any]]
-) -> dict[str, Any]:
+def _ray_work(run_id: str, spec: PolicySpec, env_id: str, label: str, task: Task) -> dict[str, Any]:
     """One episode as a Ray task: the worker process builds the policy and env cache once per
     run (keyed by ``run_id``, as :func:`_init_worker` does once per pool process) and reuses
     them for the run's later tasks it executes."""
@@ -735,7 +740,7 @@ def _start_ray(ray: Any, workers: int, address: str | None) -> bool:
 
 
 def _play_ray(
-    tasks: list[tuple[int, int, dict[str, Any]]],
+    tasks: list[Task],
     spec: PolicySpec,
     env_id: str,
     label: str,
@@ -896,8 +901,8 @@ def _run_locked(
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(json.dumps(header) + "\n")
     common = {**suite.env_kwargs, **policy_env_kwargs(policy_obj)}
-    tasks = [
-        (i, ep.seed, {**common, **ep.env_kwargs})
+    tasks: list[Task] = [
+        (i, ep.seed, {**common, **ep.env_kwargs}, ep.options)
         for i, ep in enumerate(suite.episodes)
         if i not in done
     ]

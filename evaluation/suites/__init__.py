@@ -18,7 +18,13 @@ File format (``evaluation/suites/<name>.json``)::
       "episodes": [{"seed": 1000, "env_kwargs": {"behaviours": ["firm_grasp"]}}, ...]
     }
 
-An episode may also carry a ``"condition"`` name (a string, for grouping in reports).
+An episode may also carry a ``"condition"`` name (a string, for grouping in reports) and
+``"options"``, the ``reset`` options it is played with: ``{"scenario": {...}}``, a whole
+scenario (:meth:`~handover_gym.envs.scenario.Scenario.to_dict`) replayed exactly instead of
+the one the seed draws (a study's perturbed scenario). Only the key ``scenario`` is known;
+the scenario is checked with :meth:`~handover_gym.envs.scenario.Scenario.from_dict` and
+stored in its ``to_dict`` form; an episode with options narrows nothing (its scenario is
+whole). Options are part of the suite's digest.
 
 ``env_kwargs`` at the top apply to every episode; an episode's own ``env_kwargs`` add to
 them. The detector is not part of a suite: it belongs to the policy being scored.
@@ -51,6 +57,7 @@ import gymnasium as gym
 from gymnasium.envs.registration import load_env_creator
 
 from handover_gym.envs import HANDOVER_ENVS
+from handover_gym.envs.scenario import Scenario
 from handover_gym.envs.spaces import NARROWING
 
 FORMAT = "handover-gym/suite"
@@ -58,7 +65,9 @@ DEFAULT_ENV_ID = HANDOVER_ENVS[0]
 
 _TOP_FIELDS = {"format", "name", "version", "description", "env_id", "env_kwargs", "episodes"}
 _REQUIRED_TOP = {"name", "version", "episodes"}
-_EPISODE_FIELDS = {"seed", "env_kwargs", "condition"}
+_EPISODE_FIELDS = {"seed", "env_kwargs", "condition", "options"}
+#: Keys of an episode's ``options`` (the hand-over envs' ``reset`` options).
+OPTION_FIELDS = ("scenario",)
 
 #: Bundled suite names, in the order the CLI lists them.
 BUILTIN_SUITES: tuple[str, ...] = (
@@ -90,12 +99,15 @@ class SuiteEpisode:
     seed: int
     env_kwargs: dict[str, Any]
     condition: str | None = None
+    options: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form."""
+        """JSON-ready form (``condition`` and ``options`` only when set)."""
         out: dict[str, Any] = {"seed": self.seed, "env_kwargs": dict(self.env_kwargs)}
         if self.condition is not None:
             out["condition"] = self.condition
+        if self.options is not None:
+            out["options"] = dict(self.options)
         return out
 
 
@@ -205,6 +217,34 @@ def _check_env_kwargs(
     return out
 
 
+def check_options(where: str, options: Any) -> dict[str, Any]:
+    """An episode's ``options`` in their stored form, or ``ValueError`` naming the bad part.
+
+    >>> from handover_gym.envs.scenario import Scenario
+    >>> check_options("ep", {"scenario": Scenario().to_dict()})["scenario"]["behaviour"]
+    'firm_grasp'
+    >>> check_options("ep", {"seed": 3})
+    Traceback (most recent call last):
+    ...
+    ValueError: ep.options: unknown field(s) ['seed']; known: ['scenario']
+    """
+    if not isinstance(options, dict):
+        raise ValueError(f"{where}.options: must be an object, got {type(options).__name__}")
+    unknown = sorted(set(options) - set(OPTION_FIELDS))
+    if unknown:
+        raise ValueError(
+            f"{where}.options: unknown field(s) {unknown}; known: {list(OPTION_FIELDS)}"
+        )
+    out: dict[str, Any] = {}
+    if "scenario" in options:
+        try:
+            scenario = Scenario.from_dict(options["scenario"])
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{where}.options.scenario: {err}") from None
+        out["scenario"] = scenario.to_dict()
+    return out
+
+
 def _parse_suite(data: Mapping[str, Any], source: str) -> Suite:
     if not isinstance(data, Mapping):
         raise ValueError(f"{source}: a suite must be a JSON object")
@@ -259,7 +299,13 @@ def _parse_suite(data: Mapping[str, Any], source: str) -> Suite:
         condition = raw.get("condition")
         if condition is not None and (not isinstance(condition, str) or not condition.strip()):
             raise ValueError(f"{where}.condition: must be a non-empty string, got {condition!r}")
-        episode = SuiteEpisode(seed=seed, env_kwargs=kwargs, condition=condition)
+        options = None if raw.get("options") is None else check_options(where, raw["options"])
+        if options and "scenario" in options and kwargs:
+            raise ValueError(
+                f"{where}: options.scenario is a whole scenario; env_kwargs {sorted(kwargs)} "
+                "would narrow nothing (leave them out)"
+            )
+        episode = SuiteEpisode(seed=seed, env_kwargs=kwargs, condition=condition, options=options)
         key = json.dumps(episode.to_dict(), sort_keys=True)
         if key in seen:
             raise ValueError(f"{where}: duplicate of episodes[{seen[key]}]")
