@@ -44,14 +44,6 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "handover_gym.evaluation.detector_study",
         "reproduce the LAAS detector study (Tables 1-2, Figs. 13-14)",
     ),
-    "detector-sensitivity": (
-        "handover_gym.evaluation.sensitivity",
-        "in-loop scores of a policy as sensor, partner and object move off the nominal",
-    ),
-    "release-frontier": (
-        "handover_gym.evaluation.frontier",
-        "dropped objects against release delay of a load-share release rule (issue 10)",
-    ),
     "train-policy": (
         "handover_gym.evaluation.training",
         "train a release policy with stable-baselines3",

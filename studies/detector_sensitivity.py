@@ -1,9 +1,12 @@
-"""``handover-gym detector-sensitivity``: how the in-loop scores move off the nominal scenario.
+"""Sensitivity of the in-loop scores: how they move off the nominal scenario.
 
-Issue 10 asks for a detector that holds up off its training distribution, and for the
-sensitivity of the in-loop scores to what a real set-up varies. For one policy (default
-``detector-trigger`` with the bundled ``wpt-rvm`` detector) this plays the same seeded
-episodes of HandOver-v1 at every level of one factor at a time, everything else nominal:
+A study run from a checkout (it is not part of the installed package)::
+
+    python studies/detector_sensitivity.py --out docs/reports/detector
+
+For one policy (default ``detector-trigger`` with the bundled ``wpt-rvm`` detector) this plays
+the same seeded episodes of HandOver-v1 at every level of one factor at a time, everything
+else nominal:
 
 - ``noise``: white-noise std of the wrist sensor (force and torque), x 0.5, 1, 2, 4;
 - ``bias``: a constant bias on each force axis, 0, 0.5, 1, 2 N, with
@@ -16,16 +19,19 @@ episodes of HandOver-v1 at every level of one factor at a time, everything else 
 - ``mass``: bronze rings on the object (0.529 kg + 0.227 kg each), 0, 1, 2.
 
 Each episode's scenario is the one its seed draws (:func:`runner.episode_setup`), changed
-with :func:`dataclasses.replace` and replayed with ``reset(options={"scenario": ...})``; the
-bandwidth is a :class:`~handover_gym.envs.handover_v0.HandOverEnv` subclass whose version
-has another sensor (:func:`bandwidth_env_class`; the env's own class is untouched). An
-identical play (the nominal level of several factors) runs once. The episodes are a fixed
-mix of obstacle-free firm grasps, bumps, partners who never come and weak grasps
-(:data:`MIX`), seeds from :data:`SEED0` on (a block outside every bundled suite, the
-detector's in-loop scoring block and training). Per level: firm grasps handed over,
-false-positive release rate, false-negative rate, median release delay from first contact
-(the benchmark's :func:`~handover_gym.evaluation.metrics.summarise`), and bumps stopped (the
-arm braked or retracted during a partner's bump, the LAAS robot's answer to a *collision*).
+with :func:`~handover_gym.envs.scenario.perturb_scenario`. The distinct plays become suites
+played by the benchmark's runner (:func:`~handover_gym.evaluation.runner.run_suite`), one
+suite per sensor cutoff: each episode is its seed with the changed scenario as its reset
+options, and the cutoff is the suite's env argument ``version`` (HandOver-v1's version with
+another sensor, as data; none at the nominal cutoff). The results files go under ``--runs``
+(one per suite, resumable and header-checked). An identical play (the nominal level of
+several factors) runs once. The episodes are a fixed mix of obstacle-free firm grasps, bumps,
+partners who never come and weak grasps (:data:`MIX`), seeds from :data:`SEED0` on (a block
+outside every bundled suite, the detector's in-loop scoring block and training). Per level:
+firm grasps handed over, false-positive release rate, false-negative rate, median release
+delay from first contact (the benchmark's
+:func:`~handover_gym.evaluation.metrics.summarise`), and bumps stopped (the arm braked or
+retracted during a partner's bump, the LAAS robot's answer to a *collision*).
 
 Writes ``sensitivity.md``, ``sensitivity.json`` (both atomically) and ``sensitivity.png``
 (one panel per factor) into ``--out``.
@@ -37,32 +43,33 @@ import argparse
 import dataclasses
 import json
 import math
-import multiprocessing as mp
 import shlex
 import sys
 import time
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, cast
-
-import gymnasium as gym
-from gymnasium.envs.registration import EnvCreator
-from tqdm.auto import tqdm
+from typing import Any
 
 from handover_gym.detectors.fileio import atomic_write
 from handover_gym.envs import HANDOVER_ENVS
-from handover_gym.envs.handover_v0 import HandOverEnv
 from handover_gym.envs.handover_v1 import V1, V1_SENSOR
-from handover_gym.envs.scenario import MAX_PEAK_GRIP, Scenario, with_force_profile
-from handover_gym.evaluation.metrics import HANDOVER_BEHAVIOURS, EpisodeResult, Rate, summarise
+from handover_gym.envs.scenario import MAX_PEAK_GRIP, Scenario, perturb_scenario
+from handover_gym.envs.spaces import HANDOVER_BEHAVIOURS
+from handover_gym.evaluation.metrics import EpisodeResult, Rate, summarise
 from handover_gym.evaluation.runner import (
     PolicySpec,
+    check_results_file,
     episode_setup,
-    make_env,
-    policy_env_kwargs,
-    run_episode,
+    read_results,
+    run_suite,
 )
+from handover_gym.evaluation.suites import Suite
+
+#: How the study is run; the report's first line names it with the arguments.
+COMMAND = "python studies/detector_sensitivity.py"
+#: Default folder of the results files (one per suite of plays).
+DEFAULT_RUNS = "runs/sensitivity"
 
 ENV_ID = HANDOVER_ENVS[1]
 DEFAULT_POLICY = "detector-trigger"
@@ -87,13 +94,7 @@ BIAS_TORQUE_ARM_M = 0.02 / 0.3
 # -- factors --------------------------------------------------------------------------------
 def scale_noise(scenario: Scenario, factor: float) -> Scenario:
     """``scenario`` with the sensor's white-noise std (force and torque) times ``factor``."""
-    noise = scenario.noise
-    return dataclasses.replace(
-        scenario,
-        noise=dataclasses.replace(
-            noise, force_std=factor * noise.force_std, torque_std=factor * noise.torque_std
-        ),
-    )
+    return perturb_scenario(scenario, noise_std_factor=factor)
 
 
 def set_bias(scenario: Scenario, force_bias_n: float) -> Scenario:
@@ -105,65 +106,40 @@ def set_bias(scenario: Scenario, force_bias_n: float) -> Scenario:
     [1.5, 1.5, 1.5, 0.1, 0.1, 0.1]
     """
     torque = BIAS_TORQUE_ARM_M * force_bias_n
-    bias = (force_bias_n,) * 3 + (torque,) * 3
-    return dataclasses.replace(scenario, noise=dataclasses.replace(scenario.noise, bias=bias))
+    return perturb_scenario(scenario, bias=(force_bias_n,) * 3 + (torque,) * 3)
 
 
-def _profile(scenario: Scenario, factor_name: str) -> Any:
+def _needs_profile(scenario: Scenario, factor_name: str) -> None:
     if scenario.forces is None:
         raise ValueError(
             f"factor {factor_name!r} needs a calibrated partner (a HandOver-v1 scenario with "
             "a force profile)"
         )
-    return scenario.forces
 
 
 def scale_partner_timing(scenario: Scenario, factor: float) -> Scenario:
     """``scenario`` with the partner's grip rise and touch-to-grip time times ``factor``."""
-    forces = _profile(scenario, "partner_timing")
-    return with_force_profile(
-        scenario,
-        dataclasses.replace(
-            forces,
-            grip_rise_s=factor * forces.grip_rise_s,
-            contact_to_grip_s=factor * forces.contact_to_grip_s,
-        ),
-    )
+    _needs_profile(scenario, "partner_timing")
+    return perturb_scenario(scenario, grip_rise_factor=factor, contact_to_grip_factor=factor)
 
 
 def scale_load_transfer(scenario: Scenario, factor: float) -> Scenario:
     """``scenario`` with the partner's load-transfer times (10 / 50 / 90 %) times ``factor``."""
-    forces = _profile(scenario, "load_transfer")
-    return with_force_profile(
-        scenario,
-        dataclasses.replace(
-            forces,
-            load_t10_s=factor * forces.load_t10_s,
-            load_t50_s=factor * forces.load_t50_s,
-            load_t90_s=factor * forces.load_t90_s,
-        ),
-    )
+    _needs_profile(scenario, "load_transfer")
+    return perturb_scenario(scenario, load_time_factor=factor)
 
 
 def scale_grip_force(scenario: Scenario, factor: float) -> Scenario:
     """``scenario`` with the partner's peak grip ratio times ``factor`` (the peak grip per pad
     follows, capped at :data:`~handover_gym.envs.scenario.MAX_PEAK_GRIP`)."""
-    forces = _profile(scenario, "grip_force")
-    return with_force_profile(
-        scenario, dataclasses.replace(forces, peak_grip_ratio=factor * forces.peak_grip_ratio)
-    )
+    _needs_profile(scenario, "grip_force")
+    return perturb_scenario(scenario, peak_grip_factor=factor)
 
 
 def set_rings(scenario: Scenario, rings: float) -> Scenario:
     """``scenario`` with ``rings`` bronze rings on the object; the calibrated partner's peak
     grip and pull follow the new weight as when it is drawn."""
-    changed = dataclasses.replace(scenario, rings=int(rings))
-    if scenario.forces is None:
-        return changed
-    changed = dataclasses.replace(
-        changed, pull_force=float(max(scenario.pull_force, 1.3 * changed.weight))
-    )
-    return with_force_profile(changed, scenario.forces)
+    return perturb_scenario(scenario, rings=int(rings))
 
 
 @dataclass(frozen=True)
@@ -377,111 +353,73 @@ def build_plays(factors: Sequence[str], n: int) -> tuple[list[Play], list[dict[s
 
 
 # -- playing --------------------------------------------------------------------------------
-_ENV_CLASSES: dict[float, type[HandOverEnv]] = {}
+def version_kwargs(cutoff_hz: float) -> dict[str, Any]:
+    """HandOver-v1's env arguments for a wrist sensor with the cutoff ``cutoff_hz`` (Hz): none
+    at the nominal cutoff (the registered env), else ``version``: HandOver-v1's version with
+    another sensor, as data (``HandOverVersion.to_dict``).
 
-
-def bandwidth_env_class(cutoff_hz: float) -> type[HandOverEnv]:
-    """A HandOver-v1 env class whose wrist sensor has the anti-aliasing cutoff ``cutoff_hz``.
-
-    >>> bandwidth_env_class(50.0).version.sensor.cutoff_hz
-    50.0
+    >>> version_kwargs(150.0), version_kwargs(50.0)["version"]["sensor"]["cutoff_hz"]
+    ({}, 50.0)
     """
     cutoff = float(cutoff_hz)
-    if cutoff not in _ENV_CLASSES:
-        version = dataclasses.replace(V1, sensor=dataclasses.replace(V1_SENSOR, cutoff_hz=cutoff))
-        name = f"HandOverV1Cutoff{cutoff:g}Hz"
-        _ENV_CLASSES[cutoff] = cast(
-            "type[HandOverEnv]", type(name, (HandOverEnv,), {"version": version})
-        )
-    return _ENV_CLASSES[cutoff]
+    if cutoff == float(V1_SENSOR.cutoff_hz):
+        return {}
+    version = dataclasses.replace(V1, sensor=dataclasses.replace(V1_SENSOR, cutoff_hz=cutoff))
+    return {"version": json.loads(json.dumps(version.to_dict()))}  # as a suite file holds it
 
 
-def make_bandwidth_env(cutoff_hz: float, env_kwargs: Mapping[str, Any]) -> Any:
-    """HandOver-v1 (``gym.make``, its wrappers and time limit) with the sensor cutoff
-    ``cutoff_hz``: the registered env at the nominal cutoff, else
-    :func:`bandwidth_env_class` under the registered spec."""
-    if float(cutoff_hz) == float(V1_SENSOR.cutoff_hz):
-        return make_env(ENV_ID, env_kwargs)
-    cls = bandwidth_env_class(cutoff_hz)
-    spec = dataclasses.replace(
-        gym.spec(ENV_ID), id=f"{cls.__name__}-v1", entry_point=cast("EnvCreator", cls)
-    )
-    return gym.make(spec, disable_env_checker=True, **env_kwargs)
+def play_suites(plays: Sequence[Play]) -> list[tuple[Suite, list[int]]]:
+    """The plays as suites for the runner, one per sensor cutoff, each with the index into
+    ``plays`` of each of its episodes.
 
-
-_WORKER: dict[str, Any] = {}
-
-
-def _init_worker(policy: str) -> None:
-    spec = PolicySpec.parse(policy)
-    _WORKER["policy"] = spec.build()
-    _WORKER["label"] = spec.label
-    _WORKER["envs"] = {}
-
-
-def _close_worker() -> None:
-    for env in _WORKER.get("envs", {}).values():
-        env.close()
-    _WORKER.clear()
-
-
-def _play(task: tuple[int, Play]) -> tuple[int, dict[str, Any], float]:
-    """Play one episode in this process; return its index, result and the env's cutoff."""
-    index, play = task
-    policy = _WORKER["policy"]
-    envs: dict[float, Any] = _WORKER["envs"]
-    if play.cutoff_hz not in envs:
-        envs[play.cutoff_hz] = make_bandwidth_env(play.cutoff_hz, policy_env_kwargs(policy))
-    env = envs[play.cutoff_hz]
-    result = run_episode(
-        env,
-        policy,
-        play.seed,
-        episode_index=index,
-        policy_label=_WORKER["label"],
-        options={"scenario": play.scenario},
-    )
-    return index, result.to_dict(), float(env.unwrapped.version.sensor.cutoff_hz)
-
-
-def _torch_single_thread() -> None:
-    try:
-        import torch
-
-        torch.set_num_threads(1)
-    except ImportError:  # pragma: no cover - torch is a dependency
-        pass
-
-
-def _init_pool_worker(policy: str) -> None:
-    _torch_single_thread()
-    _init_worker(policy)
+    An episode is the play's seed with its scenario as reset options (the suite format's
+    ``options``); the cutoff is the suite's env arguments (:func:`version_kwargs`).
+    """
+    groups: dict[float, list[int]] = {}
+    for i, play in enumerate(plays):
+        groups.setdefault(play.cutoff_hz, []).append(i)
+    out = []
+    for cutoff, indices in groups.items():
+        name = f"sensitivity-{cutoff:g}hz"
+        data = {
+            "name": name,
+            "version": 0,
+            "description": f"sensitivity study plays, wrist sensor cutoff {cutoff:g} Hz",
+            "env_id": ENV_ID,
+            "env_kwargs": version_kwargs(cutoff),
+            "episodes": [
+                {"seed": plays[i].seed, "options": {"scenario": plays[i].scenario.to_dict()}}
+                for i in indices
+            ],
+        }
+        out.append((Suite.from_dict(data, source=name), indices))
+    return out
 
 
 def play_all(
-    plays: Sequence[Play], policy: str, workers: int = 1, progress: bool = True
-) -> Iterator[tuple[int, dict[str, Any], float]]:
-    """Play every episode of ``plays`` with ``policy`` (serially or in ``workers`` spawned
-    processes); yield ``(index, result dict, cutoff_hz)`` as they finish."""
-    tasks = list(enumerate(plays))
-    bar = tqdm(total=len(tasks), desc=f"sensitivity | {policy}", disable=not progress, unit="ep")
-    try:
-        if workers == 1 or len(tasks) <= 1:
-            _init_worker(policy)
-            try:
-                for task in tasks:
-                    yield _play(task)
-                    bar.update(1)
-            finally:
-                _close_worker()
-            return
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(min(workers, len(tasks)), _init_pool_worker, (policy,)) as pool:
-            for row in pool.imap_unordered(_play, tasks, chunksize=1):
-                yield row
-                bar.update(1)
-    finally:
-        bar.close()
+    plays: Sequence[Play],
+    policy: PolicySpec,
+    runs: str | Path,
+    workers: int = 1,
+    progress: bool = True,
+) -> dict[int, EpisodeResult]:
+    """Play every episode of ``plays`` with ``policy`` through :func:`run_suite` (results
+    files ``<runs>/<suite>/<policy label>.jsonl``, resumed when they exist); return the result
+    of each play by its index.
+
+    Every results file is checked before anything is played (``ResultsMismatch``: a file of
+    another plan, policy or env set-up, left untouched).
+    """
+    suites = play_suites(plays)
+    paths = [Path(runs) / suite.name / f"{policy.label}.jsonl" for suite, _ in suites]
+    for (suite, _), path in zip(suites, paths, strict=True):
+        check_results_file(path, suite, policy)
+    results: dict[int, EpisodeResult] = {}
+    for (suite, indices), path in zip(suites, paths, strict=True):
+        run_suite(suite, policy, path, workers=workers, progress=progress)
+        for result in read_results(path)[1]:
+            results[indices[result.episode_index]] = result
+    return results
 
 
 # -- scoring --------------------------------------------------------------------------------
@@ -659,14 +597,16 @@ def run(
     progress: bool = True,
     make_plot: bool = True,
     command: str = "",
+    runs: str | Path = DEFAULT_RUNS,
 ) -> dict[str, Any]:
     """Run the study and write ``sensitivity.md``, ``sensitivity.json`` (and the plot) into
-    ``out``; return the JSON payload.
+    ``out``; return the JSON payload. The results files go under ``runs`` (:func:`play_all`).
 
     Raises
     ------
     ValueError
-        An unknown factor or policy, ``episodes`` or ``workers`` below 1 (nothing written).
+        An unknown factor or policy, ``episodes`` or ``workers`` below 1, results files of
+        another plan under ``runs`` (nothing written).
     """
     names = check_factors(FACTORS if factors is None else factors)
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
@@ -676,11 +616,7 @@ def run(
     spec.build()  # an unknown policy or bad arguments fail here, before anything runs
     start = time.perf_counter()
     plays, cells = build_plays(names, episodes)
-    results: dict[int, EpisodeResult] = {}
-    cutoffs: dict[int, float] = {}
-    for index, row, cutoff in play_all(plays, str(spec), workers, progress):
-        results[index] = EpisodeResult.from_dict(row)
-        cutoffs[index] = cutoff
+    results = play_all(plays, spec, runs, workers, progress)
     wall = time.perf_counter() - start
     mix: dict[str, int] = {}
     for behaviour, _ in plan:
@@ -699,11 +635,11 @@ def run(
                 force_bias=r.scenario["noise"]["bias"][:3],
                 rings=r.scenario["rings"],
                 forces=r.scenario.get("forces"),
-                cutoff_hz=cutoffs[c["play"]],
+                cutoff_hz=plays[c["play"]].cutoff_hz,
             )
         episodes_out.append(entry)
     payload = {
-        "command": command or f"handover-gym detector-sensitivity --out {out}",
+        "command": command or f"{COMMAND} --out {out}",
         "policy": str(spec),
         "env_id": ENV_ID,
         "episodes_per_level": episodes,
@@ -726,7 +662,7 @@ def run(
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="handover-gym detector-sensitivity",
+        prog=COMMAND,
         description="Vary one factor at a time around the nominal HandOver-v1 scenario "
         "(sensor noise, bias, bandwidth; partner timing, load transfer, grip; object mass) and "
         "report the in-loop scores of a policy at each level.",
@@ -755,6 +691,11 @@ def _parser() -> argparse.ArgumentParser:
         help=f"factors to vary (default all: {' '.join(FACTORS)})",
     )
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument(
+        "--runs",
+        default=DEFAULT_RUNS,
+        help=f"folder of the results files, resumed when they exist (default {DEFAULT_RUNS})",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-plot", action="store_true", help="skip sensitivity.png")
     return p
@@ -764,17 +705,28 @@ def main(argv: list[str] | None = None) -> int:
     """Run the study from the command line; return the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(argv)
-    command = "handover-gym detector-sensitivity " + shlex.join(argv)
-    payload = run(
-        args.out,
-        policy=args.policy,
-        factors=args.factors,
-        episodes=args.episodes,
-        workers=args.workers,
-        progress=not args.no_progress,
-        make_plot=not args.no_plot,
-        command=command.strip(),
-    )
+    command = f"{COMMAND} " + shlex.join(argv)
+    try:
+        payload = run(
+            args.out,
+            policy=args.policy,
+            factors=args.factors,
+            episodes=args.episodes,
+            workers=args.workers,
+            progress=not args.no_progress,
+            make_plot=not args.no_plot,
+            command=command.strip(),
+            runs=args.runs,
+        )
+    except ValueError as err:
+        print(f"{COMMAND}: error: {' '.join(str(err).split())}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(
+            "\ninterrupted: results so far are kept; run the same command to resume.",
+            file=sys.stderr,
+        )
+        return 130
     print(markdown(payload))
     print(f"written: {Path(args.out) / 'sensitivity.md'}, sensitivity.json")
     return 0

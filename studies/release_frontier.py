@@ -1,6 +1,11 @@
-"""``handover-gym release-frontier``: dropped objects against release delay for a load-share rule.
+"""Release frontier: dropped objects against release delay for a load-share rule.
 
-Issue 10 asks the detector-trigger policy for at most 1 % false-positive releases (the
+A study run from a checkout (it is not part of the installed package)::
+
+    python studies/release_frontier.py --out docs/reports/frontier
+
+The benchmark's targets (``evaluation/report.py``, ``GENERALISATION_TARGETS``) ask the
+detector-trigger policy for at most 1 % false-positive releases (the
 object drops) *and* a median release delay from first contact of at most 0.45 s on
 ``standard-v1``, and the learned policy for 1 % and 0.31 s. Any release rule that reads the
 partner's share of the load faces one trade-off: a weak grasp (a grip that holds only part of
@@ -8,7 +13,7 @@ the weight) follows the same load transfer as a firm one until its grip gives ou
 that never drops a weak grasp has to wait until the partner carries more than any weak grip
 can hold, and a bump pushes the object up (the share spikes) without any grasp at all.
 
-This command measures that trade-off with the sensor-limited oracle
+This study measures that trade-off with the sensor-limited oracle
 (:class:`~handover_gym.policies.reference.SensorLimitedOraclePolicy`, spec
 ``sensor-oracle:share=X``: it releases when the *true* partner share passes ``X``, the best
 any wrist-only rule reading the share can do) at the shares :data:`DEFAULT_SHARES`, plus any
@@ -23,14 +28,14 @@ Writes ``frontier.md``, ``frontier.json`` (both atomically) and ``frontier.png``
 ``--out``: one row per policy (false-positive releases with 95 % Wilson intervals, how many
 were weak grasps and bumps, obstacle-free firm grasps handed over, the benchmark's median
 release delay from first contact, the weak grasps' own drop rate and the firm grasps' own
-median delay), the frontier figure with the targets of issue 10 and a conclusion computed
+median delay), the frontier figure with the benchmark's targets and a conclusion computed
 from the rows (:func:`conclusion`).
 
 Examples::
 
-    handover-gym release-frontier
-    handover-gym release-frontier --policies detector-trigger:load_share=0.8 learned
-    handover-gym release-frontier --suite weak-grasps-v1 --shares 0.5 0.7 0.9 --workers 2
+    python studies/release_frontier.py
+    python studies/release_frontier.py --policies detector-trigger:load_share=0.8 learned
+    python studies/release_frontier.py --suite weak-grasps-v1 --shares 0.5 0.7 0.9 --workers 2
 """
 
 from __future__ import annotations
@@ -46,8 +51,8 @@ from pathlib import Path
 from typing import Any
 
 from handover_gym.detectors.fileio import atomic_write, machine
+from handover_gym.envs.spaces import HANDOVER_BEHAVIOURS
 from handover_gym.evaluation.metrics import (
-    HANDOVER_BEHAVIOURS,
     DelayStats,
     EpisodeResult,
     Rate,
@@ -61,8 +66,10 @@ ORACLE = "sensor-oracle"
 DEFAULT_SHARES: tuple[float, ...] = (0.3, 0.4, 0.5, 0.6, 0.7, 0.75, 0.8, 0.85, 0.9)
 #: Default output folder.
 DEFAULT_OUT = "runs/frontier"
+#: How the study is run; the report's first line names it with the arguments.
+COMMAND = "python studies/release_frontier.py"
 #: Largest share of the suite's episodes the weak grasps may drop in :func:`conclusion`
-#: (the issue's false-positive target, 1 %).
+#: (the benchmark's false-positive target, 1 %).
 WEAK_DROP_BUDGET = 0.01
 #: Partner behaviours whose false-positive releases the table counts apart.
 WEAK, BUMP = "weak_grasp", "bump"
@@ -75,7 +82,7 @@ DELAY_DEFINITION = (
 
 
 def targets() -> dict[str, dict[str, float]]:
-    """Issue 10's false-positive and delay targets by policy, from the benchmark report.
+    """The false-positive and delay targets by policy, from the benchmark report.
 
     >>> targets()["detector-trigger"]
     {'false_positive_release': 0.01, 'release_delay_from_contact': 0.45}
@@ -158,7 +165,7 @@ def frontier_row(
         ``release_delay_n`` releases; ``weak_false_positive`` (weak grasps released
         without a secure grasp, of the weak grasps); ``firm_release_delay_from_contact``
         (median over the obstacle-free firm grasps, s) with its ``firm_release_delay_n``;
-        and ``targets`` (``{policy name: met}``: both issue-10 bounds of :func:`targets`).
+        and ``targets`` (``{policy name: met}``: both bounds of :func:`targets`).
     """
     s = summarise(results)
     fp = [r for r in results if r.false_positive_release]
@@ -365,7 +372,7 @@ def markdown(payload: Mapping[str, Any]) -> str:
 def plot(payload: Mapping[str, Any], path: str | Path) -> Path:
     """The frontier: false-positive releases (%, with 95 % Wilson intervals) against the
     median release delay from first contact (s); the oracle's shares joined by a line, other
-    policies as labelled markers, issue 10's targets as a shaded box (false-positive and delay
+    policies as labelled markers, the benchmark's targets as a shaded box (false-positive and delay
     bounds of the detector-trigger policy) and the learned policy's delay bound dotted. Rows
     without a measured delay (no release) cannot be drawn and are named under the axes."""
     from matplotlib.patches import Rectangle
@@ -531,7 +538,7 @@ def run(
     summary_ = conclusion(rows)
     headers = {spec.label: read_results(path)[0] for spec, _, path in rows_plan}
     payload: dict[str, Any] = {
-        "command": command or f"handover-gym release-frontier --out {out}",
+        "command": command or f"{COMMAND} --out {out}",
         "suite": _suite_info(suite),
         "shares": [share for _, share, _ in rows_plan if share is not None],
         "policies": [str(spec) for spec, share, _ in rows_plan if share is None],
@@ -566,7 +573,7 @@ def run(
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="handover-gym release-frontier",
+        prog=COMMAND,
         description="Measure the trade-off between dropped objects and release delay of a "
         "release rule reading the partner's load share (the sensor-limited oracle at several "
         "shares), with other policies on the same chart.",
@@ -605,7 +612,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _error(message: str) -> int:
-    print(f"handover-gym release-frontier: error: {message}", file=sys.stderr)
+    print(f"{COMMAND}: error: {message}", file=sys.stderr)
     return 2
 
 
@@ -613,7 +620,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the command; return the exit code (2 on bad input, with nothing written)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(argv)
-    command = ("handover-gym release-frontier " + shlex.join(argv)).strip()
+    command = (f"{COMMAND} " + shlex.join(argv)).strip()
     try:
         payload = run(
             args.suite,

@@ -1,8 +1,9 @@
-"""How sparse can the WPT-RVM be on the loop recordings? (issue 10, deliverable 6).
+"""How sparse can the WPT-RVM be on the loop recordings? A study run from a checkout.
 
-Issue 10 asks for "the bundled model <= 15 relevance vectors at >= 97 % held-out accuracy".
-This script measures whether that is reachable with the LAAS family on the HandOver-v1 loop
-recordings the bundled ``wpt-rvm`` is trained on, by sweeping what controls an RVM's sparsity:
+The target (``docs/reports/detector/sparsity.md``) is "the bundled model <= 15 relevance
+vectors at >= 97 % held-out accuracy". This script measures whether that is reachable with
+the LAAS family on the HandOver-v1 loop recordings the bundled ``wpt-rvm`` is trained on, by
+sweeping what controls an RVM's sparsity:
 
 * the feature set (E: 13 Fisher-selected relative energies, S: the level-5 low subband, L: the
   6 level features; :func:`~handover_gym.detectors.pipeline.make_paper_detector`);
@@ -32,7 +33,7 @@ partner's load share).
 
 Run from the repository root, on one core::
 
-    OMP_NUM_THREADS=1 nice -n 19 python benchmarks/rvm_sparsity.py \\
+    OMP_NUM_THREADS=1 nice -n 19 python studies/rvm_sparsity.py \\
         --loop-dataset /tmp/td0/loopds --out docs/reports/detector/sparsity.md
 
 Without ``--loop-dataset`` the recordings are made as ``train-detector`` makes them by default
@@ -121,7 +122,7 @@ CARD_ROWS: dict[str, tuple[str, str | None]] = {
 }
 #: Time between two decisions (ms).
 HOP_MS = 1000.0 * HOP / SAMPLE_RATE_HZ
-#: The target (issue 10, deliverable 6).
+#: The target: at most this many relevance vectors at this held-out accuracy.
 TARGET_VECTORS = 15
 TARGET_ACCURACY = 0.97
 
@@ -761,7 +762,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}",
             *(["nice", "-n", str(niceness)] if niceness else []),
             "python",
-            "benchmarks/rvm_sparsity.py",
+            "studies/rvm_sparsity.py",
             *(sys.argv[1:] if argv is None else argv),
         ]
     )

@@ -1,18 +1,26 @@
-"""``handover-gym detector-sensitivity``: the perturbations, the plan and a tiny real run."""
+"""``studies/detector_sensitivity.py``: the perturbations, the plan as suites with reset
+options, and a tiny real run through the runner."""
 
 from __future__ import annotations
 
 import dataclasses
 import doctest
 import json
+import sys
 from pathlib import Path
 
 import pytest
 
 from handover_gym.envs.scenario import MAX_PEAK_GRIP, Scenario
-from handover_gym.evaluation import cli, sensitivity
-from handover_gym.evaluation.sensitivity import FACTORS, base_scenario
+from handover_gym.evaluation.runner import make_env, run_episode
 from handover_gym.evaluation.suites import BUILTIN_SUITES, load_suite
+from handover_gym.policies import make_policy
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from study_loader import load_study
+
+sensitivity = load_study("detector_sensitivity")
+FACTORS, base_scenario = sensitivity.FACTORS, sensitivity.base_scenario
 
 
 @pytest.fixture(scope="module")
@@ -99,12 +107,40 @@ def test_unknown_factor_and_policy_exit_2_with_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = str(tmp_path / "s")
-    assert cli.main(["detector-sensitivity", "--out", out, "--factors", "wind"]) == 2
+    assert sensitivity.main(["--out", out, "--factors", "wind"]) == 2
     err = capsys.readouterr().err
+    assert err.startswith("python studies/detector_sensitivity.py: error: ")
     assert "unknown factor(s) ['wind']" in err and "bandwidth" in err and err.count("\n") == 1
-    assert cli.main(["detector-sensitivity", "--out", out, "--policy", "magic"]) == 2
+    assert sensitivity.main(["--out", out, "--policy", "magic"]) == 2
     assert "unknown policy 'magic'" in capsys.readouterr().err
     assert not (tmp_path / "s").exists()
+
+
+def test_plays_become_one_suite_per_cutoff_with_the_scenarios_as_options() -> None:
+    base = base_scenario("firm_grasp", sensitivity.SEED0)
+    loud = sensitivity.scale_noise(base, 2.0)
+    plays = [
+        sensitivity.Play(sensitivity.SEED0, base, 150.0),
+        sensitivity.Play(sensitivity.SEED0, base, 50.0),
+        sensitivity.Play(sensitivity.SEED0, loud, 150.0),
+    ]
+    suites = sensitivity.play_suites(plays)
+    assert [(s.name, indices) for s, indices in suites] == [
+        ("sensitivity-150hz", [0, 2]),
+        ("sensitivity-50hz", [1]),
+    ]
+    nominal, narrow = (s for s, _ in suites)
+    assert nominal.env_kwargs == {} and nominal.env_id == sensitivity.ENV_ID
+    assert narrow.env_kwargs["version"]["sensor"]["cutoff_hz"] == 50.0
+    assert [e.options for e in nominal.episodes] == [
+        {"scenario": base.to_dict()},
+        {"scenario": loud.to_dict()},
+    ]
+    env = make_env(sensitivity.ENV_ID, narrow.env_kwargs)
+    try:
+        assert env.unwrapped.version.sensor.cutoff_hz == 50.0
+    finally:
+        env.close()
 
 
 def test_doctests() -> None:
@@ -120,11 +156,12 @@ def test_tiny_run_reaches_the_env_and_writes_the_report(
     bandwidth = dataclasses.replace(FACTORS["bandwidth"], levels=(150.0, 50.0))
     monkeypatch.setitem(FACTORS, "bandwidth", bandwidth)
     args = ["--out", str(tmp_path), "--episodes", "1", "--factors", "noise", "bandwidth"]
+    args += ["--runs", str(tmp_path / "runs")]
     assert sensitivity.main([*args, "--policy", "fixed-delay", "--no-progress"]) == 0
     printed = capsys.readouterr().out
     payload = json.loads((tmp_path / "sensitivity.json").read_text())
     assert payload["plays"] == 3  # noise x1 and 150 Hz are the same nominal episode
-    assert payload["command"].startswith("handover-gym detector-sensitivity --out ")
+    assert payload["command"].startswith("python studies/detector_sensitivity.py --out ")
     assert list(payload["factors"]) == ["noise", "bandwidth"]
     noise = payload["factors"]["noise"]["levels"]
     assert [lv["level"] for lv in noise] == [1.0, 4.0]
@@ -145,3 +182,16 @@ def test_tiny_run_reaches_the_env_and_writes_the_report(
     assert "| 150 Hz (nominal) | 1 |" in md and payload["command"] in md
     assert md in printed
     assert (tmp_path / "sensitivity.png").stat().st_size > 0
+    # the runner played what run_episode plays with the same scenario as reset options
+    loud = sensitivity.scale_noise(base, 4.0)
+    env, policy = make_env(sensitivity.ENV_ID, {}), make_policy("fixed-delay")
+    try:
+        direct = run_episode(env, policy, sensitivity.SEED0, options={"scenario": loud})
+    finally:
+        env.close()
+    assert rows["noise", 4.0]["outcome"] == direct.outcome
+    assert rows["noise", 4.0]["release_delay_from_contact"] == direct.release_delay_from_contact
+    # the same command again resumes the results files: nothing new is played
+    assert sensitivity.main([*args, "--policy", "fixed-delay", "--no-progress"]) == 0
+    again = json.loads((tmp_path / "sensitivity.json").read_text())
+    assert again["factors"] == payload["factors"] and again["episodes"] == payload["episodes"]

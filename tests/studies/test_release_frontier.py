@@ -1,4 +1,4 @@
-"""``handover-gym release-frontier``: rows and conclusion from hand-made results, refusals,
+"""``studies/release_frontier.py``: rows and conclusion from hand-made results, refusals,
 and small real runs (the fake v1 env, then HandOver-v1 itself)."""
 
 from __future__ import annotations
@@ -12,10 +12,14 @@ import pytest
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
+sys.path.insert(0, str(HERE.parent / "evaluation"))  # the fake HandOver-v1
 
-from handover_gym.evaluation import cli, frontier  # noqa: E402
+from study_loader import load_study  # noqa: E402
+
 from handover_gym.evaluation.metrics import EpisodeResult, wilson_interval  # noqa: E402
 from handover_gym.evaluation.runner import read_results  # noqa: E402
+
+frontier = load_study("release_frontier")
 
 CONTACT = 1.0  # first contact of every hand-made episode (s)
 
@@ -157,7 +161,7 @@ def test_conclusion_says_when_no_share_is_safe() -> None:
 def _payload(rows: list[dict]) -> dict:
     summary = frontier.conclusion(rows)
     return {
-        "command": "handover-gym release-frontier --out x",
+        "command": "python studies/release_frontier.py --out x",
         "suite": {
             "name": "s",
             "version": 1,
@@ -185,7 +189,7 @@ def test_markdown_has_one_line_per_row_and_the_plot_draws(tmp_path: Path) -> Non
     text = frontier.markdown(payload)
     assert "| o0.5 | 10 | 30.0 [10.8, 60.3] (3/10) | 2 | 1 | 3 | 80.0 (4/5) |" in text
     assert "| never-release | 1 | 0.0" in text
-    assert "seeds 5-14" in text and "`handover-gym release-frontier --out x`" in text
+    assert "seeds 5-14" in text and "`python studies/release_frontier.py --out x`" in text
     assert payload["conclusion_text"] in text
     path = frontier.plot(payload, tmp_path / "f.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -208,9 +212,9 @@ def test_bad_input_is_refused_with_nothing_written(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str], message: str
 ) -> None:
     out = tmp_path / "out"
-    assert cli.main(["release-frontier", *args, "--out", str(out), "--no-progress"]) == 2
+    assert frontier.main([*args, "--out", str(out), "--no-progress"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("handover-gym release-frontier: error:") and message in err
+    assert err.startswith("python studies/release_frontier.py: error:") and message in err
     assert not out.exists()
 
 
@@ -234,7 +238,7 @@ def test_fake_run_writes_the_report_and_resumes(
     md = (out / "frontier.md").read_text()
     assert printed.startswith(md)
     payload = json.loads((out / "frontier.json").read_text())
-    assert payload["command"] == "handover-gym release-frontier " + " ".join(args)
+    assert payload["command"] == "python studies/release_frontier.py " + " ".join(args)
     assert [r["policy"] for r in payload["rows"]] == [
         "sensor-oracle_share=0.5",
         "sensor-oracle_share=0.9",

@@ -1,11 +1,10 @@
-"""benchmarks/rvm_sparsity.py: its shortcut (features once per set) is the whole pipeline's fit,
+"""studies/rvm_sparsity.py: its shortcut (features once per set) is the whole pipeline's fit,
 and its verdict follows the target (its refusal of stale recordings is
 ``detector_loop.check_env_digest``, tested in ``tests/evaluation/test_detector_loop.py``)."""
 
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
 import sys
 from pathlib import Path
 from types import ModuleType
@@ -18,17 +17,13 @@ from handover_gym.detectors.features import windows_to_channels
 from handover_gym.detectors.pipeline import make_paper_detector
 from handover_gym.evaluation.detector_inloop import fit_detector
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "rvm_sparsity.py"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from study_loader import load_study
 
 
 @pytest.fixture(scope="module")
 def script() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("rvm_sparsity", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["rvm_sparsity"] = mod  # dataclasses look their module up
-    spec.loader.exec_module(mod)
-    return mod
+    return load_study("rvm_sparsity")
 
 
 def _part(n_per_class: int, seed: int, part: str) -> WindowDataset:
