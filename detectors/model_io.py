@@ -58,7 +58,7 @@ from sklearn.pipeline import Pipeline
 
 from .features import node_paths
 from .fileio import file_stem, package_versions, read_npz_pair, write_npz_pair
-from .spec import DETECTOR_CLASSES, DetectorSpec, spec_from_pipeline
+from .spec import DETECTOR_CLASSES, DetectorSpec, check_probability_vector, spec_from_pipeline
 from .streaming import StreamingDetector
 from .wavelet_plan import DetectorPlan, compile_plan
 
@@ -323,11 +323,43 @@ def _cached_plan(name_or_path: str | os.PathLike[str], method: str) -> DetectorP
             _CACHE.move_to_end(key)
             return plan
     plan = compile_plan(spec, method)  # type: ignore[arg-type]
+    check_plan_outputs(plan, label)
     with _CACHE_LOCK:
         _CACHE[key] = plan
         while len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)
     return plan
+
+
+def probe_windows(n_channels: int, n_samples: int) -> list[np.ndarray]:
+    """Windows a loaded model is tried on: silence, a saturated +-1000 square wave, seeded
+    noise of 10 N, a slow 50 N ramp (what a wrist sensor can give, from nothing to its rails)."""
+    t = np.arange(n_samples)
+    square = np.where((t // 16) % 2 == 0, 1000.0, -1000.0)
+    noise = np.random.default_rng(0).normal(0.0, 10.0, size=(n_channels, n_samples))
+    ramp = np.linspace(0.0, 50.0, n_samples)
+    return [
+        np.zeros((n_channels, n_samples)),
+        np.tile(square, (n_channels, 1)),
+        noise,
+        np.tile(ramp, (n_channels, 1)),
+    ]
+
+
+def check_plan_outputs(plan: DetectorPlan, label: str) -> None:
+    """Refuse a model whose output on :func:`probe_windows` is not a probability vector.
+
+    The spec's value ranges are checked when it is read; this catches what the ranges alone
+    do not (a combination of in-range values that still overflows).
+    """
+    spec = plan.spec
+    n = len(spec.classes)
+    with np.errstate(all="ignore"):
+        for i, window in enumerate(probe_windows(spec.n_channels, spec.n_samples)):
+            try:
+                check_probability_vector(plan.probabilities(window), n, "its output")
+            except ValueError as exc:
+                raise ValueError(f"{label}: unusable model: on probe window {i} {exc}") from None
 
 
 def load_detector(

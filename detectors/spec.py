@@ -26,7 +26,13 @@ from .features import N_LEVEL_FEATURES, _wavelet, _wpt_batch, level_interior
 from .rvm import RVMClassifier
 from .transformers import FisherSelector, WPTFeatures
 
-__all__ = ["DETECTOR_CLASSES", "MAX_N_SAMPLES", "DetectorSpec", "spec_from_pipeline"]
+__all__ = [
+    "DETECTOR_CLASSES",
+    "MAX_N_SAMPLES",
+    "DetectorSpec",
+    "check_probability_vector",
+    "spec_from_pipeline",
+]
 
 
 _Float = NDArray[np.float64]
@@ -35,6 +41,76 @@ _Float = NDArray[np.float64]
 #: Longest window (samples per signal) a spec may declare: the plan compiler builds
 #: (n x n) operators, 8 MB at 1024 samples and 128 MB at this limit.
 MAX_N_SAMPLES = 4096
+#: Largest RBF ``gamma`` (1 / squared length, in scaled-feature units) a spec may hold. The
+#: features are scaled to about [0, 1] (or z-scores) and the fitted models' gammas are about
+#: 0.01-1; past this the kernel is 0 a hair away from each relevance vector, and gamma near
+#: 1e308 overflows the kernel to NaN.
+MAX_GAMMA = 1e6
+#: Largest sample rate (Hz) a spec may declare (the wrist sensor runs at 1 kHz).
+MAX_SAMPLE_RATE_HZ = 1e6
+#: Largest magnitude of a scaler offset or relevance-vector entry (features are energies,
+#: scaled subbands and logarithms of forces: at most a few thousand before scaling).
+MAX_FEATURE_VALUE = 1e6
+#: Range of a scaler's ``scale`` magnitude (a feature range or standard deviation).
+MIN_SCALE, MAX_SCALE = 1e-12, 1e12
+#: Largest magnitude of a kernel weight or bias (the bundled model's largest is about 120).
+MAX_WEIGHT = 1e9
+#: How far from 1 a probability vector's sum may be (:func:`check_probability_vector`).
+PROBABILITY_SUM_TOLERANCE = 1e-6
+
+
+def check_probability_vector(p: Any, n_classes: int, what: str = "detector output") -> _Float:
+    """``p`` as a float array if it is a probability vector over ``n_classes`` classes.
+
+    A probability vector has shape ``(n_classes,)``, finite non-negative entries and sums to 1
+    within :data:`PROBABILITY_SUM_TOLERANCE`.
+
+    Parameters
+    ----------
+    p : array_like
+        Class probabilities (a detector's output).
+    n_classes : int
+        Number of classes.
+    what : str
+        Names ``p`` in the error message.
+
+    Returns
+    -------
+    ndarray, shape (n_classes,)
+
+    Raises
+    ------
+    ValueError
+        Wrong shape, NaN or inf, a negative entry, or a sum away from 1; the message names
+        ``what`` and the value.
+
+    Examples
+    --------
+    >>> check_probability_vector([0.2, 0.3, 0.5], 3).tolist()
+    [0.2, 0.3, 0.5]
+    >>> check_probability_vector([float("nan"), 0.5, 0.5], 3)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: detector output must be 3 finite, non-negative probabilities ... [nan, 0.5, 0.5]
+    """
+    try:
+        arr = np.asarray(p, dtype=np.float64)
+    except (TypeError, ValueError):
+        arr = None
+    ok = (
+        arr is not None
+        and arr.shape == (n_classes,)
+        and bool(np.all(np.isfinite(arr)))
+        and bool(np.all(arr >= 0.0))
+        and abs(float(arr.sum()) - 1.0) <= PROBABILITY_SUM_TOLERANCE
+    )
+    if not ok or arr is None:
+        shown = arr.tolist() if arr is not None and arr.size <= 16 else p
+        raise ValueError(
+            f"{what} must be {n_classes} finite, non-negative probabilities summing to 1 "
+            f"(within {PROBABILITY_SUM_TOLERANCE:g}), got {shown!r}"
+        )
+    return arr
 
 
 _ARRAY_FIELDS: dict[str, Any] = {
@@ -147,8 +223,13 @@ class DetectorSpec:
         """
         if not (2 <= self.n_samples <= MAX_N_SAMPLES):
             raise ValueError(f"n_samples must be in [2, {MAX_N_SAMPLES}], got {self.n_samples!r}")
-        if not (math.isfinite(self.sample_rate_hz) and self.sample_rate_hz > 0):
-            raise ValueError(f"sample_rate_hz must be positive, got {self.sample_rate_hz!r}")
+        if not (
+            math.isfinite(self.sample_rate_hz) and 0 < self.sample_rate_hz <= MAX_SAMPLE_RATE_HZ
+        ):
+            raise ValueError(
+                f"sample_rate_hz must be in (0, {MAX_SAMPLE_RATE_HZ:g}], "
+                f"got {self.sample_rate_hz!r}"
+            )
         max_level = int(math.log2(self.n_samples))
         for name in ("maxlevel", "subband_level", "n_level", "level_subband_level"):
             value = getattr(self, name)
@@ -178,8 +259,8 @@ class DetectorSpec:
             raise ValueError(f"signals={self.signals!r} needs {expected_channels} channels")
         if self.kernel not in ("rbf", "linear"):
             raise ValueError(f"unknown kernel {self.kernel!r}")
-        if not (math.isfinite(self.gamma) and self.gamma > 0):
-            raise ValueError(f"gamma must be a positive number, got {self.gamma!r}")
+        if not (math.isfinite(self.gamma) and 0 < self.gamma <= MAX_GAMMA):
+            raise ValueError(f"gamma must be a number in (0, {MAX_GAMMA:g}], got {self.gamma!r}")
         if self.n_level:
             level_interior(self.n_samples, self.wavelet, self.level_subband_level)
         if (
@@ -217,6 +298,22 @@ class DetectorSpec:
         for name in ("scaler_offset", "scaler_scale", "relevance_vectors", "coef", "intercept"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise ValueError(f"{name} contains NaN or inf")
+        bounds = {
+            "scaler_offset": MAX_FEATURE_VALUE,
+            "relevance_vectors": MAX_FEATURE_VALUE,
+            "scaler_scale": MAX_SCALE,
+            "coef": MAX_WEIGHT,
+            "intercept": MAX_WEIGHT,
+        }
+        for name, bound in bounds.items():
+            arr = np.abs(getattr(self, name))
+            if arr.size and float(arr.max()) > bound:
+                raise ValueError(f"{name} holds {float(arr.max()):g}, beyond +-{bound:g}")
+        if float(np.abs(self.scaler_scale).min()) < MIN_SCALE:
+            raise ValueError(
+                f"scaler_scale holds {float(np.abs(self.scaler_scale).min()):g}, below the "
+                f"smallest feature scale {MIN_SCALE:g}"
+            )
 
 
 def _affine(step: Any, n_features: int) -> tuple[_Float, _Float]:

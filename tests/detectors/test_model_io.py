@@ -317,3 +317,80 @@ def test_level_fields_in_a_version_1_file_are_refused(level_saved: Path) -> None
     _edit_json(level_saved, format_version=1)
     with pytest.raises(ValueError, match="need format version 2"):
         load_spec(level_saved)
+
+
+# -- numerical ranges of the model's values ---------------------------------------------------
+@pytest.mark.parametrize(
+    ("kind", "field", "value", "message"),
+    [
+        ("kernel", "gamma", 1e308, r"gamma must be a number in \(0, 1e\+06\]"),
+        ("kernel", "gamma", 1e7, "gamma must be"),
+        ("npz", "coef", 1e300, r"coef holds 1e\+300, beyond"),
+        ("npz", "intercept", -1e300, "intercept holds"),
+        ("npz", "relevance_vectors", 1e200, "relevance_vectors holds"),
+        ("npz", "scaler_offset", 1e300, "scaler_offset holds"),
+        ("npz", "scaler_scale", 1e300, "scaler_scale holds"),
+        ("npz", "scaler_scale", 1e-300, "below the smallest feature scale"),
+        ("spec", "sample_rate_hz", 1e300, "sample_rate_hz must be in"),
+    ],
+)
+def test_absurd_model_values_are_refused(
+    saved: Path, kind: str, field: str, value: float, message: str
+) -> None:
+    # gamma = 1e308 once loaded; its probabilities were NaN and detector-trigger never fired
+    doc = json.loads(saved.with_suffix(".json").read_text())
+    if kind == "kernel":
+        _edit_json(saved, kernel={**doc["kernel"], field: value})
+    elif kind == "spec":
+        _edit_json(saved, feature_spec={**doc["feature_spec"], field: value})
+    else:
+        with np.load(saved, allow_pickle=False) as z:
+            arr = np.array(z[field], dtype=np.float64)
+        arr.flat[0] = value
+        _rewrite_npz(saved, **{field: arr})
+    with pytest.raises(ValueError, match=message):
+        load_spec(saved)
+
+
+def test_a_model_whose_output_is_not_a_probability_vector_is_refused(
+    saved: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from handover_gym.detectors.wavelet_plan import DetectorPlan
+
+    nan = np.array([np.nan, 0.5, 0.5])
+    monkeypatch.setattr(DetectorPlan, "probabilities", lambda self, window: nan)
+    with pytest.raises(ValueError, match=r"unusable model: on probe window 0 its output must be"):
+        load_detector(saved)
+
+
+def test_bundled_model_passes_the_probe_windows() -> None:
+    plan = load_detector("wpt-rvm").plan
+    for window in model_io.probe_windows(2, 1024):
+        p = detectors.check_probability_vector(plan.probabilities(window), 3)
+        assert p.shape == (3,)
+
+
+@pytest.mark.parametrize(
+    "p",
+    [
+        [0.2, 0.3],
+        [0.2, 0.3, 0.4],
+        [np.nan, 0.5, 0.5],
+        [np.inf, 0.0, 0.0],
+        [-0.1, 0.6, 0.5],
+        [[0.2, 0.3, 0.5]],
+        "abc",
+        [1.0 + 2e-6, 0.0, 0.0],
+    ],
+)
+def test_check_probability_vector_refuses(p: object) -> None:
+    with pytest.raises(ValueError, match="detector output must be 3 finite, non-negative"):
+        detectors.check_probability_vector(p, 3)
+
+
+def test_check_probability_vector_accepts() -> None:
+    assert detectors.check_probability_vector([1.0 - 5e-7, 0.0, 0.0], 3).dtype == np.float64
+    assert detectors.check_probability_vector(np.array([0.0, 1.0], np.float32), 2).tolist() == [
+        0.0,
+        1.0,
+    ]
