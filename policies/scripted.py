@@ -209,9 +209,9 @@ class DetectorTriggerPolicy(ScriptedPolicy):
       both classes at first (``docs/reports/detector``): before the load-share gate existed,
       a grasp threshold of 0.6 released on 10 % of 60 weak grasps, 0.8 on 3-4 %.
     - With the load-share gate in place the grasp threshold was chosen again
-      (``docs/reports/policy-selection``: ``handover-gym benchmark --suite
-      policy-selection-v1.json --heldout trigger-selection-v1.json`` over thresholds
-      0.5-0.8 and 2-4 periods). At 0.8 the policy missed 6 of 100 obstacle-free firm
+      (``docs/reports/policy-selection``, ``studies/policy_selection.py trigger``: the
+      benchmark on ``policy-selection-v1.json`` and ``trigger-selection-v1.json`` over
+      thresholds 0.5-0.8 and 2-4 periods). At 0.8 the policy missed 6 of 100 obstacle-free firm
       grasps (mostly light objects whose grasp probability hovers at 0.65-0.8 without
       holding 0.8 for 4 periods; they time out); at 0.6 it missed 2, released 0.035 s
       sooner (median from first contact), and dropped no more objects (none of 80 weak
