@@ -46,7 +46,7 @@ class _RunRecorder:
         self.armed = False
         self.captured: tuple[Any, ...] | None = None
         self.overhead = 0.0  # CPU s spent capturing (subtracted from the env's time)
-        env.scene.run = self
+        env.scene.run = self  # type: ignore[method-assign,assignment]  # a recording stand-in
 
     def __call__(self, *args: Any) -> Any:
         if self.armed:

@@ -4,7 +4,7 @@ Run: ``python benchmarks/bench_training.py [--timesteps 4096] [--n-steps 256] [-
 
 Trains PPO with :func:`handover_gym.evaluation.training.train` (the code ``handover-gym
 train-policy`` runs: train-policy's default env and detector, its default hyper-parameters
-except ``n_steps``, the stop gate, no checkpoints, no evaluation) three ways, side by side in
+except ``n_steps``, its action gates, no checkpoints, no evaluation) three ways, side by side in
 one run:
 
 1. ``--envs 1 --n-envs 1``: one env stepping in this process (``DummyVecEnv``), the baseline;
@@ -14,7 +14,7 @@ one run:
 
 It prints env steps per second of ``model.learn`` (PPO's updates included) and of the whole
 call (worker start-up, saving and loading the file included), and the ratios against 1.
-Target (issue 12 item 3): 3 / 1 >= 1.6. Then, for the same three layouts, env steps per
+Target: 3 / 1 >= 1.6. Then, for the same three layouts, env steps per
 second of the vectorised env alone (the same env, wrappers and seeds; action *continue*; no
 PPO), which separates the workers' per-step synchronisation cost from PPO's own.
 
@@ -45,15 +45,17 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 from handover_gym.evaluation.training import (
     DEFAULTS,
     SUBPROC_START_METHOD,
-    StopGate,
+    ActionGates,
     make_env,
     train,
 )
 from handover_gym.policies.policy_file import card_path
 
-#: train-policy's default env and detector (what the training rows train on).
+#: train-policy's default env, detector and gates (what the training rows train on).
 ENV_ID: str = inspect.signature(train).parameters["env_id"].default
 DETECTOR: str = inspect.signature(train).parameters["detector"].default
+STOP_GATE: float | None = inspect.signature(train).parameters["stop_gate"].default
+RELEASE_GATE: float | None = inspect.signature(train).parameters["release_gate"].default
 
 #: (label, --envs, --n-envs) per configuration.
 CONFIGS: tuple[tuple[str, int, int], ...] = (
@@ -113,8 +115,8 @@ def env_steps_per_second(envs: int, n_envs: int, seconds: float = 3.0) -> float:
         env_kwargs={"detector": DETECTOR},
         vec_env_cls=SubprocVecEnv if subproc else DummyVecEnv,
         vec_env_kwargs={"start_method": SUBPROC_START_METHOD} if subproc else None,
-        wrapper_class=StopGate,
-        wrapper_kwargs={"gate": 3.0},
+        wrapper_class=ActionGates,
+        wrapper_kwargs={"gate": STOP_GATE, "release_gate": RELEASE_GATE},
     )
     try:
         vec.reset()

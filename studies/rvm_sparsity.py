@@ -60,7 +60,7 @@ from collections.abc import Callable, Mapping, Sequence  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from datetime import UTC, datetime  # noqa: E402
 from pathlib import Path  # noqa: E402
-from typing import Any  # noqa: E402
+from typing import Any, Literal  # noqa: E402
 
 import numpy as np  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
@@ -113,9 +113,11 @@ FEATURE_SETS: dict[str, dict[str, Any]] = {
 #: RBF widths swept, as multiples of the ``"scale"`` value of the classifier's input.
 GAMMA_FACTORS: tuple[float, ...] = (0.03, 0.1, 0.3, 1.0, 3.0)
 #: Scalings swept (the pipeline's ``scale`` argument; None = raw, as in the paper).
-SCALINGS: tuple[str | None, ...] = (None, "standard")
+#: A scaling before the classifier (``make_paper_detector``'s ``scale``; None: raw).
+Scaling = Literal["standard", "minmax"] | None
+SCALINGS: tuple[Scaling, ...] = (None, "standard")
 #: The card's rows this script must reproduce: candidate -> (feature set, scaling).
-CARD_ROWS: dict[str, tuple[str, str | None]] = {
+CARD_ROWS: dict[str, tuple[str, Scaling]] = {
     "E+S (paper)": ("E+S", None),
     "E+S+L": ("E+S+L", None),
     "E+S+L, standardised": ("E+S+L", "standard"),
@@ -215,7 +217,7 @@ def sweep(
     *,
     feature_sets: Mapping[str, Mapping[str, Any]] = FEATURE_SETS,
     gamma_factors: Sequence[float] = GAMMA_FACTORS,
-    scalings: Sequence[str | None] = SCALINGS,
+    scalings: Sequence[Scaling] = SCALINGS,
     linear: bool = True,
     progress: bool = True,
 ) -> tuple[list[Row], dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]]:
