@@ -242,6 +242,11 @@ def main(argv: list[str] | None = None) -> int:
     if heldout is not None:
         held_dir = Path(args.out) / heldout.name
         plan.append((heldout, {spec.label: held_dir / f"{spec.label}.jsonl" for spec in specs}))
+    root = Path(args.out).resolve()
+    for _, run_paths in plan:  # suite names and labels are plain names: a second guard
+        for file in run_paths.values():
+            if not file.resolve().is_relative_to(root):
+                return _error(f"results file {str(file)!r} would be outside --out {args.out!r}")
     try:
         for run_suite_, run_paths in plan:
             for spec in specs:

@@ -159,6 +159,81 @@ class Suite:
 
 
 # -- validation -----------------------------------------------------------------------------
+#: Longest suite name (it names a folder of results).
+MAX_NAME_LENGTH = 100
+
+
+def check_suite_name(name: Any, what: str = "name") -> str:
+    """``name`` if it is a plain name: one path component (no slash, backslash, ``..``, NUL or
+    control characters; not ``.``), at most :data:`MAX_NAME_LENGTH` characters.
+
+    The benchmark writes a suite's results under ``<out>/<name>/``, so a name that is a path
+    (``/elsewhere``, ``../../elsewhere``) would write outside the output folder.
+
+    >>> check_suite_name("standard-v1")
+    'standard-v1'
+    >>> check_suite_name("../../elsewhere")  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    ValueError: name: must be a plain name (no slash, backslash, '..' ...), got '../../elsewhere'
+    """
+    if not isinstance(name, str) or not name.strip():
+        raise ValueError(f"{what}: must be a non-empty string, got {name!r}")
+    if len(name) > MAX_NAME_LENGTH:
+        raise ValueError(f"{what}: at most {MAX_NAME_LENGTH} characters, got {len(name)}")
+    if (
+        "/" in name
+        or "\\" in name
+        or ".." in name
+        or name == "."
+        or any(ord(c) < 32 or ord(c) == 127 for c in name)
+    ):
+        raise ValueError(
+            f"{what}: must be a plain name (no slash, backslash, '..' or control characters), "
+            f"got {name!r}"
+        )
+    return name
+
+
+def check_env_id(env_id: Any, what: str = "env_id") -> str:
+    """``env_id`` if Gymnasium's registry holds it already; never imports a module.
+
+    Accepted: an id registered in this process (the project's ``handover_gym/...`` ids, or
+    one the user's own code registered before calling), or ``"module:Id"`` when ``module``
+    is imported already and has registered ``Id`` (Gymnasium would import ``module`` on the
+    id's say-so: a file naming ``"evilmod:Foo-v0"`` would run ``evilmod.py``).
+
+    Raises
+    ------
+    ValueError
+        Not a string, an unregistered id, or a module that is not imported; the message
+        names ``what`` and the id.
+    """
+    import sys
+
+    if not isinstance(env_id, str) or not env_id:
+        raise ValueError(f"{what}: must be a non-empty string, got {env_id!r}")
+    module, sep, name = env_id.partition(":")
+    if sep:
+        if not module or ":" in name:
+            raise ValueError(f"{what}: {env_id!r} is not a Gymnasium id ('Id' or 'module:Id')")
+        if module not in sys.modules:
+            raise ValueError(
+                f"{what}: {env_id!r} names the module {module!r}, which is not imported; "
+                "handover-gym never imports a module a file names: register the env in your "
+                "own code first, or use a registered id"
+            )
+    else:
+        name = env_id
+    if name not in gym.registry:
+        handover = ", ".join(HANDOVER_ENVS)
+        raise ValueError(
+            f"{what}: {env_id!r} is not a registered Gymnasium id (the hand-over envs: "
+            f"{handover}; register your own env before calling)"
+        )
+    return env_id
+
+
 def _env_parameters(env_id: str) -> set[str] | None:
     """Keyword arguments the registered env's constructor accepts (None: cannot tell)."""
     try:
@@ -258,18 +333,14 @@ def _parse_suite(data: Mapping[str, Any], source: str) -> Suite:
         raise ValueError(f"{source}: missing field(s) {sorted(missing)}")
     if data.get("format", FORMAT) != FORMAT:
         raise ValueError(f"{source}.format: expected {FORMAT!r}, got {data['format']!r}")
-    name = data["name"]
-    if not isinstance(name, str) or not name.strip():
-        raise ValueError(f"{source}.name: must be a non-empty string, got {name!r}")
+    name = check_suite_name(data["name"], f"{source}.name")
     version = data["version"]
     if not isinstance(version, int) or isinstance(version, bool) or version < 0:
         raise ValueError(f"{source}.version: must be an integer >= 0, got {version!r}")
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ValueError(f"{source}.description: must be a string")
-    env_id = data.get("env_id", DEFAULT_ENV_ID)
-    if not isinstance(env_id, str) or not env_id:
-        raise ValueError(f"{source}.env_id: must be a non-empty string, got {env_id!r}")
+    env_id = check_env_id(data.get("env_id", DEFAULT_ENV_ID), f"{source}.env_id")
     env_params = _env_parameters(env_id)
     common = _check_env_kwargs(
         f"{source}.env_kwargs", data.get("env_kwargs", {}), env_params, False

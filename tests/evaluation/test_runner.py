@@ -134,6 +134,7 @@ def test_killed_run_resumes_without_loss_or_repeat(tmp_path: Path) -> None:
             import sys
             sys.path.insert(0, {str(FAKE_DIR)!r})
             sys.path.insert(0, {str(Path(__file__).parent)!r})
+            import fake_handover  # registers FakeHandOver-v0, as a user registers an env
             from test_runner import fake_suite
             from handover_gym.evaluation.runner import run_suite
             run_suite(fake_suite(12, step_sleep=0.004), "oracle", {str(out)!r}, progress=False)

@@ -196,3 +196,75 @@ def test_the_two_selection_suites_do_not_share_seeds() -> None:
     second = load_suite(str(_SELECTION / "trigger-selection-v1.json"))
     assert not first & {e.seed for e in second.episodes}
     assert {e.condition for e in second.episodes} == {"weak grasps", "firm, no obstacle"}
+
+
+# -- hostile names and env ids ----------------------------------------------------------------
+def _suite_doc(**changes: object) -> dict:
+    doc = load_suite("quick").to_dict()
+    doc.update(changes)
+    return doc
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["/some/where", "../../elsewhere", "a/b", "..", ".", "x\\y", "a\x00b", "tab\tname", "n" * 101],
+)
+def test_a_suite_name_must_be_a_plain_name(tmp_path: Path, name: str) -> None:
+    # the benchmark writes OUT/<name>/: a path for a name wrote outside --out
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(_suite_doc(name=name)))
+    with pytest.raises(ValueError, match=r"s\.json\.name: "):
+        load_suite(path)
+
+
+def test_benchmark_never_writes_outside_out(tmp_path: Path) -> None:
+    from handover_gym.evaluation.cli import main
+
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(_suite_doc(name="../escaped")))
+    out = tmp_path / "deep" / "out"
+    code = main(
+        ["benchmark", "--suite", str(path), "--policies", "never-release", "--out", str(out)]
+    )
+    assert code == 2
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.json"]
+
+
+@pytest.mark.parametrize(
+    ("env_id", "message"),
+    [
+        ("this:Foo-v0", "names the module 'this', which is not imported"),
+        ("Foo-v0", "is not a registered Gymnasium id"),
+        ("a:b:c", "is not a Gymnasium id"),
+        (":Foo-v0", "is not a Gymnasium id"),
+        (3, "must be a non-empty string"),
+    ],
+)
+def test_an_env_id_must_be_registered_and_never_imports(env_id: object, message: str) -> None:
+    import sys
+
+    assert "this" not in sys.modules
+    with pytest.raises(ValueError, match=message):
+        Suite.from_dict(_suite_doc(env_id=env_id), source="s.json")
+    assert "this" not in sys.modules  # validating the suite imported nothing
+
+
+def test_a_module_beside_the_suite_is_never_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    marker = tmp_path / "ran"
+    (tmp_path / "evilmod_suite.py").write_text(f"open({str(marker)!r}, 'w').close()\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(_suite_doc(env_id="evilmod_suite:Foo-v0")))
+    with pytest.raises(ValueError, match="evilmod_suite"):
+        load_suite(path)
+    assert not marker.exists()
+
+
+def test_ids_the_user_registered_are_accepted() -> None:
+    import fake_handover  # noqa: F401  (imported and registered by the user's own code)
+
+    for env_id in ("FakeHandOver-v0", "fake_handover:FakeHandOver-v0", "CartPole-v1"):
+        assert suites.check_env_id(env_id) == env_id
