@@ -17,10 +17,12 @@ sys.path.insert(0, str(HERE.parent / "evaluation"))  # the fake HandOver-v1
 from study_loader import load_study  # noqa: E402
 
 from handover_gym.evaluation.metrics import EpisodeResult, wilson_interval  # noqa: E402
-from handover_gym.evaluation.runner import read_results  # noqa: E402
+from handover_gym.evaluation.runner import make_header, read_results  # noqa: E402
+from handover_gym.evaluation.suites import load_suite  # noqa: E402
 
 frontier = load_study("release_frontier")
 
+FAKE_V1 = "fake_handover_v1:FakeHandOverV1-v0"
 CONTACT = 1.0  # first contact of every hand-made episode (s)
 
 
@@ -229,7 +231,7 @@ def test_fake_run_writes_the_report_and_resumes(
 ) -> None:
     behaviours = ["firm_grasp", "bump", "none", "firm_grasp"]
     episodes = [{"seed": i, "env_kwargs": {"behaviours": [b]}} for i, b in enumerate(behaviours)]
-    suite = _suite(tmp_path / "tiny.json", "fake_handover_v1:FakeHandOverV1-v0", episodes)
+    suite = _suite(tmp_path / "tiny.json", FAKE_V1, episodes)
     out = tmp_path / "out"
     args = ["--suite", str(suite), "--shares", "0.5", "0.9", "--policies", "fixed-delay"]
     args += ["--out", str(out), "--no-progress"]
@@ -260,12 +262,13 @@ def test_results_of_another_policy_set_up_are_refused(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     episodes = [{"seed": 0, "env_kwargs": {"behaviours": ["firm_grasp"]}}]
-    suite = _suite(tmp_path / "tiny.json", "fake_handover_v1:FakeHandOverV1-v0", episodes)
+    suite = _suite(tmp_path / "tiny.json", FAKE_V1, episodes)
     out = tmp_path / "out"
     foreign = out / "tiny" / "sensor-oracle_share=0.5.jsonl"
     foreign.parent.mkdir(parents=True)
-    line = {"type": "header", "format": "handover-gym/results", "suite": "other"}
-    foreign.write_text(json.dumps(line) + "\n")
+    other = load_suite(_suite(tmp_path / "other.json", FAKE_V1, [{"seed": 9}]))
+    spec = frontier.oracle_spec(0.5)
+    foreign.write_text(json.dumps(make_header(other, spec, spec.build())) + "\n")
     before = foreign.read_bytes()
     args = ["--suite", str(suite), "--shares", "0.5", "--out", str(out), "--no-progress"]
     assert frontier.main(args) == 2
