@@ -431,7 +431,12 @@ def env_digest(env_id: str) -> str | None:
 
 
 def make_header(suite: Suite, spec: PolicySpec, policy: Any) -> dict[str, Any]:
-    """The header line of a results file."""
+    """The header line of a results file.
+
+    A learned policy's ``params`` carry its path for the reader, but a run resumes a file
+    by the model's digests (:func:`policy_key`), so an editable and an installed package
+    resume each other's files.
+    """
     return {
         "type": "header",
         "format": RESULTS_FORMAT,
@@ -474,6 +479,77 @@ _RESUME_KEYS = (
 )
 
 
+#: Header fields and the types they must have (``None`` allowed where listed).
+_HEADER_TYPES: dict[str, tuple[type, ...]] = {
+    "format_version": (int,),
+    "suite": (str,),
+    "suite_version": (int,),
+    "suite_digest": (str,),
+    "n_episodes": (int,),
+    "policy": (dict,),
+    "env_id": (str,),
+    "env_kwargs": (dict,),
+    "env_digest": (str, type(None)),
+}
+#: Optional header fields (files written before them lack them) and their types.
+_OPTIONAL_HEADER_TYPES: dict[str, tuple[type, ...]] = {
+    "model_digests": (dict,),
+    "versions": (dict,),
+    "created": (str,),
+}
+#: Most episodes a results header may declare (the largest bundled suite has 432).
+MAX_RESULTS_EPISODES = 10_000_000
+
+
+def check_header(header: dict[str, Any], path: Path) -> None:
+    """Every field of a results header present with its type, or ``ValueError`` naming the
+    file and the field (a string for the policy record, or no ``env_id``, once ended in an
+    ``AttributeError`` or ``KeyError`` on resume and in ``export-minari``)."""
+    fields = {**_HEADER_TYPES, **{k: t for k, t in _OPTIONAL_HEADER_TYPES.items() if k in header}}
+    for key, types in fields.items():
+        if key not in header:
+            raise ValueError(f"{path}: results header lacks {key!r}")
+        value = header[key]
+        if isinstance(value, bool) or not isinstance(value, types):
+            names = " or ".join("null" if t is type(None) else t.__name__ for t in types)
+            raise ValueError(f"{path}: results header {key!r} must be {names}, got {value!r}")
+    if header["format_version"] != RESULTS_FORMAT_VERSION:
+        raise ValueError(
+            f"{path}: results format_version {header['format_version']!r} is not supported "
+            f"(this version reads {RESULTS_FORMAT_VERSION})"
+        )
+    for key in ("suite_version", "n_episodes"):
+        if not 0 <= header[key] <= MAX_RESULTS_EPISODES:
+            raise ValueError(f"{path}: results header {key!r} is out of range: {header[key]!r}")
+    if not header["env_id"]:
+        raise ValueError(f"{path}: results header 'env_id' is empty")
+    policy = header["policy"]
+    for key, types in (("spec", (str,)), ("name", (str,)), ("params", (dict,))):
+        if not isinstance(policy.get(key), types):
+            raise ValueError(
+                f"{path}: results header policy[{key!r}] must be "
+                f"{types[0].__name__}, got {policy.get(key)!r}"
+            )
+    digests = header.get("model_digests", {})
+    if not all(isinstance(k, str) and isinstance(v, str) for k, v in digests.items()):
+        raise ValueError(f"{path}: results header 'model_digests' must map names to digests")
+
+
+def policy_key(record: Mapping[str, Any]) -> tuple[str, Any]:
+    """What identifies a results header's policy for resuming: its spec and parameters,
+    without the model's path when the parameters carry the model's digest (``sha256``)."""
+    spec, params = str(record.get("spec")), record.get("params")
+    if not (isinstance(params, dict) and isinstance(params.get("sha256"), str)):
+        return spec, params
+    params = {k: v for k, v in params.items() if k != "path"}
+    try:
+        parsed = PolicySpec.parse(spec)
+    except ValueError:
+        return spec, params
+    kwargs = {k: v for k, v in parsed.kwargs.items() if k != "path"}
+    return str(PolicySpec(parsed.name, kwargs)), params
+
+
 def read_results(path: str | Path) -> tuple[dict[str, Any], list[EpisodeResult]]:
     """Read a results file: its header and its episodes (a torn last line is ignored).
 
@@ -506,6 +582,7 @@ def _read(path: Path) -> tuple[dict[str, Any], list[EpisodeResult], int]:
         raise ValueError(f"{path}: not a handover-gym results file (no header line)")
     if header.get("format") != RESULTS_FORMAT:
         raise ValueError(f"{path}: format {header.get('format')!r} is not {RESULTS_FORMAT!r}")
+    check_header(header, path)
     records = []
     for number, line in enumerate(lines[1:], start=2):
         if not line.strip():
@@ -549,12 +626,16 @@ def _check_resume(path: Path, header: dict[str, Any], new: dict[str, Any]) -> No
                 "not modified; pass another output folder or delete it to start over."
             )
     old_policy = header.get("policy", {})
-    if old_policy.get("spec") != new["policy"]["spec"]:
+    (old_spec, old_params), (new_spec, new_params) = (
+        policy_key(old_policy),
+        policy_key(new["policy"]),
+    )
+    if old_spec != new_spec:
         raise ResultsMismatch(
             f"{path} holds results of policy {old_policy.get('spec')!r}, not "
             f"{new['policy']['spec']!r}. The file was not modified."
         )
-    if old_policy.get("params") != new["policy"]["params"]:
+    if old_params != new_params:
         raise ResultsMismatch(
             f"{path} holds results of policy {old_policy.get('spec')!r} with parameters "
             f"{old_policy.get('params')}, now {new['policy']['params']} (changed defaults or "

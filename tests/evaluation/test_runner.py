@@ -223,3 +223,75 @@ def test_resuming_after_the_detector_file_changed_is_refused(tmp_path: Path) -> 
     with pytest.raises(ResultsMismatch, match="model_digests"):
         run_suite(fake_suite(3), spec, out, progress=False)
     assert indices(out) == [0]  # the file was left as it was
+
+
+# -- hostile headers, and resuming by the model's digest ---------------------------------------
+def _with_header(path: Path, source: Path, **changes: object) -> Path:
+    lines = source.read_text().splitlines()
+    header = json.loads(lines[0])
+    for key, value in changes.items():
+        if value is None:
+            header.pop(key)
+        else:
+            header[key] = value
+    path.write_text("\n".join([json.dumps(header), *lines[1:]]) + "\n")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"policy": "oracle"}, r"'policy' must be dict"),
+        ({"policy": {"spec": 3, "name": "x", "params": {}}}, r"policy\['spec'\] must be str"),
+        ({"policy": {"spec": "oracle", "name": "oracle", "params": []}}, r"policy\['params'\]"),
+        ({"env_id": None}, "lacks 'env_id'"),
+        ({"env_id": ""}, "'env_id' is empty"),
+        ({"env_id": ["a"]}, "'env_id' must be str"),
+        ({"env_kwargs": "x"}, "'env_kwargs' must be dict"),
+        ({"n_episodes": "12"}, "'n_episodes' must be int"),
+        ({"n_episodes": 10**30}, "'n_episodes' is out of range"),
+        ({"suite_version": True}, "'suite_version' must be int"),
+        ({"format_version": 7}, "format_version 7 is not supported"),
+        ({"model_digests": {"detector": 5}}, "'model_digests' must map"),
+        ({"env_digest": 5}, "'env_digest' must be str or null"),
+    ],
+)
+def test_results_headers_are_type_checked(tmp_path: Path, changes: dict, message: str) -> None:
+    good = tmp_path / "good.jsonl"
+    run_suite(fake_suite(4), "oracle", good, progress=False)
+    bad = _with_header(tmp_path / "bad.jsonl", good, **changes)
+    with pytest.raises(ValueError, match=message):
+        read_results(bad)
+    before = bad.read_bytes()
+    with pytest.raises(ValueError, match=message):  # on resume, too: the file is untouched
+        run_suite(fake_suite(4), "oracle", bad, progress=False)
+    assert bad.read_bytes() == before
+
+
+def test_a_learned_policy_resumes_by_its_digest_not_its_path(tmp_path: Path) -> None:
+    import shutil
+
+    from handover_gym.evaluation.runner import _check_resume, make_header
+    from handover_gym.policies.learned import BUNDLED_POLICY
+
+    # the same model at two paths (an editable checkout and an installed package)
+    copies = []
+    for folder in ("editable", "installed"):
+        (tmp_path / folder).mkdir()
+        for suffix in (".zip", ".json"):
+            shutil.copy(BUNDLED_POLICY.with_suffix(suffix), tmp_path / folder / f"p{suffix}")
+        copies.append(tmp_path / folder / "p.zip")
+    suite = fake_suite(2)
+    headers = [
+        make_header(suite, spec, spec.build())
+        for spec in (PolicySpec("learned", {"path": str(p)}) for p in copies)
+    ]
+    assert headers[0]["policy"]["params"]["path"] != headers[1]["policy"]["params"]["path"]
+    _check_resume(tmp_path / "r.jsonl", headers[0], headers[1])  # resumes
+    card = json.loads(copies[1].with_suffix(".json").read_text())
+    card["seed"] = 99  # another card: another model
+    copies[1].with_suffix(".json").write_text(json.dumps(card))
+    spec = PolicySpec("learned", {"path": str(copies[1])})
+    other = make_header(suite, spec, spec.build())
+    with pytest.raises(ResultsMismatch, match="parameters"):
+        _check_resume(tmp_path / "r.jsonl", headers[0], other)
