@@ -62,7 +62,7 @@ from handover_gym.evaluation.runner import (
     policy_env_kwargs,
     read_results,
 )
-from handover_gym.evaluation.suites import load_suite
+from handover_gym.evaluation.suites import check_env_id, load_suite
 
 #: Top-level ``info`` entries recorded at every step (the rest of ``info`` is left out, see
 #: :func:`record_info`).
@@ -284,11 +284,16 @@ def plan_export(source: str | Path, policy: str | None = None) -> ExportPlan:
             header, records = read_results(text)
         except ValueError as err:
             raise ValueError(f"RESULTS_OR_SUITE: {err}") from err
-        spec_text = policy or header.get("policy", {}).get("spec")
+        # the header's fields are type-checked and its episode indices are the suite's
+        # (read_results); its env id must be registered already: never imported on its say-so
+        try:
+            env_id = check_env_id(header["env_id"], f"{text}: env_id")
+        except ValueError as err:
+            raise ValueError(f"RESULTS_OR_SUITE: {err}") from err
+        spec_text = policy or header["policy"]["spec"]
         if not spec_text:
             raise ValueError(f"--policy: {text} names no policy; pass --policy SPEC")
         spec, built = _policy(spec_text)
-        env_id = str(header["env_id"])
         common = {**header.get("env_kwargs", {}), **policy_env_kwargs(built)}
         base = {k: v for k, v in common.items() if k not in NARROWING}
         episodes = []

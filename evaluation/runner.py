@@ -556,9 +556,13 @@ def read_results(path: str | Path) -> tuple[dict[str, Any], list[EpisodeResult]]
     Raises
     ------
     ValueError
-        Not a results file, or a corrupt line other than the last.
+        Not a results file, a header field missing or of the wrong type, a corrupt line
+        other than the last, or an episode index outside the header's ``n_episodes`` or
+        repeated.
     """
-    header, records, _ = _read(Path(path))
+    file = Path(path)
+    header, records, _ = _read(file)
+    _check_episodes(file, records, header["n_episodes"])
     return header, records
 
 

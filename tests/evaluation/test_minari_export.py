@@ -186,3 +186,79 @@ def test_record_info_refuses_another_structure() -> None:
     info = {"ft": np.zeros((20, 6)), "ft_time": np.zeros(20), "time": 0.02}
     with pytest.raises(ValueError, match="lacks"):
         record_info(info, 20)
+
+
+# -- hostile results files: refused before any env is made --------------------------------------
+@pytest.fixture(scope="module")
+def fake_results(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from handover_gym.evaluation.suites import Suite
+
+    suite = Suite.from_dict(
+        {
+            "name": "fake",
+            "version": 0,
+            "env_id": "FakeHandOver-v0",
+            "episodes": [{"seed": 7 + i} for i in range(3)],
+        }
+    )
+    out = tmp_path_factory.mktemp("fake") / "r.jsonl"
+    run_suite(suite, "oracle", out, progress=False)
+    return out
+
+
+def _edited(source: Path, dest: Path, header: dict | None = None, rows: list | None = None) -> Path:
+    lines = source.read_text().splitlines()
+    head = {**json.loads(lines[0]), **(header or {})}
+    body = lines[1:] if rows is None else [json.dumps(r) for r in rows]
+    dest.write_text("\n".join([json.dumps(head), *body]) + "\n")
+    return dest
+
+
+def test_plan_export_of_a_good_fake_results_file(fake_results: Path) -> None:
+    from handover_gym.evaluation.minari_export import plan_export
+
+    plan = plan_export(fake_results)
+    assert [e.index for e in plan.episodes] == [0, 1, 2] and plan.env_id == "FakeHandOver-v0"
+
+
+@pytest.mark.parametrize(
+    ("index", "message"),
+    [(-1, "episode index -1 is not in the suite"), (10**30, "is not in the suite"), (1, "twice")],
+)
+def test_export_refuses_negative_absurd_and_repeated_indices(
+    fake_results: Path, tmp_path: Path, index: int, message: str
+) -> None:
+    from handover_gym.evaluation.minari_export import plan_export
+
+    rows = [json.loads(x) for x in fake_results.read_text().splitlines()[1:]]
+    rows[0]["episode_index"] = index
+    bad = _edited(fake_results, tmp_path / "bad.jsonl", rows=rows)
+    with pytest.raises(ValueError, match=f"RESULTS_OR_SUITE: .*{message}"):
+        plan_export(bad)
+
+
+@pytest.mark.parametrize(
+    ("header", "message"),
+    [
+        ({"policy": "oracle"}, "'policy' must be dict"),
+        ({"env_id": 3}, "'env_id' must be str"),
+        ({"env_id": "nowhere-v9"}, "is not a registered Gymnasium id"),
+        ({"env_id": "evilmod_minari:Foo-v0"}, "names the module 'evilmod_minari'"),
+    ],
+)
+def test_export_refuses_a_bad_header_without_importing(
+    fake_results: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    header: dict,
+    message: str,
+) -> None:
+    from handover_gym.evaluation.minari_export import plan_export
+
+    marker = tmp_path / "ran"
+    (tmp_path / "evilmod_minari.py").write_text(f"open({str(marker)!r}, 'w').close()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    bad = _edited(fake_results, tmp_path / "bad.jsonl", header=header)
+    with pytest.raises(ValueError, match=f"RESULTS_OR_SUITE: .*{message}"):
+        plan_export(bad)
+    assert not marker.exists()
