@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import argparse
 import functools
+import importlib
+import inspect
 import json
 import math
 import multiprocessing
@@ -47,11 +49,14 @@ from handover_gym.evaluation.sweep import import_tune, load_sweep, run_sweep
 from handover_gym.policies.learned import LearnedPolicy, gate_release, gate_stop
 from handover_gym.policies.policy_file import (
     DEFAULT_ACTIVATION,
+    MAX_LAYERS,
     MAX_WEIGHTS_BYTES,
+    MAX_WIDTH,
     MAX_ZIP_BYTES,
     WEIGHTS_MEMBER,
     activation_class,
     card_path,
+    check_network_size,
     network_fields,
     read_zip_member,
 )
@@ -194,6 +199,173 @@ def _env_layout(envs: Any, n_envs: Any) -> int:
     return envs
 
 
+#: Integer hyper-parameters: (smallest, largest) value. The largest bound what SB3 allocates
+#: up front (a replay buffer of ``buffer_size`` observations, a rollout of ``n_steps``).
+_INT_RANGES: dict[str, tuple[int, int]] = {
+    "n_steps": (1, 1_000_000),
+    "batch_size": (1, 1_000_000),
+    "n_epochs": (1, 10_000),
+    "buffer_size": (1, 5_000_000),
+    "learning_starts": (0, 10**12),
+    "train_freq": (1, 10**9),
+    "gradient_steps": (-1, 10**6),
+    "target_update_interval": (1, 10**12),
+    "stats_window_size": (1, 10**6),
+    "sde_sample_freq": (-1, 10**9),
+}
+#: Float hyper-parameters: (smallest, largest, whether the smallest is excluded).
+_FLOAT_RANGES: dict[str, tuple[float, float, bool]] = {
+    "learning_rate": (0.0, 1.0, True),
+    "gamma": (0.0, 1.0, False),
+    "gae_lambda": (0.0, 1.0, False),
+    "clip_range": (0.0, 1e6, True),
+    "clip_range_vf": (0.0, 1e6, True),
+    "ent_coef": (0.0, 1e6, False),
+    "vf_coef": (0.0, 1e6, False),
+    "max_grad_norm": (0.0, 1e12, True),
+    "target_kl": (0.0, 1e6, True),
+    "tau": (0.0, 1.0, False),
+    "exploration_fraction": (0.0, 1.0, False),
+    "exploration_initial_eps": (0.0, 1.0, False),
+    "exploration_final_eps": (0.0, 1.0, False),
+}
+#: Float hyper-parameters SB3 also takes as ``None`` (off).
+_NULLABLE = frozenset({"clip_range_vf", "target_kl"})
+
+
+def check_hyperparameters(algo: str, params: dict[str, Any], n_envs: int) -> None:
+    """Every hyper-parameter is one of ``algo``'s and in its range; ``ValueError`` naming the
+    first bad one (``--set KEY=VALUE``) before anything is built."""
+    from handover_gym.evaluation.sweep import hyperparameter_names
+
+    names = hyperparameter_names(ALGO_CLASSES[algo])
+    for key, value in params.items():
+        what = f"--set {key}={value!r}"
+        if key not in names:
+            raise ValueError(
+                f"{what}: {key!r} is not a hyper-parameter of {algo}; known: "
+                f"{', '.join(sorted(names))}"
+            )
+        if key in _INT_RANGES:
+            low, high = _INT_RANGES[key]
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+                raise ValueError(f"{what}: {key} must be an integer in [{low}, {high}]")
+        elif key in _FLOAT_RANGES:
+            if value is None and key in _NULLABLE:
+                continue
+            low_f, high_f, open_low = _FLOAT_RANGES[key]
+            number = not isinstance(value, bool) and isinstance(value, int | float)
+            if (
+                not number
+                or not math.isfinite(value)
+                or value > high_f
+                or value < low_f
+                or (open_low and value == low_f)
+            ):
+                bracket = "(" if open_low else "["
+                raise ValueError(
+                    f"{what}: {key} must be a number in {bracket}{low_f:g}, {high_f:g}]"
+                )
+        elif not (value is None or isinstance(value, str | bool | int | float)):
+            raise ValueError(f"{what}: {key} takes a JSON scalar")
+    if algo == "ppo":
+        n_steps = params.get("n_steps", DEFAULTS["ppo"]["n_steps"])
+        batch = params.get("batch_size", DEFAULTS["ppo"]["batch_size"])
+        if n_steps * n_envs < 2:
+            raise ValueError(f"PPO needs n_steps * n_envs > 1, got {n_steps} * {n_envs}")
+        if batch < 2:
+            raise ValueError(f"--set batch_size={batch}: PPO needs a batch of at least 2")
+
+
+def check_net_arch(algo: str, net_arch: Any) -> list[int]:
+    """``net_arch`` as a list of layer sizes a policy card may hold (at most
+    :data:`~handover_gym.policies.policy_file.MAX_LAYERS` layers of 1 to
+    :data:`~handover_gym.policies.policy_file.MAX_WIDTH` units, at most
+    :data:`~handover_gym.policies.policy_file.MAX_PARAMETERS` parameters), else
+    ``ValueError`` naming ``--net-arch``: the loader refuses any other card."""
+    if (
+        not isinstance(net_arch, list | tuple)
+        or not 1 <= len(net_arch) <= MAX_LAYERS
+        or not all(type(n) is int and 1 <= n <= MAX_WIDTH for n in net_arch)
+    ):
+        raise ValueError(
+            f"--net-arch must be 1 to {MAX_LAYERS} layer sizes in 1..{MAX_WIDTH}, got {net_arch!r}"
+        )
+    arch = list(net_arch)
+    check_network_size(algo, arch, "--net-arch")
+    return arch
+
+
+def check_train_arguments(
+    algo: str,
+    timesteps: Any,
+    n_envs: int,
+    seed: Any,
+    net_arch: Any,
+    stop_gate: Any,
+    release_gate: Any,
+    params: dict[str, Any],
+    out: str | Path,
+    checkpoint_freq: Any,
+    eval_suite: str | None,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    build_env: bool = True,
+) -> list[int]:
+    """Check every argument of :func:`train` before anything is built or written; return
+    the network's layer sizes. The env is built once (and closed) with its arguments and
+    detector, so a bad env argument or detector fails here, not at the first step.
+
+    Raises
+    ------
+    ValueError
+        The first bad argument, named as on the command line.
+    """
+    from handover_gym.evaluation.suites import check_env_id
+
+    if algo not in DEFAULTS:
+        raise ValueError(f"unknown algorithm {algo!r}; known: {', '.join(sorted(DEFAULTS))}")
+    if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
+        raise ValueError(f"timesteps must be >= 1, got {timesteps!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
+        raise ValueError(f"--seed must be an integer in [0, 2**32), got {seed!r}")
+    if stop_gate is not None and (
+        isinstance(stop_gate, bool)
+        or not isinstance(stop_gate, int | float)
+        or not math.isfinite(stop_gate)
+        or stop_gate < 0
+    ):
+        raise ValueError(f"stop_gate must be None or a finite force >= 0 N, got {stop_gate!r}")
+    if release_gate is not None and (
+        isinstance(release_gate, bool)
+        or not isinstance(release_gate, int | float)
+        or not math.isfinite(release_gate)
+        or not 0 < release_gate <= 1
+    ):
+        raise ValueError(f"release_gate must be None or a share in (0, 1], got {release_gate!r}")
+    if Path(out).suffix != ".zip":
+        raise ValueError(f"--out must end in .zip, got {str(out)!r}")
+    if isinstance(checkpoint_freq, bool) or not isinstance(checkpoint_freq, int):
+        raise ValueError(f"--checkpoint-freq must be an integer, got {checkpoint_freq!r}")
+    arch = check_net_arch(algo, net_arch)
+    check_hyperparameters(algo, params, n_envs)
+    if eval_suite:
+        try:
+            load_suite(eval_suite)
+        except ValueError as err:
+            raise ValueError(f"--eval-suite: {err}") from None
+    check_env_id(env_id, "--env-id")
+    if not isinstance(env_kwargs, dict):
+        raise ValueError(f"--env-kwargs must be a JSON object, got {env_kwargs!r}")
+    try:
+        if build_env:
+            make_env(env_id, **env_kwargs).close()
+    except (TypeError, ValueError, gym.error.Error) as err:
+        message = " ".join(str(err).split())
+        raise ValueError(f"--env-id {env_id} with --env-kwargs / --detector: {message}") from None
+    return arch
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="handover-gym train-policy",
@@ -319,6 +491,7 @@ def _main_sweep(parser: argparse.ArgumentParser, args: argparse.Namespace, raw: 
             options = ", ".join("--" + d.replace("_", "-") for d in conflicts)
             raise ValueError(f"--sweep sets {options} from the file: leave them out")
         sweep = load_sweep(args.sweep, ALGO_CLASSES, DEFAULTS)
+        check_sweep_trials(sweep)
         out = Path(args.out) if _given(parser, raw, ("out",)) else Path("runs/sweeps") / sweep.name
         if out.suffix == ".zip":
             raise ValueError(f"--out with --sweep is a folder, got {str(out)!r}")
@@ -349,6 +522,60 @@ def _hyperparameters(algo: str, overrides: list[str]) -> dict[str, Any]:
         except json.JSONDecodeError:
             params[key] = value
     return params
+
+
+def _prepare(
+    built: set[str] | None = None, **a: Any
+) -> tuple[int, dict[str, Any], dict[str, Any], list[int]]:
+    """:func:`train`'s arguments ``a`` checked (:func:`check_train_arguments`): the number of
+    envs, the env arguments (detector included), the hyper-parameters and the layer sizes.
+    ``built`` remembers the env set-ups already built once (a sweep checks each once)."""
+    if a["algo"] not in DEFAULTS:
+        raise ValueError(f"unknown algorithm {a['algo']!r}; known: {', '.join(sorted(DEFAULTS))}")
+    n_envs = _env_layout(a["envs"], a["n_envs"])
+    if a["env_kwargs"] is not None and not isinstance(a["env_kwargs"], dict):
+        raise ValueError(f"--env-kwargs must be a JSON object, got {a['env_kwargs']!r}")
+    kwargs = {**(a["env_kwargs"] or {}), "detector": a["detector"]}
+    hyper = a["hyperparameters"]
+    if hyper is not None and not isinstance(hyper, dict):
+        raise ValueError(f"hyperparameters must be a mapping, got {hyper!r}")
+    params = dict(hyper if hyper is not None else DEFAULTS[a["algo"]])
+    key = json.dumps([a["env_id"], kwargs], sort_keys=True, default=str)
+    arch = check_train_arguments(
+        a["algo"],
+        a["timesteps"],
+        n_envs,
+        a["seed"],
+        [64, 64] if a["net_arch"] is None else a["net_arch"],
+        a["stop_gate"],
+        a["release_gate"],
+        params,
+        a["out"],
+        a["checkpoint_freq"],
+        a["eval_suite"],
+        a["env_id"],
+        kwargs,
+        build_env=built is None or key not in built,
+    )
+    if built is not None:
+        built.add(key)
+    return n_envs, kwargs, params, arch
+
+
+def check_sweep_trials(sweep: Any) -> None:
+    """Check every trial of a sweep as :func:`train` would, before any trial starts: a
+    missing eval suite, detector or env argument fails the sweep at once, not each trial
+    after its training."""
+    built: set[str] = set()
+    defaults = {
+        k: v.default for k, v in inspect.signature(train).parameters.items() if k != "command"
+    }
+    for index in range(len(sweep.points)):
+        kwargs = {**defaults, **sweep.trial_kwargs(index), "out": "trial.zip"}
+        try:
+            _prepare(built, **kwargs)
+        except ValueError as err:
+            raise ValueError(f"sweep trial {index} {sweep.points[index]}: {err}") from None
 
 
 def train(
@@ -385,29 +612,27 @@ def train(
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    if algo not in DEFAULTS:
-        raise ValueError(f"unknown algorithm {algo!r}; known: {', '.join(sorted(DEFAULTS))}")
-    n_envs = _env_layout(envs, n_envs)
-    if timesteps < 1:
-        raise ValueError(f"timesteps must be >= 1, got {timesteps!r}")
-    if stop_gate is not None and (
-        not isinstance(stop_gate, int | float) or not math.isfinite(stop_gate) or stop_gate < 0
-    ):
-        raise ValueError(f"stop_gate must be None or a finite force >= 0 N, got {stop_gate!r}")
-    if release_gate is not None and (
-        not isinstance(release_gate, int | float)
-        or not math.isfinite(release_gate)
-        or not 0 < release_gate <= 1
-    ):
-        raise ValueError(f"release_gate must be None or a share in (0, 1], got {release_gate!r}")
+    # everything is checked before anything is built or written
+    n_envs, kwargs, params, arch = _prepare(
+        algo=algo,
+        timesteps=timesteps,
+        n_envs=n_envs,
+        envs=envs,
+        seed=seed,
+        detector=detector,
+        env_kwargs=env_kwargs,
+        net_arch=net_arch,
+        stop_gate=stop_gate,
+        release_gate=release_gate,
+        hyperparameters=hyperparameters,
+        out=out,
+        checkpoint_freq=checkpoint_freq,
+        eval_suite=eval_suite,
+        env_id=env_id,
+    )
     torch.set_num_threads(1)
     out_path = Path(out)
-    if out_path.suffix != ".zip":
-        raise ValueError(f"--out must end in .zip, got {str(out_path)!r}")
     out_path.parent.mkdir(parents=True, exist_ok=True)
-    kwargs = {**(env_kwargs or {}), "detector": detector}
-    params = dict(hyperparameters if hyperparameters is not None else DEFAULTS[algo])
-    arch = list(net_arch or [64, 64])
     activation = DEFAULT_ACTIVATION[algo]  # SB3's MlpPolicy default, written down in the card
     subproc = envs > 1
     gated = stop_gate is not None or release_gate is not None
@@ -524,8 +749,20 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs = json.loads(args.env_kwargs)
         if not isinstance(env_kwargs, dict):
             raise ValueError("--env-kwargs must be a JSON object")
-        net_arch = [int(x) for x in args.net_arch.split(",") if x.strip()]
+        try:
+            net_arch = [int(x) for x in args.net_arch.split(",") if x.strip()]
+        except ValueError:
+            raise ValueError(
+                f"--net-arch must be comma-separated layer sizes, got {args.net_arch!r}"
+            ) from None
         params = _hyperparameters(args.algo, args.set)
+        if ":" in args.env_id:
+            # a module named on the command line is the user's own: import it (and register
+            # its env) as gymnasium.make would; ids from files are never imported
+            try:
+                importlib.import_module(args.env_id.partition(":")[0])
+            except ImportError as err:
+                raise ValueError(f"--env-id {args.env_id}: {err}") from None
     except ValueError as err:
         print(f"handover-gym train-policy: error: {err}", file=sys.stderr)
         return 2

@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from handover_gym.envs.spaces import OBS, OBS_SIZE, Action
+from handover_gym.envs.spaces import OBS, OBS_SIZE, Action, happened
 from handover_gym.evaluation.suites import Suite, save_suite
 from handover_gym.evaluation.training import (
     ALGO_CLASSES,
@@ -160,22 +160,22 @@ def test_release_gate_wrapper_holds_releases_until_the_share_passes() -> None:
     )
     env.reset(seed=0)
     _, _, _, _, info = env.step(Action.RELEASE)  # the robot carries all of it: held
-    assert info["release_time"] is None
+    assert not happened(info["release_time"])
     free = ActionGates(gym.make(FAKE, behaviours=("firm_grasp",), disable_env_checker=True))
     free.reset(seed=0)
     _, _, _, _, info = free.step(Action.RELEASE)  # no gates: the release goes through
-    assert info["release_time"] is not None
+    assert happened(info["release_time"])
 
 
 def test_stop_gate_wrapper_gates_what_reaches_the_env() -> None:
     env = ActionGates(gym.make(FAKE, behaviours=("firm_grasp",), disable_env_checker=True), 3.0)
     env.reset(seed=0)
     _, _, _, _, info = env.step(Action.STOP)  # no force yet: the stop becomes continue
-    assert info["stop_time"] is None
+    assert not happened(info["stop_time"])
     for _ in range(25):  # contact at 0.4 s gives 5 N > 3 N
         _, _, _, _, info = env.step(Action.CONTINUE)
     _, _, _, _, info = env.step(Action.STOP)
-    assert info["stop_time"] is not None
+    assert happened(info["stop_time"])
 
 
 @pytest.mark.parametrize(
@@ -213,3 +213,87 @@ def test_train_refuses_a_bad_envs_value(envs: object, tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="--envs must be an integer >= 1"):
         train(envs=envs, out=tmp_path / "p.zip", env_id=FAKE)
     assert not list(tmp_path.iterdir())
+
+
+# -- every input checked before the first step -------------------------------------------------
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--net-arch", "4097"], r"--net-arch must be 1 to 16 layer sizes in 1..4096"),
+        (["--net-arch", "0"], "--net-arch must be"),
+        (["--net-arch", "-3"], "--net-arch must be"),
+        (["--net-arch", "8,x"], "--net-arch must be comma-separated"),
+        (["--net-arch", ",".join(["8"] * 17)], "--net-arch must be 1 to 16"),
+        (["--net-arch", "4096,4096"], "parameters, above the limit"),
+        (["--eval-suite", "missing.json"], r"--eval-suite: suite file 'missing\.json'"),
+        (["--eval-suite", "no-such-suite"], "--eval-suite: unknown suite"),
+        (["--set", "n_steps=0"], r"--set n_steps=0: n_steps must be an integer in \[1,"),
+        (["--set", "n_epochs=-1"], "n_epochs must be an integer"),
+        (["--set", "learning_rate=abc"], r"learning_rate must be a number in \(0, 1\]"),
+        (["--set", "gamma=1.5"], "gamma must be a number"),
+        (["--set", "batch_size=1"], "at least 2"),
+        (["--set", "nosuch=1"], "'nosuch' is not a hyper-parameter of ppo"),
+        (["--algo", "dqn", "--set", "buffer_size=1000000000"], "buffer_size must be"),
+        (["--seed", "-1"], r"--seed must be an integer in \[0, 2\*\*32\)"),
+        (["--env-kwargs", '{"bogus": 1}'], "--env-id .*bogus"),
+        (["--env-id", "Nowhere-v9"], "is not a registered Gymnasium id"),
+    ],
+)
+def test_bad_training_inputs_fail_before_any_training(
+    argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from handover_gym.evaluation.cli import main as cli
+
+    # once these trained to the end, wrote the zip and card, then failed (or a traceback)
+    base = ["--env-id", FAKE, "--detector", "fake", "--timesteps", "64", "--no-progress"]
+    base += ["--eval-suite", str(fake_suite_file(tmp_path))] if "--eval-suite" not in argv else []
+    base += ["--checkpoint-freq", "0", "--out", str(tmp_path / "p.zip")]
+    if "--env-id" in argv:
+        base = base[2:]
+    assert cli(["train-policy", *base, *argv]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert re.search(message, err), err
+    assert not list(tmp_path.glob("p.*")) and not (tmp_path / "runs").exists()
+
+
+def test_a_missing_detector_fails_before_training(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from handover_gym.evaluation.cli import main as cli
+
+    argv = ["train-policy", "--detector", str(tmp_path / "nope"), "--timesteps", "64"]
+    assert cli([*argv, "--out", str(tmp_path / "p.zip"), "--eval-suite", ""]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "nope" in err
+    assert not list(tmp_path.glob("p.*"))
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"eval_suite": "missing.json"}, r"sweep trial 0 .*--eval-suite"),
+        ({"detector": "no-such-model"}, "sweep trial 0 .*no-such-model"),
+        ({"env_kwargs": {"bogus": 1}}, "sweep trial 0 .*bogus"),
+        ({"env_id": "Nowhere-v9"}, "sweep trial 0 .*not a registered"),
+        ({"grid": {"n_steps": [64, 0]}}, r"sweep trial 1 \{'n_steps': 0\}"),
+    ],
+)
+def test_a_sweep_with_a_bad_argument_fails_before_any_trial(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], changes: dict, message: str
+) -> None:
+    sweep = {
+        "format": "handover-gym/sweep",
+        "algo": "ppo",
+        "timesteps": 64,
+        "eval_suite": str(fake_suite_file(tmp_path)),
+        "env_id": "handover_gym/HandOver-v1",
+        "grid": {"seed": [0, 1]},
+        **changes,
+    }
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(sweep))
+    assert main(["--sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and re.search(message, err), err
+    assert not (tmp_path / "out").exists()
