@@ -51,6 +51,20 @@ MAX_NOISE_SCALE = 1000.0
 #: N/s or N·m/s): ten times the observation's +-1000 saturation; beyond it the period's force
 #: norms and the reward overflow (bias=1e308 gave inf, issue 11).
 MAX_NOISE = 1e4
+#: Physical ranges of a scenario's fields. Generous (the sampler's values are far inside),
+#: they bound what MuJoCo is asked to simulate: a meeting offset or bump depth of 1e300 m
+#: made the simulation unstable while the episode was still scored.
+#: Longest duration or delay of the partner (s): an episode lasts 10 s.
+MAX_SCENARIO_TIME = 60.0
+#: Largest |component| of the partner's meeting and miss offsets (m): the sampler's lie
+#: within 0.4 m of the robot's home pinch point.
+MAX_OFFSET = 1.0
+#: Deepest a bumping palm may aim past the object's surface (m; the sampler draws 1-3 cm).
+MAX_BUMP_DEPTH = 0.2
+#: Largest pad grip force (N; human power grip peaks at about 500 N) and arm pull (N).
+MAX_GRIP_FORCE, MAX_PULL_FORCE = 500.0, 1000.0
+#: Largest share of the object's weight the partner's hand lifts when taking the load.
+MAX_TAKE_FRACTION = 10.0
 
 
 def object_mass(rings: int) -> float:
@@ -225,16 +239,19 @@ class Scenario:
         _check_choice("orientation", self.orientation, tuple(ORIENTATIONS))
         _check_choice("obstacle", self.obstacle, OBSTACLES)
         for name in ("reach_duration", "close_duration", "take_duration"):
-            _check_finite(name, getattr(self, name), low=1e-3)
-        for name in ("reach_start", "reaction_time", "pull_delay", "bump_depth", "patience"):
-            _check_finite(name, getattr(self, name), low=0.0)
-        for name in ("grasp_force", "pull_force", "take_fraction"):
-            _check_finite(name, getattr(self, name), low=0.0)
+            _check_finite(name, getattr(self, name), low=1e-3, high=MAX_SCENARIO_TIME)
+        for name in ("reach_start", "reaction_time", "pull_delay", "patience"):
+            _check_finite(name, getattr(self, name), low=0.0, high=MAX_SCENARIO_TIME)
+        _check_finite("bump_depth", self.bump_depth, low=0.0, high=MAX_BUMP_DEPTH)
+        _check_finite("grasp_force", self.grasp_force, low=0.0, high=MAX_GRIP_FORCE)
+        _check_finite("pull_force", self.pull_force, low=0.0, high=MAX_PULL_FORCE)
+        _check_finite("take_fraction", self.take_fraction, low=0.0, high=MAX_TAKE_FRACTION)
         _check_finite("obstacle_fraction", self.obstacle_fraction, low=0.0)
         if self.obstacle_fraction > 1.0:
             raise ValueError(f"obstacle_fraction must be <= 1, got {self.obstacle_fraction}")
         for name in ("meeting_offset", "miss_offset"):
-            object.__setattr__(self, name, _vector(name, getattr(self, name), 3))
+            value = _vector(name, getattr(self, name), 3, bound=MAX_OFFSET)
+            object.__setattr__(self, name, value)
         direction = np.array(_vector("pull_direction", self.pull_direction, 3))
         norm = float(np.linalg.norm(direction))
         if norm < 1e-9:

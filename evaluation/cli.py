@@ -10,20 +10,36 @@ Expected errors never end in a traceback: an error of the user's input or files
 runner's ``ResultsMismatch``, ``TypeError``, ``OSError`` including ``FileNotFoundError``; and
 Gymnasium's ``gymnasium.error.Error``, e.g. a negative seed) is
 printed as one line on stderr, ``handover-gym COMMAND: error: ...``, with exit code 2; Ctrl-C
-exits with 130. Any other exception is a bug and keeps its traceback. Set the environment
-variable ``HANDOVER_GYM_TRACEBACK=1`` to see the traceback of an expected error too.
+exits with 130, SIGTERM the same way (workers stopped, results kept, resumable) with 143.
+Any other exception is a bug and keeps its traceback. Set the environment variable
+``HANDOVER_GYM_TRACEBACK=1`` to see the traceback of an expected error too.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
+import signal
 import sys
+import threading
 
 #: Errors of the user's input and files: one line on stderr and exit code 2.
 EXPECTED_ERRORS: tuple[type[BaseException], ...] = (ValueError, TypeError, OSError)
 #: Exit code of a command interrupted with Ctrl-C (128 + SIGINT, as shells report it).
 EXIT_INTERRUPTED = 130
+#: Exit code of a command stopped with SIGTERM (128 + SIGTERM, by the same convention).
+EXIT_TERMINATED = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised in the main thread on SIGTERM, so a terminated command unwinds as an
+    interrupted one: worker processes stopped, results written so far kept, resumable."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends the process at once
+    raise Terminated()
+
 
 #: sub-command -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -96,16 +112,29 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
+    handle_term = (
+        threading.current_thread() is threading.main_thread()
+        and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+    )
+    if handle_term:
+        signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         code: int = module.main(rest)
-    except KeyboardInterrupt:
-        print(f"\nhandover-gym {name}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as err:
+        what = "terminated" if isinstance(err, Terminated) else "interrupted"
+        print(f"\nhandover-gym {name}: {what}", file=sys.stderr)
+        return EXIT_TERMINATED if isinstance(err, Terminated) else EXIT_INTERRUPTED
     except Exception as err:
         if not expected_error(err) or os.environ.get("HANDOVER_GYM_TRACEBACK"):
             raise
         print(f"handover-gym {name}: error: {_one_line(err)}", file=sys.stderr)
         return 2
+    finally:
+        if handle_term:
+            terminated = signal.getsignal(signal.SIGTERM) != _on_sigterm
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if handle_term and terminated and code == EXIT_INTERRUPTED:
+        return EXIT_TERMINATED  # the command caught the interrupt itself (the benchmark does)
     return code
 
 

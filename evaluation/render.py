@@ -12,6 +12,7 @@ class probabilities, as the episode unfolds; a policy (default: the truth oracle
 from __future__ import annotations
 
 import argparse
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -186,8 +187,25 @@ def write_frame(args: argparse.Namespace) -> Path:
     return Path(args.out)
 
 
+#: Latest ``--time`` of a frame (s); an episode ends (and the frame is taken) before it.
+MAX_FRAME_TIME = 600.0
+#: Largest ``--width`` / ``--height`` (px) of the offscreen buffer.
+MAX_SIZE = 4096
+
+
+def check_args(args: argparse.Namespace) -> None:
+    """``--time``, ``--width`` and ``--height`` in range, else ``ValueError`` naming them."""
+    if not math.isfinite(args.time) or not 0.0 <= args.time <= MAX_FRAME_TIME:
+        raise ValueError(f"--time must be a time in [0, {MAX_FRAME_TIME:g}] s, got {args.time!r}")
+    for name in ("width", "height"):
+        value = getattr(args, name)
+        if not 1 <= value <= MAX_SIZE:
+            raise ValueError(f"--{name} must be in 1..{MAX_SIZE} px, got {value!r}")
+
+
 def main(argv: list[str]) -> int:
     args = _parser().parse_args(argv)
+    check_args(args)
     os.environ.setdefault("MUJOCO_GL", "egl")
     if args.video is not None:
         write_video(args)

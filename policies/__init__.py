@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 from typing import Any
 
+from handover_gym.detectors.fileio import json_depth
 from handover_gym.policies.learned import LearnedPolicy
 from handover_gym.policies.reference import SensorLimitedOraclePolicy
 from handover_gym.policies.scripted import (
@@ -82,6 +83,10 @@ def make_policy(name: str, **kwargs: Any) -> Any:
         raise ValueError(f"policy {name!r}: {err}") from err
 
 
+#: Deepest JSON nesting of a policy spec's value (the policies take scalars).
+MAX_SPEC_DEPTH = 8
+
+
 def parse_policy_spec(spec: str) -> tuple[str, dict[str, Any]]:
     """Split ``"name:key=value,key=value"`` into a name and keyword arguments.
 
@@ -93,6 +98,8 @@ def parse_policy_spec(spec: str) -> tuple[str, dict[str, Any]]:
     >>> parse_policy_spec("learned:path=runs/ppo.zip")
     ('learned', {'path': 'runs/ppo.zip'})
     """
+    if not isinstance(spec, str):
+        raise TypeError(f"a policy spec must be a string, got {type(spec).__name__}")
     name, _, rest = spec.strip().partition(":")
     if not name:
         raise ValueError(f"empty policy name in spec {spec!r}")
@@ -101,8 +108,18 @@ def parse_policy_spec(spec: str) -> tuple[str, dict[str, Any]]:
         key, sep, value = part.partition("=")
         if not sep or not key.strip():
             raise ValueError(f"policy spec {spec!r}: expected key=value, got {part!r}")
+        if json_depth(value) > MAX_SPEC_DEPTH:  # before json.loads could raise RecursionError
+            raise ValueError(
+                f"policy spec {_short(spec)}: the value of {key.strip()!r} nests deeper than "
+                f"{MAX_SPEC_DEPTH} levels"
+            )
         try:
             kwargs[key.strip()] = json.loads(value)
         except json.JSONDecodeError:
             kwargs[key.strip()] = value
     return name, kwargs
+
+
+def _short(text: str, limit: int = 80) -> str:
+    """``repr(text)``, cut to ``limit`` characters (a hostile spec can be megabytes long)."""
+    return repr(text) if len(text) <= limit else repr(text[:limit]) + f"... ({len(text)} chars)"
