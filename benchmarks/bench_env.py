@@ -22,18 +22,22 @@ on the machine do not inflate them. Target: ratio >= 0.60.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import time
+from collections.abc import Callable
 from typing import Any
 
 import mujoco
 import numpy as np
 
+from handover_gym.envs.handover import HandOverEnv
 from handover_gym.envs.handover_scene import PARTNER_ORIGIN
-from handover_gym.envs.handover_v0 import HandOverEnv
-from handover_gym.envs.handover_v1 import HandOverV1Env
 
-ENVS: dict[str, type[HandOverEnv]] = {"v1": HandOverV1Env, "v0": HandOverEnv}
+ENVS: dict[str, Callable[[], HandOverEnv]] = {
+    "v1": functools.partial(HandOverEnv, version="v1"),
+    "v0": functools.partial(HandOverEnv, version="v0"),
+}
 
 
 class _RunRecorder:
@@ -94,7 +98,7 @@ def _replay(recorder: _RunRecorder, scratch: mujoco.MjData) -> tuple[float, int]
     return cpu, n
 
 
-def run(env_class: type[HandOverEnv], episodes: int) -> dict[str, float]:
+def run(env_class: Callable[[], HandOverEnv], episodes: int) -> dict[str, float]:
     env = env_class()
     recorder = _RunRecorder(env)
     scratch = mujoco.MjData(env.scene.model)

@@ -24,10 +24,10 @@ from typing import Any
 
 import numpy as np
 
-from handover_gym.envs.handover_v0 import HandOverEnv
-from handover_gym.envs.handover_v1 import HandOverV1Env
+from handover_gym.envs.handover import HandOverEnv
 
-ENVS: dict[str, type[HandOverEnv]] = {"v0": HandOverEnv, "v1": HandOverV1Env}
+#: The versions fingerprinted (the one env class, built with each).
+ENVS: tuple[str, ...] = ("v0", "v1")
 MIXES: dict[str, tuple[dict[str, Any], int]] = {
     "default": ({}, 5),
     "grasp": ({"behaviours": ("firm_grasp", "weak_grasp")}, 6),
@@ -86,9 +86,9 @@ def digest(x: Any) -> str:
 def record() -> dict[str, list[str]]:
     """Per-step digests of every episode, keyed ``version/mix/pattern/seed``."""
     out: dict[str, list[str]] = {}
-    for version, cls in ENVS.items():
+    for version in ENVS:
         for mix, (kwargs, seeds) in MIXES.items():
-            env = cls(**kwargs)
+            env = HandOverEnv(version=version, **kwargs)
             for pattern in PATTERNS:
                 for seed in range(seeds):
                     obs, info = env.reset(seed=seed)

@@ -5,7 +5,7 @@ Importing this package registers the environments::
     import gymnasium as gym
     import handover_gym.envs  # noqa: F401  (registers the ids)
 
-    env = gym.make("handover_gym/HandOver-v0")
+    env = gym.make("handover_gym/HandOver-v1")
 """
 
 from __future__ import annotations
@@ -20,12 +20,20 @@ HANDOVER_ENVS: tuple[str, ...] = ("handover_gym/HandOver-v0", "handover_gym/Hand
 #: Every environment id this package registers, for tests that parametrise over them.
 ALL_ENVS: tuple[str, ...] = (*HANDOVER_ENVS, "handover_gym/Squeeze-v0")
 
+#: Each hand-over id is the one env class with a version's configuration, by name.
+_HANDOVER_VERSIONS = {"handover_gym/HandOver-v0": "v0", "handover_gym/HandOver-v1": "v1"}
 _ENTRY_POINTS = {
-    "handover_gym/HandOver-v0": ("handover_gym.envs.handover_v0:HandOverEnv", MAX_EPISODE_STEPS),
-    "handover_gym/HandOver-v1": ("handover_gym.envs.handover_v1:HandOverV1Env", MAX_EPISODE_STEPS),
     "handover_gym/Squeeze-v0": ("handover_gym.envs.squeeze.squeeze_v0:SqueezeEnv", 200),
 }
 
+for _env_id, _version in _HANDOVER_VERSIONS.items():
+    if _env_id not in registry:
+        register(
+            id=_env_id,
+            entry_point="handover_gym.envs.handover:HandOverEnv",
+            max_episode_steps=MAX_EPISODE_STEPS,
+            kwargs={"version": _version},
+        )
 for _env_id, (_entry_point, _max_steps) in _ENTRY_POINTS.items():
     if _env_id not in registry:
         register(id=_env_id, entry_point=_entry_point, max_episode_steps=_max_steps)

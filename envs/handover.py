@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import copy
-import json
-import marshal
+import dataclasses
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -40,17 +39,17 @@ from handover_gym.envs.scenario import Scenario, ScenarioDistribution, draw_scen
 from handover_gym.envs.sensor import SensorSpec
 from handover_gym.envs.spaces import (
     DETECTOR_CLASSES,
-    GOOD_OUTCOMES,
     GRAVITY,
     OBS,
     OBS_SIZE,
     PHASES,
     Action,
     action_space,
+    event_time,
+    is_success,
     observation_space,
     saturation_bounds,
 )
-from handover_gym.envs.truth import LoadTracker, ReactionTracker
 from handover_gym.envs.wrench import inertial_wrench
 from handover_gym.envs.wrist import STATIC_WINDOW, EstimatedWrist
 from handover_gym.trajectories import ArmLimits, DampedLeastSquaresIK, JointTrajectoryGenerator
@@ -81,13 +80,18 @@ NOISE_BLOCK_STEPS = 500
 
 @dataclass(frozen=True)
 class HandOverVersion:
-    """What distinguishes the versions of the hand-over env: each version is a configuration
-    of :class:`HandOverEnv` (the defaults are HandOver-v0).
+    """A version of the hand-over world: the frozen configuration :class:`HandOverEnv` is
+    built with. Each option is independent of the others; the defaults are HandOver-v0's.
+
+    The registration passes the version by name (``version="v1"``); ``gym.make(...,
+    version=...)`` takes a name, a :class:`HandOverVersion` or its :meth:`to_dict`, so a suite
+    or a study can play a changed world from JSON (the runner records it in the results
+    header).
 
     Attributes
     ----------
     name : str
-        ``"v0"``, ``"v1"``.
+        ``"v0"``, ``"v1"``, or the name of a changed configuration (reports show it).
     scene : SceneOptions
         Changes to the fixed MJCF (free obstacles, compliant partner hand).
     calibrated_partner : bool
@@ -102,9 +106,12 @@ class HandOverVersion:
         The wrist sensor model (anti-aliasing, quantisation, saturation) with compensation
         from an estimated payload and estimated motion; None: the simulator's exact wrench
         and motion, compensated with the exact payload.
-    fixed_info : bool
-        ``info`` keeps one structure at every step and at reset (times are floats, NaN until
-        they happen; every key always present).
+
+    Examples
+    --------
+    >>> v = HandOverVersion(name="slow-gripper", gripper_speed=0.02)
+    >>> HandOverVersion.from_dict(v.to_dict()) == v
+    True
     """
 
     name: str = "v0"
@@ -113,10 +120,86 @@ class HandOverVersion:
     gripper_speed: float | None = None
     brake_limits: ArmLimits | None = None
     sensor: SensorSpec | None = None
-    fixed_info: bool = False
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"version name must be a non-empty str, got {self.name!r}")
+        for name, value, kind in (
+            ("scene", self.scene, SceneOptions),
+            ("brake_limits", self.brake_limits, ArmLimits),
+            ("sensor", self.sensor, SensorSpec),
+        ):
+            if value is not None and not isinstance(value, kind):
+                raise TypeError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
+        if not isinstance(self.calibrated_partner, bool):
+            raise TypeError(f"calibrated_partner must be a bool, got {self.calibrated_partner!r}")
+        speed = self.gripper_speed
+        if speed is not None and (
+            isinstance(speed, bool)
+            or not isinstance(speed, int | float)
+            or not math.isfinite(speed)
+            or not 0 < speed <= 1.0
+        ):
+            raise ValueError(f"gripper_speed must be None or in (0, 1] m/s, got {speed!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-able dict (:meth:`from_dict` rebuilds the same version)."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> HandOverVersion:
+        """The version a :meth:`to_dict` dict describes (lists read as tuples); unknown or
+        missing keys are a ValueError that names them."""
+        if not isinstance(data, Mapping):
+            raise TypeError(f"a version must be a dict, got {type(data).__name__}")
+        _check_keys("version", data, cls)
+        parts: dict[str, Any] = dict(data)
+        for key, kind in (
+            ("scene", SceneOptions),
+            ("brake_limits", ArmLimits),
+            ("sensor", SensorSpec),
+        ):
+            value = parts[key]
+            if value is not None:
+                if not isinstance(value, Mapping):
+                    raise TypeError(f"version {key} must be a dict or null, got {value!r}")
+                _check_keys(f"version {key}", value, kind)
+                parts[key] = kind(**{k: _tuples(v) for k, v in value.items()})
+        return cls(**parts)
+
+
+def _check_keys(where: str, data: Mapping[str, Any], kind: type) -> None:
+    names = {f.name for f in dataclasses.fields(kind)}
+    unknown, missing = sorted(set(data) - names), sorted(names - set(data))
+    if unknown or missing:
+        raise ValueError(f"{where}: unknown keys {unknown}, missing keys {missing}")
+
+
+def _tuples(value: Any) -> Any:
+    return tuple(value) if isinstance(value, list) else value
 
 
 V0 = HandOverVersion()
+
+
+def resolve_version(version: HandOverVersion | Mapping[str, Any] | str) -> HandOverVersion:
+    """The configuration ``version`` names: ``"v0"`` / ``"v1"``, a :class:`HandOverVersion`,
+    or its :meth:`~HandOverVersion.to_dict`."""
+    if isinstance(version, HandOverVersion):
+        return version
+    if isinstance(version, str):
+        from handover_gym.envs.handover_v0 import V0 as v0
+        from handover_gym.envs.handover_v1 import V1 as v1
+
+        known = {"v0": v0, "v1": v1}
+        if version not in known:
+            raise ValueError(f"version must be one of {sorted(known)}, got {version!r}")
+        return known[version]
+    if isinstance(version, Mapping):
+        return HandOverVersion.from_dict(version)
+    raise TypeError(
+        f"version must be a name, a HandOverVersion or a dict, got {type(version).__name__}"
+    )
 
 
 class Detector(Protocol):
@@ -174,6 +257,12 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
     policy only decides when to release, stop or retract. After a release the arm brakes if
     still moving, then retracts along its recorded path.
 
+    This class is the machinery every version shares; a version is the frozen
+    :class:`HandOverVersion` passed as ``version`` (the registration passes it by name). Each
+    version's world is described on its own page: :mod:`handover_gym.envs.handover_v0` (the
+    first, uncalibrated world) and :mod:`handover_gym.envs.handover_v1` (calibrated to people,
+    real robots and a real wrist sensor). The sections below hold for every version.
+
     ## Action Space
     ``Discrete(4)``:
 
@@ -207,9 +296,11 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
     ## Rewards
     ``reward = reward_outcome + reward_delay + reward_force`` (each also in ``info``):
 
-    - ``reward_outcome``: ``outcome_weight`` × (+1 for ``handed_over``, ``kept``,
-      ``collision_handled``; -1 for ``dropped``, ``timeout``, ``collision_unhandled``) on the
-      step that ends the episode (none on a time-limit truncation).
+    - ``reward_outcome``: ``outcome_weight`` × (+1 if the outcome is the episode's success,
+      -1 otherwise) on the step that ends the episode (none on a time-limit truncation).
+      Success is the benchmark's one rule (:func:`~handover_gym.envs.spaces.is_success`):
+      ``collision_handled`` once an obstacle was hit, else ``handed_over`` for a firm grasp
+      and ``kept`` for every other behaviour.
     - ``reward_delay``: ``-delay_weight`` × the control period (s) on every step that ends
       with the partner's grip secure (``info["truth"]["secure_grasp_time"]`` set), able to
       hold the weight at the period's last sample, and the gripper not told to open.
@@ -253,6 +344,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
 
     | argument | type | default | unit | meaning |
     | --- | --- | --- | --- | --- |
+    | version | str, HandOverVersion or dict | "v1" | - | the world (``"v0"``, ``"v1"``) |
     | detector | str, path, object or None | None | - | streaming detector (``"wpt-rvm"``) |
     | behaviours | tuple[str] or None | all | - | allowed partner behaviours |
     | speeds | tuple[str] or None | all | - | allowed partner paces |
@@ -274,17 +366,28 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
     | camera | str | "side" | - | ``"side"`` or ``"front"`` |
     | collision_reflex | float or None | None | N | the arm stops itself above this force |
 
+    ## Info
+    Every step's and the reset's ``info`` has the same keys in every version: ``ft`` (the
+    period's compensated wrench, ``(frame_skip, 6)``; at reset the last period of the static
+    window measured before the episode, or none without a sensor model), ``ft_raw``,
+    ``ft_time``, ``time``, ``phase``, ``release_time``, ``stop_time``, ``retract_time``,
+    ``peak_force``, ``sensor_overload``, ``reflex``, ``outcome`` (``""`` while the episode
+    runs), ``truth`` (:class:`~handover_gym.envs.judge.EpisodeTruth` as a dict, with the
+    partner's state), ``detector`` (the decisions of the period) and the reward terms. The
+    reset's ``info`` also holds ``scenario`` (the episode's scenario as a dict). Times, and
+    quantities defined once an event happened, are floats, ``inf`` until then (test with
+    :func:`~handover_gym.envs.spaces.happened`).
+
     ## Version History
-    - v0: initial release.
+    See each version's page; v0 and v1 are configurations of this one class.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012 (gym API)
-    #: The version this class configures.
-    version: HandOverVersion = V0
 
     def __init__(
         self,
         *,
+        version: HandOverVersion | Mapping[str, Any] | str = "v1",
         detector: object = None,
         behaviours: Sequence[str] | None = None,
         speeds: Sequence[str] | None = None,
@@ -310,7 +413,9 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         # One source of truth for pickling: the arguments as passed.
         self._init_kwargs = {k: v for k, v in locals().items() if k not in ("self", "__class__")}
         super().__init__()
+        self.version = resolve_version(version)
         self.distribution = self.scenario_distribution(
+            version=self.version,
             behaviours=behaviours,
             speeds=speeds,
             rings=rings,
@@ -353,7 +458,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
 
         version = self.version
         self.scene = HandOverScene(version.scene)
-        # Render arguments are checked here, not at the first render (issue 11).
+        # Render arguments are checked here, not at the first render.
         model = self.scene.model
         for name, size, limit in (
             ("width", width, model.vis.global_.offwidth),
@@ -394,13 +499,14 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         self._renderer: mujoco.Renderer | None = None
         self.scenario: Scenario | None = None
 
-    @classmethod
-    def scenario_distribution(cls, **narrowing: Any) -> ScenarioDistribution:
-        """The distribution ``reset`` draws from, for the env's narrowing arguments
-        (``behaviours=``, ..., ``obstacle_probability=``, ``noise_scale=``)."""
-        return ScenarioDistribution.create(
-            **narrowing, calibrated_partner=cls.version.calibrated_partner
-        )
+    @staticmethod
+    def scenario_distribution(
+        *, version: HandOverVersion | Mapping[str, Any] | str = "v1", **narrowing: Any
+    ) -> ScenarioDistribution:
+        """The distribution ``reset`` draws from, for a version and the env's narrowing
+        arguments (``behaviours=``, ..., ``obstacle_probability=``, ``noise_scale=``)."""
+        calibrated = resolve_version(version).calibrated_partner
+        return ScenarioDistribution.create(**narrowing, calibrated_partner=calibrated)
 
     # ------------------------------------------------------------------ pickling
     def __reduce__(self) -> tuple[Any, ...]:
@@ -458,10 +564,6 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         if self.wrist is not None:
             self.wrist.reset(np.random.default_rng([s.noise.seed, 1]))
             self._estimate_payload(q, geometry.hand_rest)
-        self._load = LoadTracker(s.weight)
-        self._reaction = ReactionTracker(self.dt_physics)
-        self._share_at_release = math.nan
-        self._release_end: float | None = None
         self._gripper_from = GRIPPER_CLOSED
         self._gripper_force = float(scene.model.actuator_forcerange[scene.gripper_act, 1])
         self._reflex_pending = False
@@ -477,22 +579,21 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             self._contacts,
             start_height=float(scene.data.xpos[scene.object_body][2]),
             collision_deadline=self.collision_deadline,
+            dt_physics=self.dt_physics,
         )
         self._payload_weight = self._believed_payload_mass() * GRAVITY
         if self.detector is not None:
             self.detector.reset()
-        empty = np.zeros((0, 6))
         obs = self._observation(np.zeros((1, 6)), np.full(1, self._payload_weight), 0.0, 0.0)
-        self._scenario_json = s.to_json()
-        if self.wrist is not None:  # v1: the last period measured at rest before the episode
+        if self.wrist is not None:  # the last period measured at rest before the episode
             ft = self._static_ft
             peak = float(np.sqrt(np.einsum("ij,ij->i", ft[:, :3], ft[:, :3])).max())
             info = self._info(ft, self._static_raw, self._static_times, [], peak)
-        else:
+        else:  # the exact wrench: nothing was measured before the episode
+            empty = np.zeros((0, 6))
             info = self._info(empty, empty, np.zeros(0), [], 0.0)
-        info["scenario"] = s.to_dict()
-        if self.version.fixed_info:  # the keys of a step's info (rewards 0 at reset)
-            info.update(reward_outcome=0.0, reward_delay=0.0, reward_force=0.0)
+        info["scenario"] = s.to_dict()  # the one place of the scenario in info
+        info.update(reward_outcome=0.0, reward_delay=0.0, reward_force=0.0)
         return obs, info
 
     # ------------------------------------------------------------------ step
@@ -535,28 +636,20 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             self._overload = reading.overload
         self._steps += 1
         self._t = self._steps * n * dt  # from the step count: no drift over an episode
+        w = rec.wrench
+        force_norm = np.sqrt(np.einsum("ij,ij->i", w[:, :3], w[:, :3]))
+        torque_norm = np.sqrt(np.einsum("ij,ij->i", w[:, 3:], w[:, 3:]))
         period = PeriodPhysics(
             times=times,
             contacts=rec.contacts,
             pads=rec.pads,
             partner_pads=rec.partner_pads,
             object_height=float(scene.data.xpos[scene.object_body][2]),
+            force_norm=force_norm,
+            partner_lift=rec.partner_lift,
+            setpoints=arm,
+            pinch=rec.pinch_pos,
         )
-        self.judge.record(period)
-        if self.version.fixed_info:
-            self._update_truth(rec, times, arm)
-
-        decisions: list[tuple[float, FloatArray]] = []
-        if self.detector is not None:
-            decisions = self.detector.push(rec.wrench, float(times[0]), dt)
-
-        w = rec.wrench
-        force_norm = np.sqrt(np.einsum("ij,ij->i", w[:, :3], w[:, :3]))
-        torque_norm = np.sqrt(np.einsum("ij,ij->i", w[:, 3:], w[:, 3:]))
-        peak = float(force_norm.max())
-        if self.collision_reflex is not None and peak > self.collision_reflex:
-            self._reflex_pending = True
-        rewards = self._rewards(peak, self.judge.partner_holding(rec.partner_pads))
         status = ArmStatus(
             time=self._t,
             phase=self._phase,
@@ -565,9 +658,20 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             stop_time=self._stop_time,
             retract_time=self._retract_time,
         )
+        self.judge.record(period, status)
+        self._partner_senses(rec, times)
+
+        decisions: list[tuple[float, FloatArray]] = []
+        if self.detector is not None:
+            decisions = self.detector.push(rec.wrench, float(times[0]), dt)
+
+        peak = float(force_norm.max())
+        if self.collision_reflex is not None and peak > self.collision_reflex:
+            self._reflex_pending = True
+        rewards = self._rewards(peak, self.judge.partner_holding(rec.partner_pads))
         outcome = self.judge.decide(period, status, self.partner.phase, self.partner.gave_up)
         if outcome is not None:
-            good = outcome in GOOD_OUTCOMES
+            good = is_success(outcome, self.scenario.behaviour, self.judge.hit_obstacle)
             rewards["reward_outcome"] = self.outcome_weight * (1.0 if good else -1.0)
 
         obs = self._observation(rec.wrench, rec.held_load, peak, float(torque_norm.max()))
@@ -622,31 +726,14 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         target = np.where(since < unload, GRIPPER_CLOSED, self._gripper_from - opening)
         return np.maximum(target, GRIPPER_OPEN), force
 
-    def _update_truth(self, rec: PeriodRecord, times: FloatArray, arm: FloatArray) -> None:
-        """The partner's touch, the load share, the release's end, the arm's reaction."""
+    def _partner_senses(self, rec: PeriodRecord, times: FloatArray) -> None:
+        """The partner feels its first touch (its force profile starts) and the load in its
+        hand (the calibrated partner corrects its lift)."""
         if self.partner.touch_time is None:
             touching = rec.partner_pads.max(axis=1) > CONTACT_THRESHOLD
             if touching.any():
                 self.partner.touched(float(times[np.argmax(touching)]))
-        self._load.update(times, rec.partner_lift)
         self.partner.feel_load(float(times[-1]), float(rec.partner_lift[-1]), self.control_dt)
-        if self._released and self._release_end is None:
-            free = rec.pads.max(axis=1) < CONTACT_THRESHOLD
-            if free.any():
-                self._release_end = float(times[np.argmax(free)])
-        hits = [
-            tt
-            for tt, o in zip(self.judge.collision_times, self.judge.collision_objects, strict=True)
-            if o != "partner"
-        ]
-        reactions = [x for x in (self._stop_time, self._retract_time) if x is not None]
-        self._reaction.update(
-            times,
-            arm,
-            rec.pinch_pos,
-            min(hits) if hits else None,
-            min(reactions) if reactions else None,
-        )
 
     def _rewards(self, peak: float, partner_holding: bool) -> dict[str, float]:
         """The period's reward terms (the outcome term is set once the episode ends)."""
@@ -661,7 +748,6 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         if action == Action.RELEASE and not self._released:
             self._released = True
             self._release_time = t
-            self._share_at_release = self._load.share
             fingers = self.scene.data.qpos[self.scene.finger_qadr]
             self._gripper_from = float(fingers.mean())  # the tendon is the fingers' mean
             self.scene.object_held = False
@@ -785,66 +871,41 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         decisions: list[tuple[float, FloatArray]],
         peak: float,
     ) -> dict[str, Any]:
+        """The one ``info`` layout of every version (the class docstring's Info section)."""
         scene = self.scene
         assert self.scenario is not None
-        truth = self.judge.truth()
         grip = float(np.min(scene.partner_squeeze()))
+        truth = self.judge.truth()._asdict()
+        truth["collision_times"] = list(truth["collision_times"])
+        truth["collision_objects"] = list(truth["collision_objects"])
+        truth["load_transfer_times"] = list(truth["load_transfer_times"])
         truth.update(
             partner_state=self.partner.phase,
             partner_holding=bool(self.scenario.grip_holds(grip)),
+            partner_grip_force=grip,
             object_height=float(scene.data.xpos[scene.object_body][2]),
             behaviour=self.scenario.behaviour,
         )
-        info: dict[str, Any] = {
+        return {
             "ft": wrench,
             "ft_raw": wrench_raw,
             "ft_time": times,
             "time": self._t,
             "phase": self._phase,
-            "release_time": self._release_time,
-            "stop_time": self._stop_time,
-            "retract_time": self._retract_time,
+            "release_time": event_time(self._release_time),
+            "stop_time": event_time(self._stop_time),
+            "retract_time": event_time(self._retract_time),
+            "release_end_time": truth["release_end_time"],
             "peak_force": peak,
-            "outcome": self.judge.outcome,
+            "sensor_overload": self._overload,
+            "reflex": self._reflex_pending,
+            "outcome": truth["outcome"],
             "truth": truth,
             "detector": {
                 "times": [float(tt) for tt, _ in decisions],
                 "probabilities": [[float(p) for p in probs] for _, probs in decisions],
             },
         }
-        if self.version.fixed_info:
-            self._fixed_info(info, truth, grip)
-        return info
-
-    def _fixed_info(self, info: dict[str, Any], truth: dict[str, Any], grip: float) -> None:
-        """HandOver-v1's extra keys, and one structure at every step: times as floats (``inf``
-        until they happen), the outcome as a string (``""`` while running)."""
-        onset, t10, t50, t90 = self._load.times()
-        truth.update(
-            load_share=self._load.share,
-            load_onset_time=_time(onset),
-            load_transfer_times=[_time(t10), _time(t50), _time(t90)],
-            share_at_release=_time(self._share_at_release),
-            partner_grip_force=grip,
-            object_weight=self._load.weight,
-            arm_at_rest_time=_time(self._reaction.rest_time),
-            travel_after_collision=_time(self._reaction.travel_after_hit()),
-        )
-        for key in ("first_contact_time", "secure_grasp_time"):
-            truth[key] = _time(truth[key])
-        for key in ("release_time", "stop_time", "retract_time"):
-            info[key] = _time(info[key])
-        info["release_end_time"] = _time(self._release_end)
-        info["sensor_overload"] = self._overload
-        info["reflex"] = self._reflex_pending
-        info["outcome"] = info["outcome"] or ""
-        # a fresh copy every step: marshal (of our own json.loads result, in memory) rebuilds
-        # the same dict about five times faster than parsing the JSON again
-        packed = getattr(self, "_scenario_marshal", None)
-        if packed is None or packed[0] is not self._scenario_json:
-            packed = (self._scenario_json, marshal.dumps(json.loads(self._scenario_json)))
-            self._scenario_marshal = packed
-        info["scenario"] = marshal.loads(packed[1])
 
     # ------------------------------------------------------------------ render / close
     def render(self) -> NDArray[np.uint8] | None:
@@ -864,13 +925,6 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
 
 def _rebuild(cls: type[HandOverEnv], kwargs: dict[str, Any]) -> HandOverEnv:
     return cls(**kwargs)
-
-
-def _time(value: float | None) -> float:
-    """An event time (or a quantity defined once it happened) for a fixed-structure info:
-    ``inf`` until then (not NaN: ``inf == inf``, so Gymnasium's determinism checks and
-    ``np.allclose`` see two identical infos as equal; ``t < inf`` reads "before it")."""
-    return math.inf if value is None or math.isnan(value) else float(value)
 
 
 def _brake_kwargs(limits: ArmLimits | None) -> dict[str, Any]:

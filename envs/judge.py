@@ -22,12 +22,15 @@ Outcomes (:data:`handover_gym.envs.spaces.OUTCOMES`):
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from handover_gym.envs.scenario import Scenario
+from handover_gym.envs.spaces import PARTNER, event_time, obstacle_hits
+from handover_gym.envs.truth import LoadTracker, ReactionTracker
 
 FloatArray = NDArray[np.float64]
 
@@ -46,8 +49,6 @@ DROP_HEIGHT = 0.10
 IDLE_PATIENCE = 3.0
 #: Obstacles the judge watches, with the names of their contact pairs in the scene.
 OBSTACLE_NAMES: tuple[str, ...] = ("table", "bottle", "box")
-#: The collision "object" recorded when the partner bumps the object.
-PARTNER = "partner"
 
 
 class ContactIndex(NamedTuple):
@@ -78,10 +79,40 @@ class PeriodPhysics(NamedTuple):
     pads: FloatArray  # (k, 2) robot finger pad forces, N
     partner_pads: FloatArray  # (k, 2) partner finger pad forces, N
     object_height: float  # object's height at the period's end, m
+    force_norm: FloatArray  # (k,) norm of the compensated wrist force the robot measures, N
+    partner_lift: FloatArray  # (k,) upward force of the partner's hand on the object, N
+    setpoints: FloatArray  # (k, 7) the arm's joint set-points, rad
+    pinch: FloatArray  # (k, 3) the gripper's pinch point, world, m
+
+
+class EpisodeTruth(NamedTuple):
+    """The one record of an episode's ground truth, as the judge knows it after a period.
+
+    ``info["truth"]`` shows it (as a dict, with the partner's state beside it) and the
+    benchmark runner copies it into the episode's result. Times are in s since reset and,
+    like every quantity defined once an event happened, ``inf`` until then; the outcome is
+    ``""`` while the episode runs.
+    """
+
+    first_contact_time: float  # the partner's hand or fingers first touch the object or gripper
+    secure_grasp_time: float  # the partner's grip can hold the weight, for SECURE_HOLD s
+    collision_times: tuple[float, ...]  # first hit of each object hit (partner's bump too)
+    collision_objects: tuple[str, ...]  # what was hit ("table", "bottle", "box", "partner")
+    peak_force: float  # N, max compensated force norm so far (0 before the first step)
+    peak_force_after_collision: float  # N, the same from the first obstacle hit on
+    load_share: float  # the partner's share of the weight at the period's last sample
+    load_onset_time: float  # the share first reaches ONSET_SHARE (5 %)
+    load_transfer_times: tuple[float, float, float]  # the share reaches 10 / 50 / 90 %
+    share_at_release: float  # the share when the robot was told to release
+    release_end_time: float  # the robot's pads lose the object after the release
+    arm_at_rest_time: float  # the arm at rest after an obstacle hit and a stop/retract
+    travel_after_collision: float  # m, the pinch point's path from the hit to that rest
+    object_weight: float  # N
+    outcome: str  # one of OUTCOMES, "" while the episode runs
 
 
 class ArmStatus(NamedTuple):
-    """The robot's side at the end of a period."""
+    """The robot's side during a period (its commands) and at its end (phase, rest)."""
 
     time: float  # s since reset
     phase: str  # one of PHASES
@@ -104,6 +135,8 @@ class EpisodeJudge:
         The object's height at reset (m).
     collision_deadline : float
         Time allowed to command a stop or retract after an obstacle hit (s).
+    dt_physics : float
+        The physics time step (s), for the arm's set-point speeds.
     """
 
     def __init__(
@@ -112,6 +145,7 @@ class EpisodeJudge:
         contacts: ContactIndex,
         start_height: float,
         collision_deadline: float = COLLISION_DEADLINE,
+        dt_physics: float = 0.001,
     ) -> None:
         self.scenario = scenario
         self.rows = contacts
@@ -125,10 +159,48 @@ class EpisodeJudge:
         self._secure_since: float | None = None
         self._supported_height = float(start_height)
         self._obstacles = np.array([i for pair in contacts.obstacles for i in pair])
+        self.load = LoadTracker(scenario.weight)
+        self.reaction = ReactionTracker(dt_physics)
+        self.peak_force = 0.0
+        self.peak_after_hit = math.inf
+        self.share_at_release = math.inf
+        self.release_end: float | None = None
 
     # ---------------------------------------------------------------- events
-    def record(self, period: PeriodPhysics) -> None:
-        """Update first contact, secure grasp and collisions from one period's samples."""
+    def record(self, period: PeriodPhysics, arm: ArmStatus) -> None:
+        """Update the ground truth from one period's samples: first contact, secure grasp,
+        collisions, the peak forces, the load share, the release's end, the arm's reaction
+        (``arm``: the robot's commands so far)."""
+        self._record_events(period)
+        times = period.times
+        if arm.released and math.isinf(self.share_at_release):
+            self.share_at_release = self.load.share  # the share when the release was commanded
+        self.load.update(times, period.partner_lift)
+        norms = period.force_norm
+        self.peak_force = max(self.peak_force, float(norms.max()))
+        hits = obstacle_hits(self.collision_times, self.collision_objects)
+        if hits:
+            after = norms[times >= min(hits) - 1e-9]
+            if after.size:
+                peak = float(after.max())
+                self.peak_after_hit = (
+                    peak if math.isinf(self.peak_after_hit) else max(self.peak_after_hit, peak)
+                )
+        if arm.released and self.release_end is None:
+            free = period.pads.max(axis=1) < CONTACT_THRESHOLD
+            if free.any():
+                self.release_end = float(times[np.argmax(free)])
+        reactions = [x for x in (arm.stop_time, arm.retract_time) if x is not None]
+        self.reaction.update(
+            times,
+            period.setpoints,
+            period.pinch,
+            min(hits) if hits else None,
+            min(reactions) if reactions else None,
+        )
+
+    def _record_events(self, period: PeriodPhysics) -> None:
+        """First contact, secure grasp and collisions."""
         times, pads = period.times, period.partner_pads
         hits = period.contacts > CONTACT_THRESHOLD
         rows = self.rows
@@ -174,6 +246,11 @@ class EpisodeJudge:
                 self.collision_times.append(float(times[np.argmax(hit)]))
                 self.collision_objects.append(name)
 
+    @property
+    def hit_obstacle(self) -> bool:
+        """Whether the arm or the object hit an obstacle (the partner's bump is not one)."""
+        return bool(obstacle_hits(self.collision_times, self.collision_objects))
+
     def partner_holding(self, partner_pads: FloatArray) -> bool:
         """Whether the partner's grip at the period's last sample can hold the weight."""
         return bool(self.scenario.grip_holds(float(np.min(partner_pads[-1]))))
@@ -208,8 +285,7 @@ class EpisodeJudge:
         return "dropped" if on_floor or fallen else None
 
     def _collision(self, arm: ArmStatus) -> str | None:
-        pairs = zip(self.collision_times, self.collision_objects, strict=True)
-        hits = [t for t, o in pairs if o != PARTNER]
+        hits = obstacle_hits(self.collision_times, self.collision_objects)
         if not hits or arm.released:
             return None  # a released object is decided by the fall or the partner
         reacted = [x for x in (arm.stop_time, arm.retract_time) if x is not None]
@@ -240,14 +316,26 @@ class EpisodeJudge:
         (the robot held on), else ``kept``."""
         return self.outcome or ("timeout" if self.secure_time is not None else "kept")
 
-    def truth(self) -> dict[str, Any]:
-        """The judge's part of ``info["truth"]`` (copies)."""
-        return {
-            "first_contact_time": self.first_contact,
-            "secure_grasp_time": self.secure_time,
-            "collision_times": list(self.collision_times),
-            "collision_objects": list(self.collision_objects),
-        }
+    def truth(self) -> EpisodeTruth:
+        """The episode's ground truth so far (:class:`EpisodeTruth`)."""
+        onset, t10, t50, t90 = self.load.times()
+        return EpisodeTruth(
+            first_contact_time=event_time(self.first_contact),
+            secure_grasp_time=event_time(self.secure_time),
+            collision_times=tuple(self.collision_times),
+            collision_objects=tuple(self.collision_objects),
+            peak_force=self.peak_force,
+            peak_force_after_collision=self.peak_after_hit,
+            load_share=self.load.share,
+            load_onset_time=event_time(onset),
+            load_transfer_times=(event_time(t10), event_time(t50), event_time(t90)),
+            share_at_release=self.share_at_release,
+            release_end_time=event_time(self.release_end),
+            arm_at_rest_time=event_time(self.reaction.rest_time),
+            travel_after_collision=event_time(self.reaction.travel_after_hit()),
+            object_weight=self.load.weight,
+            outcome=self.outcome or "",
+        )
 
 
 __all__ = [
@@ -258,5 +346,6 @@ __all__ = [
     "ArmStatus",
     "ContactIndex",
     "EpisodeJudge",
+    "EpisodeTruth",
     "PeriodPhysics",
 ]

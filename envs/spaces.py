@@ -17,6 +17,7 @@ compiling a scene), and every other package imports these names instead of copyi
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from enum import IntEnum
 from typing import NamedTuple
 
@@ -81,13 +82,75 @@ OUTCOMES: tuple[str, ...] = (
     "collision_handled",
     "kept",
 )
-#: The outcomes the env rewards (+1) and the benchmark counts as a success.
+#: The outcomes that can be a success (which one is depends on the episode:
+#: :func:`expected_outcome`).
 GOOD_OUTCOMES: frozenset[str] = frozenset({"handed_over", "kept", "collision_handled"})
+#: Partner behaviours whose episode should end with the object handed over.
+HANDOVER_BEHAVIOURS: frozenset[str] = frozenset({"firm_grasp"})
+#: The collision "object" the judge records when the partner bumps the object (it is not an
+#: obstacle: :func:`obstacle_hits` leaves it out).
+PARTNER = "partner"
+
+
+def is_obstacle(hit: str) -> bool:
+    """Whether a collision "object" the judge recorded is an obstacle (the partner's bump is
+    not one): the one rule every package uses.
+
+    >>> is_obstacle("bottle"), is_obstacle(PARTNER)
+    (True, False)
+    """
+    return hit != PARTNER
+
+
+def obstacle_hits(times: Sequence[float], objects: Sequence[str]) -> list[float]:
+    """The times of the obstacle hits among an episode's collisions (:func:`is_obstacle`).
+
+    >>> obstacle_hits([0.4, 1.2], ["partner", "bottle"])
+    [1.2]
+    """
+    return [float(t) for t, o in zip(times, objects, strict=True) if is_obstacle(o)]
+
+
+def expected_outcome(behaviour: str, collided: bool) -> str:
+    """The outcome a perfect robot reaches: ``collision_handled`` once the arm hit an
+    obstacle (``collided``), else ``handed_over`` for a firm grasp and ``kept`` for every
+    other behaviour (weak grasp, bump, miss, none).
+
+    >>> expected_outcome("firm_grasp", False), expected_outcome("bump", False)
+    ('handed_over', 'kept')
+    >>> expected_outcome("firm_grasp", True)
+    'collision_handled'
+    """
+    if collided:
+        return "collision_handled"
+    return "handed_over" if behaviour in HANDOVER_BEHAVIOURS else "kept"
+
+
+def is_success(outcome: str, behaviour: str, collided: bool) -> bool:
+    """Whether an episode succeeded: its outcome is :func:`expected_outcome`. The env's
+    outcome reward and every score use this one rule.
+
+    >>> is_success("kept", "weak_grasp", False), is_success("kept", "firm_grasp", False)
+    (True, False)
+    """
+    return outcome == expected_outcome(behaviour, collided)
+
+
+def event_time(value: float | None) -> float:
+    """An event time (or a quantity defined once an event happened) as the env reports it:
+    ``inf`` until then (``inf == inf``, so two identical records compare equal, which NaN
+    would not; ``t < inf`` reads "before it").
+
+    >>> event_time(None), event_time(float("nan")), event_time(1.5)
+    (inf, inf, 1.5)
+    """
+    return math.inf if value is None or math.isnan(value) else float(value)
 
 
 def happened(time: float | None) -> bool:
-    """Whether an event time reported in ``info`` has happened: HandOver-v0 reports None
-    until then, HandOver-v1 ``inf`` (its ``info`` keeps one structure at every step).
+    """Whether an event time has happened: the env reports ``inf`` until then (``info``
+    keeps one structure at every step), results records and files ``None`` (JSON has no
+    infinity); NaN counts as not happened.
 
     >>> happened(None), happened(float("inf")), happened(float("nan")), happened(1.25)
     (False, False, False, True)
@@ -236,6 +299,7 @@ __all__ = [
     "GOOD_OUTCOMES",
     "GRAVITY",
     "GRIPPER_MASS",
+    "HANDOVER_BEHAVIOURS",
     "MAX_EPISODE_STEPS",
     "NARROWING",
     "OBS",
@@ -244,6 +308,7 @@ __all__ = [
     "OBS_SIZE",
     "ORIENTATIONS",
     "OUTCOMES",
+    "PARTNER",
     "PHASES",
     "PHYSICS_DT",
     "RINGS",
@@ -254,7 +319,12 @@ __all__ = [
     "ObsEntry",
     "ObsIndex",
     "action_space",
+    "event_time",
+    "expected_outcome",
     "happened",
+    "is_obstacle",
+    "is_success",
     "observation_space",
+    "obstacle_hits",
     "saturation_bounds",
 ]

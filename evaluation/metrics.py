@@ -45,12 +45,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from scipy.stats import binomtest
 
-from handover_gym.envs.judge import PARTNER
-from handover_gym.envs.spaces import OUTCOMES, happened
-
-#: Partner behaviour whose correct ending is a hand-over; every other behaviour should end
-#: with the robot still holding the object (``kept``).
-HANDOVER_BEHAVIOURS: frozenset[str] = frozenset({"firm_grasp"})
+from handover_gym.envs.spaces import OUTCOMES, happened, obstacle_hits
+from handover_gym.envs.spaces import expected_outcome as spaces_expected_outcome
 
 #: Decimals kept for times (s) and probabilities in stored detector decisions.
 _TIME_DECIMALS = 3
@@ -264,15 +260,46 @@ class EpisodeResult:
         kwargs["scenario"] = dict(data["scenario"])
         return cls(**kwargs)
 
+    @classmethod
+    def from_truth(cls, truth: Mapping[str, Any], **fields: Any) -> EpisodeResult:
+        """The result of an episode from the env's episode record (``info["truth"]`` of its
+        last step: :class:`~handover_gym.envs.judge.EpisodeTruth` and the partner's state)
+        and the fields the record does not hold (the robot's commands, the run's own).
+
+        The record is copied, not recomputed: the env reports ``inf`` for what has not
+        happened and the result stores ``None`` (JSON has no infinity); forces are rounded
+        to 0.1 mN, as every record is stored.
+        """
+        t10, t50, t90 = truth["load_transfer_times"]
+        peak_after = optional_float(truth["peak_force_after_collision"])
+        scenario = fields.get("scenario", {})
+        return cls.from_dict(
+            {
+                "behaviour": str(truth["behaviour"]),
+                "speed": scenario.get("speed"),
+                "first_contact_time": truth["first_contact_time"],
+                "secure_grasp_time": truth["secure_grasp_time"],
+                "collision_times": truth["collision_times"],
+                "collision_objects": truth["collision_objects"],
+                "peak_force": round(float(truth["peak_force"]), 4),
+                "peak_force_after_collision": None if peak_after is None else round(peak_after, 4),
+                "release_end_time": truth["release_end_time"],
+                "load_onset_time": truth["load_onset_time"],
+                "load_t10": t10,
+                "load_t50": t50,
+                "load_t90": t90,
+                "share_at_release": truth["share_at_release"],
+                "arm_at_rest_time": truth["arm_at_rest_time"],
+                "travel_after_collision": truth["travel_after_collision"],
+                **fields,
+            }
+        )
+
     # -- derived quantities ---------------------------------------------------------------
     @property
     def obstacle_collision_times(self) -> tuple[float, ...]:
         """Times of collisions with obstacles (a partner's bump is not one), s."""
-        return tuple(
-            t
-            for t, o in zip(self.collision_times, self.collision_objects, strict=False)
-            if o != PARTNER
-        )
+        return tuple(obstacle_hits(self.collision_times, self.collision_objects))
 
     @property
     def collided(self) -> bool:
@@ -406,17 +433,9 @@ def compact_decisions(
 
 
 def expected_outcome(result: EpisodeResult) -> str:
-    """The outcome a perfect robot reaches in this episode.
-
-    An episode in which the arm hit an obstacle should end ``collision_handled`` (the env
-    then scores whether the robot stopped in time); otherwise a firm grasp should end
-    ``handed_over`` and every other behaviour (weak grasp, bump, miss, none) ``kept``.
-    """
-    if result.collided:
-        return "collision_handled"
-    if result.behaviour in HANDOVER_BEHAVIOURS:
-        return "handed_over"
-    return "kept"
+    """The outcome a perfect robot reaches in this episode
+    (:func:`handover_gym.envs.spaces.expected_outcome`, the rule the env rewards with)."""
+    return spaces_expected_outcome(result.behaviour, result.collided)
 
 
 # -- statistics -----------------------------------------------------------------------------

@@ -52,8 +52,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from handover_gym.detectors import fileio
-from handover_gym.envs.spaces import NARROWING, OUTCOMES
-from handover_gym.evaluation.metrics import PARTNER
+from handover_gym.envs.spaces import NARROWING, OUTCOMES, PARTNER, obstacle_hits
 from handover_gym.evaluation.runner import (
     EnvCache,
     PolicySpec,
@@ -178,7 +177,7 @@ def record_info(info: Mapping[str, Any], period_samples: int) -> dict[str, Any]:
         )
     times = [float(t) for t in truth["collision_times"]]
     objects = [str(o) for o in truth["collision_objects"]]
-    obstacle = [t for t, o in zip(times, objects, strict=True) if o != PARTNER]
+    obstacle = obstacle_hits(times, objects)
     bump = [t for t, o in zip(times, objects, strict=True) if o == PARTNER]
     load_times = np.asarray(truth["load_transfer_times"], dtype=np.float64)
     if load_times.shape != (3,):

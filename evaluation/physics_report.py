@@ -46,9 +46,8 @@ from numpy.typing import NDArray
 from scipy import signal
 
 from handover_gym.envs import calibration as cal
-from handover_gym.envs.judge import PARTNER
 from handover_gym.envs.sensor import MINI45, SensorSpec
-from handover_gym.envs.spaces import happened
+from handover_gym.envs.spaces import happened, obstacle_hits
 from handover_gym.evaluation.runner import PolicySpec, make_env, play_steps
 
 FloatArray = NDArray[np.float64]
@@ -636,9 +635,7 @@ class _Collector:
             ft=np.concatenate(self.ft) if self.ft else np.zeros((0, 6)),
             first_contact_time=_event(truth["first_contact_time"]),
             collision_times=tuple(
-                float(x)
-                for x, o in zip(truth["collision_times"], truth["collision_objects"], strict=True)
-                if o != PARTNER
+                obstacle_hits(truth["collision_times"], truth["collision_objects"])
             ),
             stop_time=_event(info["stop_time"]),
             arm_at_rest_time=_event(truth["arm_at_rest_time"]),

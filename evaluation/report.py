@@ -37,9 +37,9 @@ import numpy as np
 
 from handover_gym.detectors.fileio import atomic_write
 from handover_gym.envs.calibration import load_kth, measure_kth
+from handover_gym.envs.spaces import HANDOVER_BEHAVIOURS
 from handover_gym.evaluation.metrics import (
     HALF_SHARE,
-    HANDOVER_BEHAVIOURS,
     OUTCOMES,
     EpisodeResult,
     Rate,

@@ -41,12 +41,11 @@ from tqdm.auto import tqdm
 
 from handover_gym.detectors import fileio, model_io
 from handover_gym.envs import HANDOVER_ENVS
-from handover_gym.envs.handover_v0 import HandOverEnv
+from handover_gym.envs.handover import HandOverEnv
 from handover_gym.envs.provenance import env_code_digest
 from handover_gym.envs.scenario import draw_scenario
 from handover_gym.envs.spaces import NARROWING, OUTCOMES
 from handover_gym.evaluation.metrics import (
-    PARTNER,
     EpisodeResult,
     compact_decisions,
 )
@@ -311,97 +310,46 @@ def run_episode(
     steps = play_steps(env, policy, seed, options)
     info = next(steps).info
     scenario = _scenario_dict(info.get("scenario"))
-    # any period overloaded; None if the env does not report overload at all
-    overload: bool | None = None
-    if "sensor_overload" in info:
-        overload = bool(info["sensor_overload"])
     det_times: list[float] = []
     det_probs: list[Any] = []
-    total_reward, length, peak, peak_after = 0.0, 0, 0.0, None
-    truncated = False
+    total_reward, length, overload, truncated = 0.0, 0, False, False
     for step in steps:
-        info, action, reward, truncated = step.info, step.action, step.reward, step.truncated
+        info, truncated = step.info, step.truncated
         length += 1
-        total_reward += float(reward)
-        if "sensor_overload" in info:
-            overload = bool(overload) or bool(info["sensor_overload"])
-        ft = info.get("ft")
-        truth = info.get("truth", {})
-        if ft is not None and len(ft):
-            norms = np.linalg.norm(np.asarray(ft)[:, :3], axis=1)
-            peak = max(peak, float(norms.max()))
-            hits = [
-                t
-                for t, o in zip(
-                    truth.get("collision_times", ()),
-                    truth.get("collision_objects", ()),
-                    strict=False,
-                )
-                if o != PARTNER
-            ]
-            if hits:
-                first = min(hits)
-                times = np.asarray(info.get("ft_time", np.full(len(norms), np.inf)))
-                after = norms[times >= first - 1e-9]
-                if after.size:
-                    peak_after = max(peak_after or 0.0, float(after.max()))
-        detector = info.get("detector") or {}
-        det_times.extend(detector.get("times", ()))
-        det_probs.extend(detector.get("probabilities", ()))
+        total_reward += step.reward
+        overload = overload or bool(info["sensor_overload"])
+        detector = info["detector"]
+        det_times.extend(detector["times"])
+        det_probs.extend(detector["probabilities"])
         if trace is not None:
-            trace.step_time.append(float(info.get("time", np.nan)))
-            trace.action.append(cast(int, action))  # every step after the reset has one
-            if ft is not None:
-                trace.ft.append(np.asarray(ft, dtype=float))
-                trace.ft_time.append(np.asarray(info.get("ft_time"), dtype=float))
-    truth = dict(info.get("truth", {}))
+            trace.step_time.append(float(info["time"]))
+            trace.action.append(cast(int, step.action))  # every step after the reset has one
+            trace.ft.append(np.asarray(info["ft"], dtype=float))
+            trace.ft_time.append(np.asarray(info["ft_time"], dtype=float))
+    truth = dict(info["truth"])
     outcome = final_outcome(env, info, truncated)
     times_c, probs_c = compact_decisions(det_times, det_probs)
     if trace is not None:
         trace.detector_times = list(times_c)
         trace.detector_probabilities = [list(p) for p in probs_c]
         trace.truth = truth
-    load_times = list(truth.get("load_transfer_times") or (None, None, None))
-    if len(load_times) != 3:
-        raise ValueError(
-            f"info['truth']['load_transfer_times'] must hold 3 times (10/50/90 %), got "
-            f"{load_times!r}"
-        )
-    # from_dict stores NaN ("has not happened") and missing measurements as None
-    return EpisodeResult.from_dict(
-        {
-            "episode_index": int(episode_index),
-            "seed": int(seed),
-            "scenario": scenario,
-            "outcome": str(outcome),
-            "behaviour": str(truth.get("behaviour", scenario.get("behaviour", ""))),
-            "speed": scenario.get("speed"),
-            "first_contact_time": truth.get("first_contact_time"),
-            "secure_grasp_time": truth.get("secure_grasp_time"),
-            "collision_times": truth.get("collision_times", ()),
-            "collision_objects": truth.get("collision_objects", ()),
-            "release_time": info.get("release_time"),
-            "stop_time": info.get("stop_time"),
-            "retract_time": info.get("retract_time"),
-            "detector_times": times_c,
-            "detector_probabilities": probs_c,
-            "peak_force": round(peak, 4),
-            "peak_force_after_collision": None if peak_after is None else round(peak_after, 4),
-            "length": length,
-            "duration": float(info.get("time", length * 0.02)),
-            "policy": policy_label,
-            "total_reward": round(total_reward, 6),
-            "wall_time": round(time.perf_counter() - start, 6),
-            "release_end_time": info.get("release_end_time"),
-            "load_onset_time": truth.get("load_onset_time"),
-            "load_t10": load_times[0],
-            "load_t50": load_times[1],
-            "load_t90": load_times[2],
-            "share_at_release": truth.get("share_at_release"),
-            "arm_at_rest_time": truth.get("arm_at_rest_time"),
-            "travel_after_collision": truth.get("travel_after_collision"),
-            "sensor_overload": overload,
-        }
+    return EpisodeResult.from_truth(
+        truth,
+        episode_index=int(episode_index),
+        seed=int(seed),
+        scenario=scenario,
+        outcome=outcome,
+        policy=policy_label,
+        release_time=info["release_time"],
+        stop_time=info["stop_time"],
+        retract_time=info["retract_time"],
+        detector_times=times_c,
+        detector_probabilities=probs_c,
+        length=length,
+        duration=float(info["time"]),
+        total_reward=round(total_reward, 6),
+        wall_time=round(time.perf_counter() - start, 6),
+        sensor_overload=overload,
     )
 
 
@@ -706,11 +654,13 @@ def episode_setup(
     narrowing = {k: v for k, v in env_kwargs.items() if k in NARROWING}
     base = {k: v for k, v in env_kwargs.items() if k not in NARROWING}
     dist_kwargs = {k: base[k] for k in _DISTRIBUTION_KWARGS if k in base}
-    entry = gym.spec(env_id).entry_point
+    spec = gym.spec(env_id)
+    entry = spec.entry_point
     env_class = load_env_creator(entry) if isinstance(entry, str) else entry
     if not (isinstance(env_class, type) and issubclass(env_class, HandOverEnv)):
         raise ValueError(f"{env_id}: entry point {entry!r} is not a hand-over env class")
-    dist = env_class.scenario_distribution(**narrowing, **dist_kwargs)
+    version = base.get("version", spec.kwargs.get("version", "v1"))
+    dist = env_class.scenario_distribution(version=version, **narrowing, **dist_kwargs)
     return base, {"scenario": draw_scenario(int(seed), dist)}
 
 

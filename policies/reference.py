@@ -21,8 +21,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from handover_gym.envs.judge import PARTNER
-from handover_gym.envs.spaces import Action
+from handover_gym.envs.spaces import Action, is_obstacle
 from handover_gym.policies.scripted import ScriptedPolicy, _flag, _number
 
 #: Truth key this policy needs: the partner's share of the object's weight (HandOver-v1).
@@ -112,8 +111,7 @@ class SensorLimitedOraclePolicy(ScriptedPolicy):
         share = float(value) if value is not None else math.nan
         # latched: the first period whose share reached the threshold decides (NaN never does)
         self._passed = self._passed or share >= self.share
-        objects = truth.get("collision_objects", ())
-        self._obstacle_hit = any(o != PARTNER for o in objects)
+        self._obstacle_hit = any(map(is_obstacle, truth.get("collision_objects", ())))
 
     def _decide(self, obs: np.ndarray, memory: dict[str, Any], now: float) -> int:
         if self.stop_on_collision and self._obstacle_hit:

@@ -37,6 +37,7 @@ from handover_gym.envs.spaces import (
     OBS_SIZE,
     Action,
     happened,
+    is_obstacle,
 )
 
 #: Tolerance on time comparisons: the observation's clock is float32 (s).
@@ -486,8 +487,8 @@ class OraclePolicy(ScriptedPolicy):
         self._truth = dict(info.get("truth", {}))
 
     def _decide(self, obs: np.ndarray, memory: dict[str, Any], now: float) -> int:
-        objects = self._truth.get("collision_objects", ())
-        if self.stop_on_collision and any(o != "partner" for o in objects):
+        hit = any(map(is_obstacle, self._truth.get("collision_objects", ())))
+        if self.stop_on_collision and hit:
             return Action.STOP
         if happened(self._truth.get("secure_grasp_time")):
             return Action.RELEASE

@@ -27,7 +27,13 @@ from handover_gym.envs.handover_scene import (
     PeriodRecord,
     SceneOptions,
 )
-from handover_gym.envs.judge import SECURE_HOLD, ContactIndex, EpisodeJudge, PeriodPhysics
+from handover_gym.envs.judge import (
+    SECURE_HOLD,
+    ArmStatus,
+    ContactIndex,
+    EpisodeJudge,
+    PeriodPhysics,
+)
 from handover_gym.envs.partner import PartnerController
 from handover_gym.envs.scenario import ScenarioDistribution, draw_scenario
 from handover_gym.envs.sensor import (
@@ -277,7 +283,18 @@ def test_judge_secure_grasp_skip_keeps_the_state() -> None:
     for pads in (hold, 0.0, hold, hold, hold):
         times = t0 + 0.001 * np.arange(1, 21)
         pp = np.full((20, 2), pads)
-        judge.record(PeriodPhysics(times, contacts, np.zeros((20, 2)), pp, 1.0))
+        period = PeriodPhysics(
+            times,
+            contacts,
+            np.zeros((20, 2)),
+            pp,
+            1.0,
+            force_norm=np.zeros(20),
+            partner_lift=np.zeros(20),
+            setpoints=np.zeros((20, 7)),
+            pinch=np.zeros((20, 3)),
+        )
+        judge.record(period, ArmStatus(float(times[-1]), "hold", False, False, None, None))
         t0 = float(times[-1])
     # confirmation restarted after the empty period: secure from the 3rd period's start
     assert judge.secure_time == pytest.approx(0.041)

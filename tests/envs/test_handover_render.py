@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from handover_gym.envs.handover_v0 import HandOverEnv
+from handover_gym.envs.handover import HandOverEnv
 
 
 def _renderer_or_skip(env: HandOverEnv) -> np.ndarray:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import pickle
 import re
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -13,24 +14,36 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import handover_gym.envs  # noqa: F401  (registers the ids)
+from handover_gym.envs.handover import HandOverEnv, HandOverVersion
 from handover_gym.envs.handover_scene import HOME_Q
-from handover_gym.envs.handover_v0 import HandOverEnv
-from handover_gym.envs.handover_v1 import HandOverV1Env
+from handover_gym.envs.handover_v0 import V0
+from handover_gym.envs.handover_v1 import V1
 from handover_gym.envs.judge import SECURE_HOLD
 from handover_gym.envs.scenario import Scenario, SensorNoise, calibrate_partner, sample_scenario
 from handover_gym.envs.spaces import OBS, OBS_SIZE, Action, happened
 
 ACTION_CONTINUE, ACTION_RELEASE, ACTION_STOP = Action.CONTINUE, Action.RELEASE, Action.STOP
 
-ENV_IDS = {HandOverEnv: "handover_gym/HandOver-v0", HandOverV1Env: "handover_gym/HandOver-v1"}
+
+class Maker(NamedTuple):
+    """Builds the env of one version (called like an env class)."""
+
+    version: HandOverVersion
+    id: str
+
+    def __call__(self, **kwargs: Any) -> HandOverEnv:
+        return HandOverEnv(version=self.version, **kwargs)
 
 
-@pytest.fixture(params=[HandOverEnv, HandOverV1Env], ids=["v0", "v1"])
-def env_class(request: pytest.FixtureRequest) -> type[HandOverEnv]:
+MAKERS = (Maker(V0, "handover_gym/HandOver-v0"), Maker(V1, "handover_gym/HandOver-v1"))
+
+
+@pytest.fixture(params=MAKERS, ids=["v0", "v1"])
+def env_class(request: pytest.FixtureRequest) -> Maker:
     return request.param  # type: ignore[no-any-return]
 
 
-def for_env(env_class: type[HandOverEnv], s: Scenario) -> Scenario:
+def for_env(env_class: Maker, s: Scenario) -> Scenario:
     """``s`` as the env's sampler would make it: v1 adds a calibrated partner force profile
     (keeping a patience the test set on purpose)."""
     if not env_class.version.calibrated_partner:
@@ -45,7 +58,7 @@ QUIET = SensorNoise(force_std=0.0, torque_std=0.0)
 
 
 def episode(
-    env_class: type[HandOverEnv], scenario: Scenario, policy, max_steps: int = 500, **kwargs
+    env_class: Maker, scenario: Scenario, policy, max_steps: int = 500, **kwargs
 ) -> tuple[dict, list]:
     env = env_class(**kwargs)
     env.reset(seed=0, options={"scenario": for_env(env_class, scenario)})
@@ -77,19 +90,20 @@ def never(env: HandOverEnv, info: dict) -> int:
 
 
 # ---------------------------------------------------------------------------------- API
-def test_check_env(env_class: type[HandOverEnv]) -> None:
-    env = gym.make(ENV_IDS[env_class])
+def test_check_env(env_class: Maker) -> None:
+    env = gym.make(env_class.id)
     check_env(env.unwrapped, skip_render_check=True)
 
 
-def test_make_and_spaces(env_class: type[HandOverEnv]) -> None:
-    env = gym.make(ENV_IDS[env_class])
+def test_make_and_spaces(env_class: Maker) -> None:
+    env = gym.make(env_class.id)
     assert env.observation_space.shape == (OBS_SIZE,)
     assert env.action_space.n == 4
     obs, info = env.reset(seed=3)
     assert env.observation_space.contains(obs)
     # v0: no samples at reset; v1: the last period measured at rest before the episode
-    assert info["ft"].shape == ((20, 6) if env_class.version.fixed_info else (0, 6))
+    # the static window's last period, measured by the sensor model before the episode
+    assert info["ft"].shape == ((20, 6) if env_class.version.sensor is not None else (0, 6))
     obs, _, _, _, info = env.step(0)
     assert info["ft"].shape == (20, 6)
     assert info["ft_raw"].shape == (20, 6)
@@ -97,8 +111,8 @@ def test_make_and_spaces(env_class: type[HandOverEnv]) -> None:
     assert "reward_outcome" in info and "reward_delay" in info and "reward_force" in info
 
 
-def test_same_seed_same_rollout(env_class: type[HandOverEnv]) -> None:
-    a, b = gym.make(ENV_IDS[env_class]), gym.make(ENV_IDS[env_class])
+def test_same_seed_same_rollout(env_class: Maker) -> None:
+    a, b = gym.make(env_class.id), gym.make(env_class.id)
     oa, _ = a.reset(seed=11)
     ob, _ = b.reset(seed=11)
     np.testing.assert_array_equal(oa, ob)
@@ -113,14 +127,14 @@ def test_same_seed_same_rollout(env_class: type[HandOverEnv]) -> None:
             break
 
 
-def test_different_seeds_differ(env_class: type[HandOverEnv]) -> None:
+def test_different_seeds_differ(env_class: Maker) -> None:
     env = env_class()
     _, i1 = env.reset(seed=1)
     _, i2 = env.reset(seed=2)
     assert i1["scenario"] != i2["scenario"]
 
 
-def test_pickle_round_trip_keeps_arguments(env_class: type[HandOverEnv]) -> None:
+def test_pickle_round_trip_keeps_arguments(env_class: Maker) -> None:
     env = env_class(
         behaviours=("firm_grasp",), speeds=("fast",), rings=(2,), max_velocity=1.2, frame_skip=10
     )
@@ -136,7 +150,7 @@ def test_pickle_round_trip_keeps_arguments(env_class: type[HandOverEnv]) -> None
     np.testing.assert_array_equal(oa, ob)
 
 
-def test_scenario_replay_is_exact(env_class: type[HandOverEnv]) -> None:
+def test_scenario_replay_is_exact(env_class: Maker) -> None:
     env = env_class()
     _, info = env.reset(seed=21)
     scenario = Scenario.from_dict(info["scenario"])
@@ -147,7 +161,7 @@ def test_scenario_replay_is_exact(env_class: type[HandOverEnv]) -> None:
         np.testing.assert_array_equal(x, y)
 
 
-def test_scenario_json_round_trip(env_class: type[HandOverEnv]) -> None:
+def test_scenario_json_round_trip(env_class: Maker) -> None:
     rng = np.random.default_rng(0)
     env = env_class()
     for _ in range(20):
@@ -156,8 +170,8 @@ def test_scenario_json_round_trip(env_class: type[HandOverEnv]) -> None:
 
 
 # ---------------------------------------------------------------------------------- docs
-def _documented_rows(env_class: type[HandOverEnv]) -> list[tuple[int, int, str, float, float]]:
-    doc = env_class.__doc__ or ""
+def _documented_rows(env_class: Maker) -> list[tuple[int, int, str, float, float]]:
+    doc = HandOverEnv.__doc__ or ""
     section = doc.split("## Observation Space", 1)[1].split("## Rewards", 1)[0]
     rows = []
     for line in section.splitlines():
@@ -171,7 +185,7 @@ def _documented_rows(env_class: type[HandOverEnv]) -> list[tuple[int, int, str, 
     return rows
 
 
-def test_documented_observation_table_matches_space(env_class: type[HandOverEnv]) -> None:
+def test_documented_observation_table_matches_space(env_class: Maker) -> None:
     rows = _documented_rows(env_class)
     env = env_class()
     space = env.observation_space
@@ -187,7 +201,7 @@ def test_documented_observation_table_matches_space(env_class: type[HandOverEnv]
 
 # ---------------------------------------------------------------------------------- physics
 @pytest.mark.parametrize("rings", [0, 1, 2])
-def test_static_wrist_force_is_the_weight(env_class: type[HandOverEnv], rings: int) -> None:
+def test_static_wrist_force_is_the_weight(env_class: Maker, rings: int) -> None:
     env = env_class()
     env.reset(
         options={
@@ -205,7 +219,7 @@ def test_static_wrist_force_is_the_weight(env_class: type[HandOverEnv], rings: i
     assert np.abs(info["ft"][:, :3]).max() < 0.05 * expected
 
 
-def test_inertial_compensation_while_moving(env_class: type[HandOverEnv]) -> None:
+def test_inertial_compensation_while_moving(env_class: Maker) -> None:
     """Before the partner touches anything, the compensated wrench stays near zero although
     the raw sensor swings with the arm's accelerations."""
     s = Scenario(behaviour="firm_grasp", speed="fast", reach_duration=0.65, noise=QUIET)
@@ -224,7 +238,7 @@ def test_inertial_compensation_while_moving(env_class: type[HandOverEnv]) -> Non
         assert np.sqrt(np.mean(comp[:, :3] ** 2)) < 0.1 * swing
 
 
-def test_firm_grasp_then_release_hands_over(env_class: type[HandOverEnv]) -> None:
+def test_firm_grasp_then_release_hands_over(env_class: Maker) -> None:
     s = Scenario(behaviour="firm_grasp", grasp_force=25.0, noise=QUIET)
     info, _infos = episode(env_class, s, oracle)
     assert info["outcome"] == "handed_over", info["truth"]
@@ -235,7 +249,7 @@ def test_firm_grasp_then_release_hands_over(env_class: type[HandOverEnv]) -> Non
 
 
 @pytest.mark.parametrize("behaviour", ["bump", "weak_grasp", "miss"])
-def test_release_without_secure_grasp_drops(env_class: type[HandOverEnv], behaviour: str) -> None:
+def test_release_without_secure_grasp_drops(env_class: Maker, behaviour: str) -> None:
     s = Scenario(behaviour=behaviour, grasp_force=2.0, miss_offset=(0.0, 0.1, 0.0), noise=QUIET)
 
     def release_late(env: HandOverEnv, info: dict) -> int:
@@ -250,19 +264,19 @@ def test_release_without_secure_grasp_drops(env_class: type[HandOverEnv], behavi
     assert not happened(info["truth"]["secure_grasp_time"])
 
 
-def test_never_releasing_a_firm_grasp_is_a_timeout(env_class: type[HandOverEnv]) -> None:
+def test_never_releasing_a_firm_grasp_is_a_timeout(env_class: Maker) -> None:
     s = Scenario(behaviour="firm_grasp", grasp_force=25.0, noise=QUIET)
     info, _ = episode(env_class, s, never)
     assert info["outcome"] == "timeout"
 
 
-def test_no_partner_is_kept(env_class: type[HandOverEnv]) -> None:
+def test_no_partner_is_kept(env_class: Maker) -> None:
     info, _ = episode(env_class, Scenario(behaviour="none", noise=QUIET), never)
     assert info["outcome"] == "kept"
 
 
 @pytest.mark.parametrize("obstacle", ["bottle", "box", "table"])
-def test_obstacle_collision_shows_a_transient(env_class: type[HandOverEnv], obstacle: str) -> None:
+def test_obstacle_collision_shows_a_transient(env_class: Maker, obstacle: str) -> None:
     s = Scenario(behaviour="none", obstacle=obstacle, reach_start=0.2, speed="fast")
     s = Scenario(**{**s.__dict__, "behaviour": "firm_grasp"})
     info, infos = episode(env_class, s, never)
@@ -279,7 +293,7 @@ def test_obstacle_collision_shows_a_transient(env_class: type[HandOverEnv], obst
     assert info["outcome"] == "collision_unhandled"
 
 
-def test_stopping_after_a_collision_is_handled(env_class: type[HandOverEnv]) -> None:
+def test_stopping_after_a_collision_is_handled(env_class: Maker) -> None:
     s = Scenario(behaviour="firm_grasp", obstacle="bottle", reach_start=0.2, speed="fast")
 
     def stop_on_hit(env: HandOverEnv, info: dict) -> int:
@@ -290,7 +304,7 @@ def test_stopping_after_a_collision_is_handled(env_class: type[HandOverEnv]) -> 
     assert info["stop_time"] - info["truth"]["collision_times"][0] < 0.05
 
 
-def test_brake_respects_limits_and_retract_returns_home(env_class: type[HandOverEnv]) -> None:
+def test_brake_respects_limits_and_retract_returns_home(env_class: Maker) -> None:
     env = env_class(max_velocity=1.5, max_acceleration=5.0, max_jerk=50.0)
     # a partner who misses: the arm tracks its hand, and nobody holds the object on the way back
     s = Scenario(behaviour="miss", miss_offset=(0.0, 0.11, 0.0), noise=QUIET, patience=6.0)
@@ -337,14 +351,12 @@ def test_brake_respects_limits_and_retract_returns_home(env_class: type[HandOver
         ({"render_mode": "human"}, "render_mode"),
     ],
 )
-def test_bad_arguments_name_themselves(
-    env_class: type[HandOverEnv], kwargs: dict, word: str
-) -> None:
+def test_bad_arguments_name_themselves(env_class: Maker, kwargs: dict, word: str) -> None:
     with pytest.raises((ValueError, TypeError), match=word):
         env_class(**kwargs)
 
 
-def test_bad_actions(env_class: type[HandOverEnv]) -> None:
+def test_bad_actions(env_class: Maker) -> None:
     env = env_class()
     env.reset(seed=0)
     for bad in (4, -1, 1.5, "release", None):
@@ -361,7 +373,7 @@ def test_bad_actions(env_class: type[HandOverEnv]) -> None:
         ({"behaviour": "dance"}, "behaviour"),
     ],
 )
-def test_bad_scenarios(env_class: type[HandOverEnv], change: dict, word: str) -> None:
+def test_bad_scenarios(env_class: Maker, change: dict, word: str) -> None:
     d = Scenario().to_dict()
     d.update(change)
     env = env_class()
@@ -380,13 +392,13 @@ def test_scenario_dict_missing_or_extra_fields() -> None:
         Scenario.from_dict(d)
 
 
-def test_unknown_reset_option(env_class: type[HandOverEnv]) -> None:
+def test_unknown_reset_option(env_class: Maker) -> None:
     with pytest.raises(ValueError, match="scenery"):
         env_class().reset(options={"scenery": 1})
 
 
 # ---------------------------------------------------------------------------------- contract
-def test_each_observation_block_holds_what_it_says(env_class: type[HandOverEnv]) -> None:
+def test_each_observation_block_holds_what_it_says(env_class: Maker) -> None:
     env = env_class(behaviours=("firm_grasp",))
     env.reset(seed=4)
     for k in range(80):
@@ -414,7 +426,7 @@ def test_each_observation_block_holds_what_it_says(env_class: type[HandOverEnv])
     assert 0.0 < obs[OBS.gripper_opening][0] <= 0.2
 
 
-def test_reward_terms_on_a_noise_free_hand_over(env_class: type[HandOverEnv]) -> None:
+def test_reward_terms_on_a_noise_free_hand_over(env_class: Maker) -> None:
     s = Scenario(behaviour="firm_grasp", noise=QUIET)
     env = env_class()
     env.reset(seed=0, options={"scenario": for_env(env_class, s)})
@@ -443,7 +455,7 @@ def test_reward_terms_on_a_noise_free_hand_over(env_class: type[HandOverEnv]) ->
 
 
 def test_bundled_detector_decides_at_50_hz_into_the_observation(
-    env_class: type[HandOverEnv],
+    env_class: Maker,
 ) -> None:
     env = env_class(detector="wpt-rvm", behaviours=("firm_grasp",))
     env.reset(seed=1)
@@ -463,7 +475,7 @@ def test_bundled_detector_decides_at_50_hz_into_the_observation(
     np.testing.assert_allclose(np.diff(times), 0.02, atol=1e-9)
 
 
-def test_two_envs_never_share_a_detector(env_class: type[HandOverEnv]) -> None:
+def test_two_envs_never_share_a_detector(env_class: Maker) -> None:
     a = env_class(detector="wpt-rvm")
     given = a.detector
     b = env_class(detector=given)
@@ -480,22 +492,24 @@ def test_two_envs_never_share_a_detector(env_class: type[HandOverEnv]) -> None:
     np.testing.assert_array_equal(b_obs, f_obs)
 
 
-def test_reset_plays_the_scenario_draw_scenario_gives(env_class: type[HandOverEnv]) -> None:
+def test_reset_plays_the_scenario_draw_scenario_gives(env_class: Maker) -> None:
     from handover_gym.envs.scenario import draw_scenario
 
     env = env_class(behaviours=("bump", "miss"), rings=(2,))
-    dist = env_class.scenario_distribution(behaviours=("bump", "miss"), rings=(2,))
+    dist = HandOverEnv.scenario_distribution(
+        version=env_class.version, behaviours=("bump", "miss"), rings=(2,)
+    )
     for seed in (0, 5, 99):
         _, info = env.reset(seed=seed)
         assert info["scenario"] == draw_scenario(seed, dist).to_dict()
 
 
 def test_time_limit_comes_from_gym_make_and_the_judge_gives_the_outcome(
-    env_class: type[HandOverEnv],
+    env_class: Maker,
 ) -> None:
     s = Scenario(behaviour="firm_grasp", noise=QUIET, patience=9.0)
     for limit in (150, 700):
-        env = gym.make(ENV_IDS[env_class], max_episode_steps=limit)
+        env = gym.make(env_class.id, max_episode_steps=limit)
         env.reset(seed=0, options={"scenario": for_env(env_class, s)})
         n = 0
         while True:

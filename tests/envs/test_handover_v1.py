@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from handover_gym.envs.calibration import GRIP_RISE_S, LOAD_T50_S, PEAK_GRIP_RATIO
-from handover_gym.envs.handover_v0 import HandOverEnv
-from handover_gym.envs.handover_v1 import V1_SENSOR, HandOverV1Env
+from handover_gym.envs.handover import HandOverEnv
+from handover_gym.envs.handover_v1 import V1_SENSOR
 from handover_gym.envs.scenario import Scenario, SensorNoise, calibrate_partner
 from handover_gym.envs.spaces import GRAVITY, GRIPPER_MASS, OBS, Action
 
@@ -44,7 +44,9 @@ def test_partner_grip_and_load_transfer_follow_the_calibrated_profile() -> None:
     """Each episode's measured grip rise, peak and load transfer against its own drawn
     profile (20 ms sampling, the 1.5 N closing force and the servo's reach allowed for), and
     the drawn profiles inside the cited distributions."""
-    env = HandOverV1Env(behaviours=("firm_grasp",), obstacles=("none",), speeds=("normal",))
+    env = HandOverEnv(
+        version="v1", behaviours=("firm_grasp",), obstacles=("none",), speeds=("normal",)
+    )
     for seed in range(4):
         infos = run(env, seed, hold)
         s = env.scenario
@@ -72,7 +74,7 @@ def test_partner_grip_and_load_transfer_follow_the_calibrated_profile() -> None:
 
 
 def test_gripper_mass_constant_is_the_models_and_the_payload_estimate_holds_the_object() -> None:
-    env = HandOverV1Env()
+    env = HandOverEnv(version="v1")
     try:
         obs, info = env.reset(seed=3)
         scene = env.scene
@@ -88,7 +90,7 @@ def test_gripper_mass_constant_is_the_models_and_the_payload_estimate_holds_the_
 
 
 def test_release_takes_tens_of_milliseconds_and_is_reported() -> None:
-    env = HandOverV1Env(behaviours=("firm_grasp",), obstacles=("none",))
+    env = HandOverEnv(version="v1", behaviours=("firm_grasp",), obstacles=("none",))
     infos = run(env, 2, release_at_half_load)
     last = infos[-1]
     assert last["outcome"] == "handed_over"
@@ -98,7 +100,9 @@ def test_release_takes_tens_of_milliseconds_and_is_reported() -> None:
 
 
 def test_free_standing_bottle_moves_when_hit() -> None:
-    env = HandOverV1Env(behaviours=("firm_grasp",), obstacles=("bottle",), speeds=("fast",))
+    env = HandOverEnv(
+        version="v1", behaviours=("firm_grasp",), obstacles=("bottle",), speeds=("fast",)
+    )
     adr = env.scene.obstacle_qadr["bottle"]
     for seed in range(6):
         env.reset(seed=seed)
@@ -120,10 +124,10 @@ def test_free_standing_bottle_moves_when_hit() -> None:
 def test_panda_braking_stops_faster_than_the_tracking_limits() -> None:
     s = Scenario(behaviour="miss", miss_offset=(0.0, 0.11, 0.0), noise=QUIET, patience=6.0)
     times = {}
-    for env_class in (HandOverEnv, HandOverV1Env):
-        env = env_class()
+    for name in ("v0", "v1"):
+        env = HandOverEnv(version=name)
         scenario = s
-        if env_class.version.calibrated_partner:
+        if env.version.calibrated_partner:
             scenario = calibrate_partner(np.random.default_rng(0), s)
         env.reset(options={"scenario": scenario})
         for _ in range(45):
@@ -134,12 +138,12 @@ def test_panda_braking_stops_faster_than_the_tracking_limits() -> None:
         while not env.generator.is_at_rest:
             env.step(0)
             steps += 1
-        times[env_class] = steps * env.control_dt
-    assert times[HandOverV1Env] < 0.5 * times[HandOverEnv], times
+        times[name] = steps * env.control_dt
+    assert times["v1"] < 0.5 * times["v0"], times
 
 
 def test_sensor_saturates_at_its_rated_range_and_flags_overload() -> None:
-    env = HandOverV1Env()
+    env = HandOverEnv(version="v1")
     assert env.wrist is not None
     big = np.zeros((20, 6))
     big[:, 0] = 2000.0  # well beyond the Mini45's 580 N on Fx
@@ -148,7 +152,7 @@ def test_sensor_saturates_at_its_rated_range_and_flags_overload() -> None:
 
 
 def test_no_one_millisecond_spike_passes_the_anti_aliasing_filter() -> None:
-    env = HandOverV1Env()
+    env = HandOverEnv(version="v1")
     assert env.wrist is not None
     spike = np.zeros((40, 6))
     spike[10, 2] = 70.0  # the v0 contact-chatter spike size
@@ -157,7 +161,7 @@ def test_no_one_millisecond_spike_passes_the_anti_aliasing_filter() -> None:
 
 
 def test_info_keeps_one_structure_at_reset_and_every_step() -> None:
-    env = HandOverV1Env(behaviours=("firm_grasp",))
+    env = HandOverEnv(version="v1", behaviours=("firm_grasp",))
     infos = run(env, 0, release_at_half_load)
 
     def shape(d: dict) -> dict:
@@ -176,7 +180,9 @@ def test_info_keeps_one_structure_at_reset_and_every_step() -> None:
     reference = shape(infos[1])
     for info in infos[1:]:
         assert shape(info) == reference
-    assert shape(infos[0]) == reference  # the reset info too
+    reset = dict(infos[0])
+    assert isinstance(reset.pop("scenario"), dict)  # the scenario: in the reset's info only
+    assert shape(reset) == reference  # the reset info too
     assert isinstance(infos[0]["release_time"], float) and infos[0]["release_time"] == math.inf
 
 

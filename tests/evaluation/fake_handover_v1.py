@@ -1,7 +1,7 @@
 """TEST-ONLY stand-in for HandOver-v1's info contract (``/work/notes/v1_info_keys.md``).
 
 The v0 fake (``tests/policies/fake_handover.py``) with the keys HandOver-v1 adds: times are
-NaN until their event (never None), ``release_end_time``, ``sensor_overload`` and the
+``inf`` until their event (never None), ``release_end_time``, ``sensor_overload`` and the
 load-transfer truth. The scripted partner's share of the load:
 
 - ``firm_grasp``: rises linearly from 0 at 0.42 s to 1 at 0.82 s (:data:`RAMP_START`,
@@ -39,11 +39,7 @@ WEAK_SHARE = 0.3
 RELEASE_OPENING = 0.04
 BRAKING_TIME = 0.1
 TRAVEL_AT_HIT, HIT_SPEED = 0.02, 0.1
-NAN = math.nan
-
-
-def _nan(value: float | None) -> float:
-    return NAN if value is None else float(value)
+INF = math.inf
 
 
 class FakeHandOverV1Env(FakeHandOverEnv):
@@ -57,28 +53,24 @@ class FakeHandOverV1Env(FakeHandOverEnv):
         return float(np.clip((t - RAMP_START) / RAMP_TIME, 0.0, self._cap()))
 
     def _crossing(self, share: float) -> float:
-        """First time the share passed ``share`` (NaN if not yet or never)."""
+        """First time the share passed ``share`` (inf if not yet or never)."""
         if share > self._cap():
-            return NAN
+            return INF
         t = RAMP_START + share * RAMP_TIME
-        return round(t, 6) if self.t >= t - 1e-9 else NAN
+        return round(t, 6) if self.t >= t - 1e-9 else INF
 
     def _info(self, ft: np.ndarray, decisions: list[tuple[float, list[float]]]) -> dict[str, Any]:
         info = super()._info(ft, decisions)
-        for key in ("release_time", "stop_time", "retract_time"):
-            info[key] = _nan(info[key])
         truth = info["truth"]
-        for key in ("first_contact_time", "secure_grasp_time"):
-            truth[key] = _nan(truth[key])
         release = self.release_time
-        info["release_end_time"] = NAN if release is None else release + RELEASE_OPENING
+        info["release_end_time"] = INF if release is None else release + RELEASE_OPENING
         hit = bool(self.collisions)
         info["sensor_overload"] = hit and self.stop_time is None and self.t >= COLLISION
         share_now = self.share_at(self.t) if self.t >= CONTACT else 0.0
         if release is not None:
             share_now = self.share_at(release)  # the partner keeps what it took
-        rest = NAN
-        travel = NAN
+        rest = INF
+        travel = INF
         if hit and self.stop_time is not None:
             rest = round(self.stop_time + BRAKING_TIME, 6)
             travel = TRAVEL_AT_HIT + HIT_SPEED * (self.stop_time - COLLISION)
@@ -86,10 +78,11 @@ class FakeHandOverV1Env(FakeHandOverEnv):
             load_share=share_now,
             load_transfer_times=[self._crossing(x) for x in (0.1, 0.5, 0.9)],
             load_onset_time=self._crossing(0.05),
-            share_at_release=NAN if release is None else self.share_at(release),
+            share_at_release=INF if release is None else self.share_at(release),
             partner_grip_force=0.0,
             arm_at_rest_time=rest,
             travel_after_collision=travel,
+            release_end_time=info["release_end_time"],
         )
         return info
 

@@ -62,7 +62,7 @@ def test_benchmark_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert {"oracle.jsonl", "never-release.jsonl", "leaderboard.md", "leaderboard.json"} <= files
     plots = {p.name for p in (folder / "plots").iterdir()}
     assert {"outcomes.png", "release_delays.png", "reaction_cdf.png"} <= plots
-    assert "share_at_release.png" not in plots  # v0: no load truth
+    assert "share_at_release.png" in plots  # every env reports the load truth
     assert any(name.startswith("event_") for name in plots)
     board = json.loads((folder / "leaderboard.json").read_text())
     rows = {r["policy"]: r for r in board["rows"]}
@@ -104,28 +104,19 @@ def test_bad_input_exits_2_and_keeps_results(
     assert "/nonexistent.zip" in err
 
 
-def test_default_line_up_adds_the_sensor_oracle_only_with_load_share(tmp_path: Path) -> None:
+def test_default_line_up_adds_the_sensor_oracle_where_the_env_reports_the_share(
+    tmp_path: Path,
+) -> None:
     from handover_gym.evaluation.suites import load_suite
 
     v0 = load_suite(str(write_suite(tmp_path / "v0.json", n=2)))
     v1 = load_suite(str(write_suite(tmp_path / "v1.json", n=2, env_id=V1_FAKE)))
-    assert "load_share" not in env_truth_keys(v0)
-    assert "load_share" in env_truth_keys(v1)
-    assert default_policies(env_truth_keys(v0)) == list(DEFAULT_POLICIES)
+    real_v0 = load_suite("standard-v0")
+    for suite in (v0, v1, real_v0):  # one info layout: every hand-over env reports it
+        assert "load_share" in env_truth_keys(suite)
     assert default_policies(env_truth_keys(v1)) == [*DEFAULT_POLICIES, "sensor-oracle"]
+    assert default_policies(frozenset({"secure_grasp_time"})) == list(DEFAULT_POLICIES)
     assert "sensor-oracle" not in DEFAULT_POLICIES
-
-
-def test_sensor_oracle_on_v0_exits_2_before_running(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    suite = write_suite(tmp_path / "s.json")
-    args = ["--suite", str(suite), "--policies", "oracle", "sensor-oracle:share=0.6"]
-    assert main([*args, "--out", str(tmp_path), "--no-progress"]) == 2
-    err = capsys.readouterr().err
-    assert "info['truth']['load_share']" in err and "does not report" in err
-    assert err.count("\n") == 1
-    assert not (tmp_path / "fake-suite").exists()  # nothing played, nothing written
 
 
 def test_benchmark_on_v1_scores_the_wrist_sensor_bound(

@@ -17,9 +17,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from handover_gym.envs.spaces import OUTCOMES
+from handover_gym.envs.spaces import OUTCOMES, PARTNER
 from handover_gym.evaluation.cli import main as cli_main
-from handover_gym.evaluation.metrics import PARTNER
 from handover_gym.evaluation.minari_export import (
     RUNNING,
     TRUTH_SCALARS,

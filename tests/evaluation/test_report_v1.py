@@ -1,4 +1,6 @@
-"""run_episode's v1 fields and the leaderboard's wrist-sensor table, on the test-only fakes."""
+"""run_episode's episode record and the leaderboard's wrist-sensor table, on the test-only
+fakes; records without the load truth (the committed HandOver-v0 results, written before the
+one episode record) still score and render as they did."""
 
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "policies"))
 
 from handover_gym.evaluation import report  # noqa: E402
-from handover_gym.evaluation.metrics import EpisodeResult  # noqa: E402
+from handover_gym.evaluation.metrics import LOAD_TRUTH_FIELDS, EpisodeResult  # noqa: E402
 from handover_gym.evaluation.runner import run_episode  # noqa: E402
 from handover_gym.policies import make_policy  # noqa: E402
 
@@ -29,6 +31,12 @@ def play(env_id: str, policy: str, behaviour: str, obstacle: str = "none", **kw:
         return run_episode(env, make_policy(policy, **kw), seed=0, policy_label=policy)
     finally:
         env.close()
+
+
+def legacy(result: EpisodeResult) -> EpisodeResult:
+    """``result`` as a results file written before the load truth existed stores it."""
+    old = (*LOAD_TRUTH_FIELDS, "sensor_overload")
+    return EpisodeResult.from_dict({k: v for k, v in result.to_dict().items() if k not in old})
 
 
 def test_run_episode_fills_the_v1_fields_from_the_last_info() -> None:
@@ -63,17 +71,21 @@ def test_run_episode_collision_rest_travel_and_overload_over_the_episode() -> No
     assert r.share_at_release is None and r.load_onset_time is None
 
 
-def test_run_episode_on_v0_leaves_the_v1_fields_none() -> None:
-    r = play(V0_ENV, "oracle", "firm_grasp")
-    assert r.outcome == "handed_over" and not r.has_load_truth
-    assert all(getattr(r, f) is None for f in ("release_end_time", "load_t50", "sensor_overload"))
-    assert set(r.to_dict()) == set(EpisodeResult.from_dict(r.to_dict()).to_dict())
-    assert "sensor_overload" not in r.to_dict()
+def test_run_episode_on_a_v0_world_copies_the_same_record() -> None:
+    r = play(V0_ENV, "oracle", "firm_grasp")  # a world whose partner carries no share
+    assert r.outcome == "handed_over" and r.has_load_truth and r.sensor_overload is False
+    assert all(getattr(r, f) is None for f in ("release_end_time", "load_t50"))
+    assert EpisodeResult.from_dict(r.to_dict()) == r
+    old = legacy(r)  # a record of the committed v0 results files
+    assert not old.has_load_truth and "sensor_overload" not in old.to_dict()
 
 
-def test_sensor_oracle_on_v0_is_a_clear_value_error() -> None:
+def test_sensor_oracle_needs_the_load_share_in_info() -> None:
+    from handover_gym.policies.reference import SensorLimitedOraclePolicy
+
+    oracle = SensorLimitedOraclePolicy()
     with pytest.raises(ValueError, match="does not report the load share"):
-        play(V0_ENV, "sensor-oracle", "firm_grasp")
+        oracle.observe_info({"truth": {"first_contact_time": 0.4}})
 
 
 def test_v1_weak_grasp_is_kept_by_the_sensor_oracle() -> None:
@@ -88,8 +100,12 @@ def runs(env_id: str, policies: list[str]) -> dict[str, list[EpisodeResult]]:
     return {p: [play(env_id, p, b, o) for b, o in cases] for p in policies}
 
 
+def legacy_runs(policies: list[str]) -> dict[str, list[EpisodeResult]]:
+    return {p: [legacy(r) for r in rs] for p, rs in runs(V0_ENV, policies).items()}
+
+
 def test_v0_leaderboard_has_no_wrist_table_and_no_new_keys() -> None:
-    v0 = runs(V0_ENV, ["oracle", "never-release"])
+    v0 = legacy_runs(["oracle", "never-release"])
     rows = report.leaderboard(v0)
     for row in rows:
         assert not any(k.endswith("_median") and "from" in k for k in row)
@@ -134,7 +150,7 @@ def test_v1_leaderboard_scores_what_a_wrist_sensor_can_see() -> None:
 
 
 def test_mixed_board_shows_dashes_for_v0_rows() -> None:
-    mixed = {**runs(V1_ENV, ["sensor-oracle"]), "oracle": runs(V0_ENV, ["oracle"])["oracle"]}
+    mixed = {**runs(V1_ENV, ["sensor-oracle"]), "oracle": legacy_runs(["oracle"])["oracle"]}
     md = report.wrist_truth_markdown(report.leaderboard(mixed))
     line = next(t for t in md.splitlines() if t.startswith("| oracle"))
     assert line.count("–") == 8
@@ -150,6 +166,6 @@ def test_only_a_v1_leaderboard_counts_the_dropped_objects(tmp_path: Path) -> Non
     # fixed delay lets go of the weak grasp, which falls; never-release drops nothing
     assert any("(1/1)" in c for c in row["fixed-delay"].split("|"))
     assert "(1/" not in row["never-release"] and report.DROPPED_NOTE in md
-    v0 = runs(V0_ENV, ["oracle", "never-release"])
+    v0 = legacy_runs(["oracle", "never-release"])
     md0 = report.write_leaderboard(report.leaderboard(v0), tmp_path / "v0", "v0", v0).read_text()
     assert "| dropped % |" not in md0 and report.DROPPED_NOTE not in md0

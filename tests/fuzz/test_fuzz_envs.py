@@ -11,8 +11,9 @@ one as strict xfails (:data:`SQUEEZE_FINDINGS`), so a fix shows up as an XPASS.
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -20,14 +21,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from handover_gym.envs.handover_v0 import HandOverEnv
-from handover_gym.envs.handover_v1 import HandOverV1Env
+from handover_gym.envs.handover import HandOverEnv
 from handover_gym.envs.scenario import draw_scenario
 from handover_gym.envs.spaces import BEHAVIOURS, OBSTACLES, ORIENTATIONS, RINGS, SPEEDS
 from handover_gym.envs.squeeze.squeeze_v0 import SqueezeEnv
 
 FUZZ = settings.get_profile("handover-fuzz")
-HANDOVER_CLASSES = (HandOverEnv, HandOverV1Env)
+#: The hand-over env of each version (called like an env class).
+HANDOVER_CLASSES = (
+    functools.partial(HandOverEnv, version="v0"),
+    functools.partial(HandOverEnv, version="v1"),
+)
 ERRORS = (ValueError, TypeError)
 
 
@@ -170,7 +174,7 @@ def rollout(env: Any, seed: int, actions: Sequence[Any], key: str = "ft") -> Non
     actions=st.lists(st.integers(0, 3), min_size=1, max_size=4),
 )
 def test_handover_constructor(
-    env_class: type[HandOverEnv], kwargs: dict[str, Any], seed: int, actions: list[int]
+    env_class: Callable[..., HandOverEnv], kwargs: dict[str, Any], seed: int, actions: list[int]
 ) -> None:
     """Any constructor arguments: an env that runs finite, or an error naming an argument;
     an accepted narrowing is ordered (a set's order would follow PYTHONHASHSEED) and the
@@ -199,7 +203,7 @@ def test_handover_constructor(
 @settings(FUZZ, max_examples=25)
 @given(width=HANDOVER_ARGS["width"], height=HANDOVER_ARGS["height"], camera=HANDOVER_ARGS["camera"])
 def test_handover_render_arguments(
-    env_class: type[HandOverEnv], width: Any, height: Any, camera: Any
+    env_class: Callable[..., HandOverEnv], width: Any, height: Any, camera: Any
 ) -> None:
     """``render_mode="rgb_array"`` with any size and camera: refused at construction with an
     error naming the argument, or a frame of that size at the first render."""

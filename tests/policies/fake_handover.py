@@ -20,6 +20,7 @@ imports and registers it in any process.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, ClassVar
 
@@ -32,6 +33,11 @@ from handover_gym.envs.spaces import OBS, OBS_SIZE, PHASES, Action
 DT = 0.02
 CONTACT, SECURE, COLLISION, END = 0.4, 0.6, 0.8, 2.0
 BEHAVIOURS = ("firm_grasp", "weak_grasp", "bump", "miss", "none")
+INF = math.inf
+
+
+def _inf(value: float | None) -> float:
+    return INF if value is None else float(value)
 
 
 class FakeHandOverEnv(gym.Env):
@@ -72,6 +78,8 @@ class FakeHandOverEnv(gym.Env):
         self.stop_time: float | None = None
         self.collisions: list[float] = []
         self.outcome: str | None = None
+        self.peak = 0.0
+        self.peak_after = INF
         obs, info = self._obs(np.zeros((20, 6))), self._info(np.zeros((20, 6)), [])
         info["scenario"] = dict(self.scenario)
         return obs, info
@@ -110,28 +118,44 @@ class FakeHandOverEnv(gym.Env):
 
     def _info(self, ft: np.ndarray, decisions: list[tuple[float, list[float]]]) -> dict[str, Any]:
         holding = self._secure() is not None and self.t >= SECURE
+        contact = self._contact()
         return {
             "ft": ft,
             "ft_raw": ft,
             "ft_time": self.t - DT + (np.arange(20) + 1) * 0.001,
             "time": self.t,
             "phase": "track",
-            "release_time": self.release_time,
-            "stop_time": self.stop_time,
-            "retract_time": None,
+            "release_time": _inf(self.release_time),
+            "stop_time": _inf(self.stop_time),
+            "retract_time": INF,
+            "release_end_time": INF,
+            "sensor_overload": False,
+            "reflex": False,
             "truth": {
-                "first_contact_time": self._contact()
-                if self._contact() is not None and self.t >= CONTACT
-                else None,
-                "secure_grasp_time": self._secure() if holding else None,
+                "first_contact_time": _inf(
+                    contact if contact is not None and self.t >= CONTACT else None
+                ),
+                "secure_grasp_time": _inf(self._secure() if holding else None),
                 "collision_times": list(self.collisions),
                 "collision_objects": ["obstacle"] * len(self.collisions),
+                "peak_force": self.peak,
+                "peak_force_after_collision": self.peak_after,
+                "load_share": 0.0,
+                "load_onset_time": INF,
+                "load_transfer_times": [INF, INF, INF],
+                "share_at_release": INF,
+                "release_end_time": INF,
+                "arm_at_rest_time": INF,
+                "travel_after_collision": INF,
+                "object_weight": 10.0,
+                "outcome": self.outcome or "",
                 "partner_state": "holding" if holding else "reaching",
                 "partner_holding": holding,
+                "partner_grip_force": 0.0,
                 "object_height": 1.0,
                 "behaviour": self.scenario["behaviour"],
             },
-            "outcome": self.outcome,
+            "outcome": self.outcome or "",
             "detector": {
                 "times": [d[0] for d in decisions],
                 "probabilities": [d[1] for d in decisions],
@@ -166,6 +190,14 @@ class FakeHandOverEnv(gym.Env):
                 self.outcome = "collision_unhandled"
         if self.outcome is None and self.t >= END - 1e-9:
             self.outcome = "timeout" if self._secure() is not None else "kept"
+        norms = np.linalg.norm(ft[:, :3], axis=1)
+        self.peak = max(self.peak, float(norms.max()))
+        if self.collisions:
+            self.peak_after = (
+                float(norms.max())
+                if math.isinf(self.peak_after)
+                else max(self.peak_after, float(norms.max()))
+            )
         decisions = [(self.t, self._probs())] if self.detector is not None else []
         reward = 1.0 if self.outcome in ("handed_over", "kept", "collision_handled") else 0.0
         info = self._info(ft, decisions)
