@@ -1,4 +1,4 @@
-"""The streaming detector: a ring buffer of the last window and a decision clock.
+"""The streaming detector: the compiled WPT-RVM decisions behind the shared ring buffer.
 
 :class:`StreamingDetector` implements the streaming protocol of ``docs/interfaces.md`` (used by
 HandOver-v0): it is fed the env's compensated wrench samples, keeps the last window
@@ -9,8 +9,10 @@ divisor of the sample rate). It is three layers:
 * its compiled decision function, an immutable
   :class:`~handover_gym.detectors.wavelet_plan.DetectorPlan` (only the selected features;
   see :mod:`~handover_gym.detectors.wavelet_plan`);
-* the mutable part, owned by each detector object alone: the ring buffer, the sample count
-  (the decision clock) and the latest probabilities.
+* the mutable part, owned by each detector object alone: the ring buffer and decision clock
+  (:class:`~handover_gym.detectors.ring.DecisionRing`, shared with
+  :class:`~handover_gym.detectors.window_stream.WindowStreamingDetector`) and the latest
+  probabilities.
 
 Spec and plan may be shared (:func:`~handover_gym.detectors.model_io.load_detector` caches them
 per model file); the buffers never are. :meth:`StreamingDetector.fresh` gives a new detector
@@ -40,6 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from sklearn.pipeline import Pipeline
 
+from .ring import DecisionRing, decision_hop
 from .spec import DetectorSpec, spec_from_pipeline
 from .wavelet_plan import DetectorPlan, compile_plan
 
@@ -52,16 +55,14 @@ _FT_SUMS.setflags(write=False)
 
 
 class BufferedDetector:
-    """What the streaming detectors share: copies share the model, never the buffers.
+    """What the streaming detectors share: a :class:`~handover_gym.detectors.ring.DecisionRing`
+    and the latest probabilities; copies share the model, never the ring.
 
-    A subclass keeps its ring buffer in ``_buf``, its write position in ``_pos``, the sample
-    count in ``_count`` and the latest probabilities in ``_probabilities``, and implements
-    :meth:`fresh` (a new detector with the same model and settings, empty buffers).
+    A subclass sets ``_ring`` and ``_probabilities`` in its ``reset`` and implements
+    :meth:`fresh` (a new detector with the same model and settings, an empty ring).
     """
 
-    _buf: _Float
-    _pos: int
-    _count: int
+    _ring: DecisionRing
     _probabilities: _Float
 
     def fresh(self) -> Any:  # pragma: no cover - every subclass defines it
@@ -70,8 +71,7 @@ class BufferedDetector:
     def __deepcopy__(self, memo: dict[int, Any]) -> Any:
         """Copies share the model (immutable or read-only), never the buffers."""
         new = self.fresh()
-        new._buf = self._buf.copy()
-        new._pos, new._count = self._pos, self._count
+        new._ring = self._ring.copy()
         new._probabilities = self._probabilities.copy()
         return new
 
@@ -81,7 +81,7 @@ class BufferedDetector:
     @property
     def sample_count(self) -> int:
         """Samples received since the last ``reset`` (the decision clock)."""
-        return self._count
+        return self._ring.count
 
     @property
     def probabilities(self) -> _Float:
@@ -153,13 +153,7 @@ class StreamingDetector(BufferedDetector):
         if not isinstance(spec, DetectorSpec):
             raise TypeError(f"spec must be a DetectorSpec, got {type(spec).__name__}")
         spec.validate()
-        rate = float(rate_hz)
-        hop = spec.sample_rate_hz / rate if rate > 0 else math.inf
-        if not math.isfinite(hop) or hop < 1 or abs(hop - round(hop)) > 1e-9:
-            raise ValueError(
-                f"rate_hz={rate_hz!r} must divide the sample rate {spec.sample_rate_hz} Hz "
-                "(e.g. 50, 100, 250, 500, 1000)"
-            )
+        hop = decision_hop(spec.sample_rate_hz, rate_hz)
         if warmup not in ("pad", "wait"):
             raise ValueError(f"warmup must be 'pad' or 'wait', got {warmup!r}")
         if plan is None:
@@ -169,8 +163,8 @@ class StreamingDetector(BufferedDetector):
         self.method = method
         self.spec = spec
         self.plan = plan
-        self.rate_hz = rate
-        self.hop = round(hop)
+        self.rate_hz = float(rate_hz)
+        self.hop = hop
         self.warmup = warmup
         self.classes_: tuple[str, ...] = spec.classes
         self.reset()
@@ -203,9 +197,7 @@ class StreamingDetector(BufferedDetector):
     def reset(self) -> None:
         """Forget all samples (start of an episode)."""
         s = self.spec
-        self._buf = np.zeros((s.n_channels, 2 * s.n_samples))
-        self._pos = 0
-        self._count = 0
+        self._ring = DecisionRing(s.n_channels, s.n_samples, self.hop, self.warmup)
         self._probabilities = np.zeros(len(self.classes_))
 
     def push(self, samples: ArrayLike, t0: float, dt: float) -> list[tuple[float, _Float]]:
@@ -241,33 +233,12 @@ class StreamingDetector(BufferedDetector):
         # NaN or inf anywhere in the samples makes the F/T sums NaN or inf (0 * inf is NaN)
         if not np.isfinite(sig).all():
             raise ValueError("wrench contains NaN or inf samples")
-        n, hop = s.n_samples, self.hop
-        buf = self._buf
-        if self._count == 0 and self.warmup == "pad":
-            buf[:] = sig[:, :1]
         out: list[tuple[float, _Float]] = []
-        pos = 0
-        while pos < total:
-            k = min(total - pos, hop - self._count % hop, n)
-            p0 = self._pos
-            first = min(k, n - p0)  # up to the end of the ring, then wrap to its start
-            chunk = sig[:, pos : pos + first]
-            buf[:, p0 : p0 + first] = chunk
-            buf[:, p0 + n : p0 + n + first] = chunk
-            if first < k:
-                chunk = sig[:, pos + first : pos + k]
-                buf[:, : k - first] = chunk
-                buf[:, n : n + k - first] = chunk
-            self._pos = p1 = (p0 + k) % n
-            self._count += k
-            pos += k
-            if self._count % hop == 0 and (self._count >= n or self.warmup == "pad"):
-                p = self.plan._probabilities(buf[:, p1 : p1 + n])
-                self._probabilities = p
-                out.append((float(t0 + (pos - 1) * dt), p.copy()))
+        for end, window in self._ring.feed(sig):
+            p = self.plan._probabilities(window)
+            self._probabilities = p
+            out.append((float(t0 + end * dt), p.copy()))
         return out
-
-    # -- one decision -----------------------------------------------------------------------
 
     # -- one window (no buffering) -----------------------------------------------------------
     def features(self, window: ArrayLike) -> _Float:

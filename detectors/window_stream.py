@@ -12,7 +12,8 @@ row: ``[F(0..n-1), T(0..n-1)]``, or the six signed axes with ``per_axis=True``),
 (``docs/interfaces.md``): ``reset()``, ``push(samples, t0, dt)`` -> decisions,
 ``probabilities``, ``classes_``, ``rate_hz``, :meth:`~WindowStreamingDetector.fresh`.
 
-* The last ``n_samples`` samples are kept in a ring buffer; once it is full (``warmup="wait"``)
+* The last ``n_samples`` samples are kept in the shared ring buffer
+  (:class:`~handover_gym.detectors.ring.DecisionRing`); once it is full (``warmup="wait"``)
   a decision is taken every ``sample_rate_hz / rate_hz`` samples, on the window ending at that
   sample, with the estimator's ``predict_proba`` (all decisions inside one ``push`` in one
   call).
@@ -38,6 +39,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from . import DETECTOR_CLASSES
 from .features import force_torque_signals
+from .ring import DecisionRing, decision_hop
 from .streaming import BufferedDetector
 
 __all__ = ["WindowStreamingDetector"]
@@ -119,18 +121,13 @@ class WindowStreamingDetector(BufferedDetector):
         fs = float(sample_rate_hz)
         if not (math.isfinite(fs) and fs > 0):
             raise ValueError(f"sample_rate_hz must be a positive number, got {sample_rate_hz!r}")
-        rate = float(rate_hz)
-        hop = fs / rate if rate > 0 else math.inf
-        if not math.isfinite(hop) or hop < 1 or abs(hop - round(hop)) > 1e-9:
-            raise ValueError(
-                f"rate_hz={rate_hz!r} must divide the sample rate {fs} Hz (e.g. 50, 100, 250)"
-            )
+        hop = decision_hop(fs, rate_hz)
         if warmup not in ("wait", "pad"):
             raise ValueError(f"warmup must be 'wait' or 'pad', got {warmup!r}")
         self.n_samples = int(n_samples)
-        self.rate_hz = rate
+        self.rate_hz = float(rate_hz)
         self.sample_rate_hz = fs
-        self.hop = round(hop)
+        self.hop = hop
         self.per_axis = bool(per_axis)
         self.warmup = warmup
         self.n_channels = 6 if self.per_axis else 2
@@ -171,11 +168,7 @@ class WindowStreamingDetector(BufferedDetector):
     # -- protocol ---------------------------------------------------------------------------
     def reset(self) -> None:
         """Forget all samples (start of an episode)."""
-        # each sample is written twice, at i and i + n, so the last window is always the
-        # contiguous slice [pos, pos + n)
-        self._buf = np.zeros((self.n_channels, 2 * self.n_samples))
-        self._pos = 0
-        self._count = 0
+        self._ring = DecisionRing(self.n_channels, self.n_samples, self.hop, self.warmup)
         self._probabilities = np.zeros(len(self.classes_))
 
     def push(self, samples: ArrayLike, t0: float, dt: float) -> list[tuple[float, _Float]]:
@@ -206,27 +199,11 @@ class WindowStreamingDetector(BufferedDetector):
         if not np.isfinite(arr).all():
             raise ValueError("wrench contains NaN or inf samples")
         sig = force_torque_signals(arr, per_axis=self.per_axis)  # (n_channels, n)
-        n, total, buf = self.n_samples, arr.shape[0], self._buf
-        if self._count == 0 and self.warmup == "pad":
-            buf[:] = sig[:, :1]
         rows: list[_Float] = []
         times: list[float] = []
-        pos = 0
-        while pos < total:
-            k = min(total - pos, self.hop - self._count % self.hop, n)
-            p0 = self._pos
-            first = min(k, n - p0)  # up to the end of the ring, then wrap to its start
-            buf[:, p0 : p0 + first] = sig[:, pos : pos + first]
-            buf[:, p0 + n : p0 + n + first] = sig[:, pos : pos + first]
-            if first < k:
-                buf[:, : k - first] = sig[:, pos + first : pos + k]
-                buf[:, n : n + k - first] = sig[:, pos + first : pos + k]
-            self._pos = (p0 + k) % n
-            self._count += k
-            pos += k
-            if self._count % self.hop == 0 and (self.warmup == "pad" or self._count >= n):
-                rows.append(buf[:, self._pos : self._pos + n].flatten())  # a copy
-                times.append(float(t0 + (pos - 1) * dt))
+        for end, window in self._ring.feed(sig):
+            rows.append(window.flatten())  # a copy
+            times.append(float(t0 + end * dt))
         if not rows:
             return []
         proba = self.decide_rows(np.stack(rows))

@@ -174,7 +174,7 @@ def test_fresh_and_copies_share_the_estimator_not_the_buffers(pipe: Pipeline) ->
     before = det.probabilities
     for other in (det.fresh(), copy.deepcopy(det), copy.copy(det)):
         assert other.estimator is det.estimator
-        assert other._buf is not det._buf
+        assert other._ring is not det._ring
         _run(other, stream[1500:], 100)
         other.reset()
         np.testing.assert_array_equal(det.probabilities, before)
@@ -249,7 +249,7 @@ def test_runs_inside_handover_v1(pipe: Pipeline) -> None:
     try:
         own = env.unwrapped.detector  # type: ignore[attr-defined]
         assert isinstance(own, WindowStreamingDetector)
-        assert own is not det and own.estimator is det.estimator and own._buf is not det._buf
+        assert own is not det and own.estimator is det.estimator and own._ring is not det._ring
         env.reset(seed=3)
         for _ in range(60):  # 1.2 s: the first window is full after 1.024 s
             env.step(0)
