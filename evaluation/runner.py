@@ -7,12 +7,16 @@ One function, :func:`run_episode`, scores scripted and learned policies alike: i
 :func:`run_suite` plays every episode of a suite with one policy and writes a results file:
 
 - line 1, the header: ``{"type": "header", "suite": ..., "suite_version": ...,
-  "suite_digest": ..., "policy": {...}, "env_id": ..., "env_kwargs": ..., "versions": ...}``;
+  "suite_digest": ..., "policy": {...}, "env_id": ..., "env_kwargs": ...,
+  "env_code_digest": ..., "model_digests": ..., "versions": ...}``;
 - then one ``{"type": "episode", ...}`` line per episode (:class:`EpisodeResult` fields), in
   the order they finish, flushed as each one is written.
 
 Running again on an existing file resumes it: the header must match (same suite name,
-version and digest, same policy spec and env arguments; otherwise :class:`ResultsMismatch`
+version and digest, same policy spec, env arguments, env-code and model digests; a file
+written before the env-code digest had its name carries the digest's first 16 hex digits as
+``env_digest`` and resumes only if they are the current digest's; otherwise
+:class:`ResultsMismatch`
 is raised and the file is left untouched), a torn last line from a killed run is dropped,
 and only the episodes not yet in the file are played, so none is lost or repeated.
 ``workers > 1`` plays episodes in that many ``spawn``-ed processes, each building its own env
@@ -371,11 +375,25 @@ def package_versions() -> dict[str, str | None]:
     return fileio.package_versions(RESULT_PACKAGES)
 
 
-def env_digest(env_id: str) -> str | None:
-    """Digest (16 hex digits) of the env code for handover-gym envs, None for others."""
+def suite_env_code_digest(env_id: str) -> str | None:
+    """The hand-over env-code digest (:func:`~handover_gym.envs.provenance.env_code_digest`,
+    64 hex digits) for handover-gym envs, None for others."""
     if not env_id.startswith("handover_gym/"):
         return None
-    return env_code_digest()[:16]
+    return env_code_digest()
+
+
+#: The header key of the env-code digest in results files written before it was named
+#: ``env_code_digest``: the same digest's first 16 hex digits.
+LEGACY_ENV_DIGEST_KEY = "env_digest"
+
+
+def header_env_code_digest(header: Mapping[str, Any]) -> str | None:
+    """A results header's env-code digest: ``env_code_digest``, or the 16-digit prefix an older
+    file carries under ``env_digest``."""
+    if "env_code_digest" in header:
+        return header["env_code_digest"]  # type: ignore[no-any-return]
+    return header.get(LEGACY_ENV_DIGEST_KEY)
 
 
 def make_header(suite: Suite, spec: PolicySpec, policy: Any) -> dict[str, Any]:
@@ -396,7 +414,7 @@ def make_header(suite: Suite, spec: PolicySpec, policy: Any) -> dict[str, Any]:
         "policy": {"spec": str(spec), "name": spec.name, "params": policy_params(policy)},
         "env_id": suite.env_id,
         "env_kwargs": {**suite.env_kwargs, **policy_env_kwargs(policy)},
-        "env_digest": env_digest(suite.env_id),
+        "env_code_digest": suite_env_code_digest(suite.env_id),
         "model_digests": model_digests({**suite.env_kwargs, **policy_env_kwargs(policy)}),
         "versions": package_versions(),
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
@@ -422,7 +440,7 @@ _RESUME_KEYS = (
     "suite_digest",
     "env_id",
     "env_kwargs",
-    "env_digest",
+    "env_code_digest",
     "model_digests",
 )
 
@@ -437,7 +455,7 @@ _HEADER_TYPES: dict[str, tuple[type, ...]] = {
     "policy": (dict,),
     "env_id": (str,),
     "env_kwargs": (dict,),
-    "env_digest": (str, type(None)),
+    "env_code_digest": (str, type(None)),
 }
 #: Optional header fields (files written before them lack them) and their types.
 _OPTIONAL_HEADER_TYPES: dict[str, tuple[type, ...]] = {
@@ -454,6 +472,8 @@ def check_header(header: dict[str, Any], path: Path) -> None:
     file and the field (a string for the policy record, or no ``env_id``, once ended in an
     ``AttributeError`` or ``KeyError`` on resume and in ``export-minari``)."""
     fields = {**_HEADER_TYPES, **{k: t for k, t in _OPTIONAL_HEADER_TYPES.items() if k in header}}
+    if "env_code_digest" not in header and LEGACY_ENV_DIGEST_KEY in header:
+        fields[LEGACY_ENV_DIGEST_KEY] = fields.pop("env_code_digest")
     for key, types in fields.items():
         if key not in header:
             raise ValueError(f"{path}: results header lacks {key!r}")
@@ -565,8 +585,27 @@ def _check_episodes(path: Path, records: Sequence[EpisodeResult], n_episodes: in
         seen.add(r.episode_index)
 
 
+def _check_legacy_env_digest(path: Path, header: dict[str, Any], new: dict[str, Any]) -> None:
+    """A header with the old 16-digit ``env_digest`` resumes only if it is the current
+    digest's prefix (None for other envs on both sides)."""
+    old, ours = header[LEGACY_ENV_DIGEST_KEY], new["env_code_digest"]
+    if old is None and ours is None:
+        return
+    if old is None or ours is None or ours[:16] != old:
+        raise ResultsMismatch(
+            f"{path} was written with the env-code digest {old!r} (the old 16-digit "
+            f"'env_digest' header key), which is not the current env code's digest "
+            f"{ours!r}: its episodes were played by other env code. The file was not "
+            "modified; pass another output folder or delete it to start over."
+        )
+
+
 def _check_resume(path: Path, header: dict[str, Any], new: dict[str, Any]) -> None:
-    for key in _RESUME_KEYS:
+    keys = list(_RESUME_KEYS)
+    if "env_code_digest" not in header and LEGACY_ENV_DIGEST_KEY in header:
+        _check_legacy_env_digest(path, header, new)
+        keys.remove("env_code_digest")
+    for key in keys:
         if header.get(key) != new.get(key):
             raise ResultsMismatch(
                 f"{path} holds results of suite {header.get('suite')!r} version "

@@ -521,7 +521,7 @@ def run(
     (:func:`plan`, an unknown suite, ``workers`` below 1).
     """
     from handover_gym.evaluation.report import load_runs
-    from handover_gym.evaluation.runner import read_results, run_suite
+    from handover_gym.evaluation.runner import header_env_code_digest, read_results, run_suite
 
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"--workers must be an integer >= 1, got {workers!r}")
@@ -555,10 +555,8 @@ def run(
         "results_files": {
             spec.label: {
                 "path": str(path),
-                **{
-                    k: headers[spec.label].get(k)
-                    for k in ("env_digest", "model_digests", "versions")
-                },
+                "env_code_digest": header_env_code_digest(headers[spec.label]),
+                **{k: headers[spec.label].get(k) for k in ("model_digests", "versions")},
             }
             for spec, _, path in rows_plan
         },

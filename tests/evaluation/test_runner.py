@@ -172,12 +172,38 @@ def test_results_of_another_env_version_are_refused(tmp_path: Path) -> None:
     run_suite(fake_suite(), "oracle", out, progress=False, limit=2)
     lines = out.read_text().splitlines()
     header = json.loads(lines[0])
-    header["env_digest"] = "0123456789abcdef"
+    header["env_code_digest"] = "0123456789abcdef" * 4
     out.write_text("\n".join([json.dumps(header), *lines[1:]]) + "\n")
     before = out.read_bytes()
-    with pytest.raises(ResultsMismatch, match="env_digest"):
+    with pytest.raises(ResultsMismatch, match="env_code_digest"):
         run_suite(fake_suite(), "oracle", out, progress=False)
     assert out.read_bytes() == before
+
+
+def test_a_header_with_the_old_16_digit_env_digest_resumes_only_if_it_is_the_same(
+    tmp_path: Path,
+) -> None:
+    from handover_gym.evaluation.runner import _check_resume, header_env_code_digest
+
+    out = tmp_path / "r.jsonl"
+    run_suite(fake_suite(), "oracle", out, progress=False, limit=2)
+    header = read_results(out)[0]
+    assert header["env_code_digest"] is None  # not a handover-gym env
+    legacy = {k: v for k, v in header.items() if k != "env_code_digest"}
+    _check_resume(out, {**legacy, "env_digest": None}, header)
+    digest = "0123456789abcdef" * 4
+    new = {**header, "env_code_digest": digest}
+    _check_resume(out, {**legacy, "env_digest": digest[:16]}, new)  # the same digest's prefix
+    assert header_env_code_digest({**legacy, "env_digest": digest[:16]}) == digest[:16]
+    assert header_env_code_digest(new) == digest
+    for old in ("fedcba9876543210", None):
+        with pytest.raises(ResultsMismatch, match="old 16-digit 'env_digest'"):
+            _check_resume(out, {**legacy, "env_digest": old}, new)
+    # the committed v0 results files carry the old key and still read
+    v0 = Path(__file__).parent / "data" / "v0_results" / "oracle.jsonl"
+    old_header, episodes = read_results(v0)
+    assert "env_code_digest" not in old_header and header_env_code_digest(old_header) is None
+    assert len(episodes) == old_header["n_episodes"]
 
 
 def test_a_second_runner_on_the_same_file_is_refused(tmp_path: Path) -> None:
@@ -253,7 +279,7 @@ def _with_header(path: Path, source: Path, **changes: object) -> Path:
         ({"suite_version": True}, "'suite_version' must be int"),
         ({"format_version": 7}, "format_version 7 is not supported"),
         ({"model_digests": {"detector": 5}}, "'model_digests' must map"),
-        ({"env_digest": 5}, "'env_digest' must be str or null"),
+        ({"env_code_digest": 5}, "'env_code_digest' must be str or null"),
     ],
 )
 def test_results_headers_are_type_checked(tmp_path: Path, changes: dict, message: str) -> None:

@@ -116,7 +116,7 @@ def test_ray_results_equal_serial_on_the_quick_suite(local_ray: None, tmp_path: 
     h_ray, b = read_results(tmp_path / "ray.jsonl")
     assert strip(a) == strip(b)
     assert len({r.episode_index for r in b}) == len(suite)
-    for key in ("suite_digest", "env_kwargs", "env_digest", "model_digests", "policy"):
+    for key in ("suite_digest", "env_kwargs", "env_code_digest", "model_digests", "policy"):
         assert h_serial[key] == h_ray[key]
 
 
