@@ -566,9 +566,13 @@ def _read(path: Path) -> tuple[dict[str, Any], list[EpisodeResult], int]:
         if not isinstance(row, dict) or row.pop("type", None) != "episode":
             raise ValueError(f"{path}:{number}: not an episode line")
         try:
-            records.append(EpisodeResult.from_dict(row))
+            record = EpisodeResult.from_dict(row)
         except (TypeError, ValueError, KeyError, AttributeError, OverflowError) as err:
             raise ValueError(f"{path}:{number}: invalid episode ({err})") from err
+        index = record.episode_index
+        if isinstance(index, bool) or not isinstance(index, int):
+            raise ValueError(f"{path}:{number}: episode_index must be an integer, got {index!r}")
+        records.append(record)
     return header, records, complete
 
 

@@ -321,3 +321,16 @@ def test_a_learned_policy_resumes_by_its_digest_not_its_path(tmp_path: Path) -> 
     other = make_header(suite, spec, spec.build())
     with pytest.raises(ResultsMismatch, match="parameters"):
         _check_resume(tmp_path / "r.jsonl", headers[0], other)
+
+
+@pytest.mark.parametrize("index", [None, "1", 1.5, True])
+def test_an_episode_index_must_be_an_integer(tmp_path: Path, index: object) -> None:
+    good = tmp_path / "good.jsonl"
+    run_suite(fake_suite(2), "oracle", good, progress=False)
+    lines = good.read_text().splitlines()
+    row = json.loads(lines[1])
+    row["episode_index"] = index
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text("\n".join([lines[0], json.dumps(row), *lines[2:]]) + "\n")
+    with pytest.raises(ValueError, match=r"bad\.jsonl:2: (episode_index must be|invalid episode)"):
+        read_results(bad)
