@@ -503,3 +503,10 @@ def test_parameter_count_is_the_networks(algo: str, net_arch: Any) -> None:
     assert pf.parameter_count(algo, net_arch) == sum(
         v.numel() for v in network.state_dict().values()
     )
+
+
+def test_policy_file_doctests() -> None:
+    import doctest
+
+    result = doctest.testmod(pf)
+    assert result.failed == 0 and result.attempted > 0
