@@ -120,15 +120,13 @@ def test_a_row_without_releases_has_no_delay_and_meets_no_target() -> None:
     assert not any(row["targets"].values())
 
 
-def test_targets_are_the_benchmark_reports() -> None:
-    from handover_gym.evaluation.report import GENERALISATION_TARGETS
-
+def test_the_bounds_are_the_studied_ones() -> None:
     got = frontier.targets()
-    assert (
-        got["learned"]["release_delay_from_contact"]
-        == (GENERALISATION_TARGETS["learned"]["release_delay_from_contact"])
-    )
-    assert got["detector-trigger"]["false_positive_release"] == 0.01
+    assert got["detector-trigger"] == {
+        "false_positive_release": 0.01,
+        "release_delay_from_contact": 0.45,
+    }
+    assert got["learned"] == {"false_positive_release": 0.01, "release_delay_from_contact": 0.31}
 
 
 def _rows(shares: list[float]) -> list[dict]:
