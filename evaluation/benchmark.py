@@ -59,6 +59,11 @@ TRUTH_DEFAULTS: tuple[str, ...] = ("sensor-oracle",)
 HELDOUT_SUITE = "heldout-v1"
 
 
+def _value(value: float | None) -> str:
+    """A target's measured value as the verdict line prints it."""
+    return "n/a" if value is None else f"{value:.3g}"
+
+
 def env_truth_keys(suite: Suite) -> frozenset[str]:
     """The ``info["truth"]`` keys the suite's env reports (its first episode's reset info).
 
@@ -328,8 +333,11 @@ def main(argv: list[str] | None = None) -> int:
     print(md.read_text())
     check = report.target_check(rows)
     if check:
-        met = ", ".join(f"{k} {'met' if ok else 'NOT met'}" for k, ok in check["met"].items())
-        print(f"best non-oracle policy: {check['policy']}: {met}")
+        met = ", ".join(
+            f"{check['targets'][k]}: {_value(check['values'][k])} {'met' if ok else 'NOT met'}"
+            for k, ok in check["met"].items()
+        )
+        print(f"targets of the best policy that has them ({check['policy']}): {met}")
     played = sum(t["played"] for t in timings.values())
     print(
         f"{played} episodes played in {total:.1f} s ({played / total if total else 0:.2f} "

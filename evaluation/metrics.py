@@ -45,7 +45,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from scipy.stats import binomtest
 
-from handover_gym.envs.spaces import OUTCOMES, happened, obstacle_hits
+from handover_gym.envs.spaces import HANDOVER_BEHAVIOURS, OUTCOMES, happened, obstacle_hits
 from handover_gym.envs.spaces import expected_outcome as spaces_expected_outcome
 
 #: Decimals kept for times (s) and probabilities in stored detector decisions.
@@ -436,6 +436,18 @@ def expected_outcome(result: EpisodeResult) -> str:
     """The outcome a perfect robot reaches in this episode
     (:func:`handover_gym.envs.spaces.expected_outcome`, the rule the env rewards with)."""
     return spaces_expected_outcome(result.behaviour, result.collided)
+
+
+def clear_firm_grasps(results: Iterable[EpisodeResult]) -> list[EpisodeResult]:
+    """The obstacle-free firm grasps: the episodes whose partner grasped firmly and whose arm
+    hit no obstacle (whether or not one stood in the path). The one definition behind every
+    "firm grasps handed over" figure."""
+    return [r for r in results if r.behaviour in HANDOVER_BEHAVIOURS and not r.collided]
+
+
+def clear_firm_handed_over(results: Iterable[EpisodeResult]) -> Rate:
+    """The share of the obstacle-free firm grasps (:func:`clear_firm_grasps`) handed over."""
+    return Rate.of(r.outcome == "handed_over" for r in clear_firm_grasps(results))
 
 
 # -- statistics -----------------------------------------------------------------------------

@@ -12,7 +12,7 @@
   issue 10, each policy on each held-out condition of a conditions suite (``heldout-v1``:
   a fast partner with two rings, a slow one with none, each orientation) with success,
   firm grasps handed over, false-positive release, false negatives and the median release
-  delay from first contact, marked against :data:`GENERALISATION_TARGETS`.
+  delay from first contact, marked against :data:`handover_gym.evaluation.targets.POLICY_TARGETS`.
 - Plots (matplotlib, drawn on :class:`matplotlib.figure.Figure` so no GUI backend is used):
   outcome rates per policy and behaviour (:func:`plot_outcomes`), release-delay
   distributions (:func:`plot_release_delays`), reaction-delay CDF
@@ -37,21 +37,19 @@ import numpy as np
 
 from handover_gym.detectors.fileio import atomic_write
 from handover_gym.envs.calibration import load_kth, measure_kth
-from handover_gym.envs.spaces import HANDOVER_BEHAVIOURS
+from handover_gym.evaluation import targets as tgt
 from handover_gym.evaluation.metrics import (
     HALF_SHARE,
     OUTCOMES,
     EpisodeResult,
-    Rate,
     Summary,
+    clear_firm_handed_over,
     summarise,
 )
 
 #: Mean reaction delay of the LAAS robot from the grasp to the release (s); below 0.5 s in
 #: every trial, 0.2 s with a model trained on fast exchanges only (LAAS paper, Sec. VI).
 PAPER_MEAN_REACTION_DELAY = 0.37
-#: Targets for the best non-oracle policy on the standard suite (issue 4).
-TARGETS = {"success": 0.95, "false_positive_release": 0.01, "median_release_delay": 0.25}
 ORACLE = "oracle"
 #: Reference policies that are not competitors: the upper bound, the bound of any wrist-only
 #: policy (releases when the partner truly carries a set share of the load) and the floor.
@@ -75,8 +73,10 @@ def human_release_delay() -> dict[str, float]:
     Returns
     -------
     dict
-        ``taker_grip_time``, ``giver_release_time``, ``release_delay`` (s) and the peak grip
-        forces ``taker_peak``, ``giver_peak`` (N).
+        ``taker_grip_time``, ``giver_release_time``, ``release_delay`` (s, from the taker's
+        grip onset), ``taker_contact_time``, ``release_delay_from_contact`` (s, from the
+        taker's first touch: the reference of every delay "from first contact") and the peak
+        grip forces ``taker_peak``, ``giver_peak`` (N).
     """
     rec = load_kth()
     m = measure_kth(rec)
@@ -84,6 +84,8 @@ def human_release_delay() -> dict[str, float]:
         "taker_grip_time": m.taker_onset_s,
         "giver_release_time": m.giver_offset_s,
         "release_delay": m.giver_offset_s - m.taker_onset_s,
+        "taker_contact_time": m.taker_contact_s,
+        "release_delay_from_contact": m.giver_offset_s - m.taker_contact_s,
         "taker_peak": m.peak_grip_n,
         "giver_peak": float(np.max(rec.giver_grip)),
     }
@@ -133,6 +135,9 @@ def leaderboard(runs: Mapping[str, Sequence[EpisodeResult]]) -> list[dict[str, A
                 "n": s.n,
                 "summary": s.to_dict(),
                 "success": _num(s.success.rate),
+                "dropped": _num(s.dropped.rate),
+                "handed_over": _num(clear_firm_handed_over(results).rate),
+                "collision_stopped": _num(s.collision_stopped.rate),
                 "false_positive_release": _num(s.false_positive_release.rate),
                 "false_negative": _num(s.false_negative.rate),
                 "release_delay_median": _num(s.release_delay.median),
@@ -155,11 +160,17 @@ def leaderboard(runs: Mapping[str, Sequence[EpisodeResult]]) -> list[dict[str, A
         key=lambda r: (
             r["upper_bound"],
             -(r["success"] or 0.0),
+            r["dropped"] or 0.0,
             r["false_positive_release"] or 0.0,
-            r["release_delay_median"] if r["release_delay_median"] is not None else math.inf,
+            _or_inf(r.get("release_delay_from_contact_median")),
+            _or_inf(r["release_delay_median"]),
         )
     )
     return rows
+
+
+def _or_inf(value: float | None) -> float:
+    return math.inf if value is None else value
 
 
 def behaviour_table(runs: Mapping[str, Sequence[EpisodeResult]], metric: str = "success") -> str:
@@ -213,15 +224,15 @@ def wrist_truth_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     if not any(row["summary"].get("has_load_truth") for row in rows):
         return ""
     head = (
-        "| policy | release delay from first contact median / mean / p95 (s) "
+        "| policy | release delay from the secure grasp median / mean / p95 (s) "
         "| from load-transfer onset median / mean / p95 (s) | partner's share at release "
         "median % | released below 50 % share % | stop command delay mean (s) "
         "| arm at rest after the hit median / mean / p95 (s) | travel after the hit median (m) "
         "| sensor overload % |"
     )
     lines = [
-        "What a wrist sensor can see (the first table's release delay counts from the secure "
-        "grasp; the collision reaction here is scored to the arm at rest):",
+        "What a wrist sensor can see (the release delay counted from other instants than the "
+        "first table's first contact; the collision reaction scored to the arm at rest):",
         "",
         head,
         "|" + " --- |" * 9,
@@ -236,7 +247,7 @@ def wrist_truth_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
         travel = s["travel_after_collision"]
         travel_median = "–" if not travel["n"] else f"{travel['median']:.3f}"
         lines.append(
-            f"| {_row_name(row)} | {_stats(s['release_delay_from_contact'])} "
+            f"| {_row_name(row)} | {_stats(s['release_delay'])} "
             f"| {_stats(s['release_delay_from_onset'])} | {share_median} "
             f"| {_pct(s['released_below_half_share'])} | {_sec(s['reaction_delay']['mean'])} "
             f"| {_stats(s['rest_delay'])} | {travel_median} | {_pct(s['sensor_overload'])} |"
@@ -251,95 +262,71 @@ def wrist_truth_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
 
 
 def leaderboard_markdown(rows: Sequence[Mapping[str, Any]], title: str = "") -> str:
-    """Markdown table of :func:`leaderboard` rows, with the human/paper reference delays.
+    """Markdown table of :func:`leaderboard` rows, headed by what the hand-over literature
+    looks at: success, dropped objects (the safety measure), premature releases (before a
+    secure grasp, whether the object fell or not), failures to let go, the release delay from
+    first contact; then the reaction to collisions, and the human and LAAS references, each
+    with the instant it counts from.
 
     Followed by :func:`wrist_truth_markdown` when a row has load-transfer ground truth.
     """
     head = (
-        "| policy | n | success % [95 % CI] | false-pos. release % | false neg. % "
-        "| release delay median / mean / p95 (s) | reaction delay mean (s) | stopped/retracted "
-        "on collision % | stopped before any contact % |"
+        "| policy | n | success % [95 % CI] | dropped % [95 % CI] | premature release % "
+        "| failure to let go % | release delay from first contact median / mean / p95 (s) "
+        "| stopped/retracted on collision % | stopped before any contact % |"
     )
     lines = [f"### {title}", ""] if title else []
     lines += [head, "|" + " --- |" * 9]
     for row in rows:
         s = row["summary"]
-        rd, cd = s["release_delay"], s["reaction_delay"]
-        name = _row_name(row)
         lines.append(
-            f"| {name} | {row['n']} | {_pct(s['success'])} | {_pct(s['false_positive_release'])} "
-            f"| {_pct(s['false_negative'])} | {_sec(rd['median'])} / {_sec(rd['mean'])} / "
-            f"{_sec(rd['p95'])} | {_sec(cd['mean'])} | {_pct(s['collision_stopped'])} "
+            f"| {_row_name(row)} | {row['n']} | {_pct(s['success'])} | {_pct(s['dropped'])} "
+            f"| {_pct(s['false_positive_release'])} | {_pct(s['false_negative'])} "
+            f"| {_stats(s.get('release_delay_from_contact'))} | {_pct(s['collision_stopped'])} "
             f"| {_pct(s['spurious_stop'])} |"
         )
-    try:
-        human = f"{human_release_delay()['release_delay']:.2f} s"
-    except (OSError, ValueError):
-        human = "n/a (data not found)"
-    lines += [
-        "",
-        f"Reference release delays: LAAS robot mean {PAPER_MEAN_REACTION_DELAY:.2f} s; "
-        f"human giver in the KTH-RPL hand-over {human} after the taker began to grip.",
-    ]
+    lines += ["", reference_line()]
     wrist = wrist_truth_markdown(rows)
     if wrist:
         lines += ["", wrist]
     return "\n".join(lines)
 
 
+def reference_line() -> str:
+    """The human and LAAS reference delays, each with the instant it counts from."""
+    try:
+        human = human_release_delay()
+        kth = (
+            "the KTH-RPL human giver's grip was below 2 N "
+            f"{human['release_delay_from_contact']:.3f} s after the taker's first touch "
+            f"({human['release_delay']:.2f} s after the taker's grip onset)"
+        )
+    except (OSError, ValueError):
+        kth = "the KTH-RPL human giver: n/a (data not found)"
+    return (
+        f"References, release delay from first contact: {kth}. The LAAS robot reacted "
+        f"{PAPER_MEAN_REACTION_DELAY:.2f} s (mean) after the event its classifier detected, "
+        "which counts from the grasp, not from first contact."
+    )
+
+
 def target_check(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """Where the best non-oracle policy stands against :data:`TARGETS`."""
-    best = next((r for r in rows if not r.get("reference")), None)
+    """Where the best policy that has targets stands against them
+    (:data:`handover_gym.evaluation.targets.POLICY_TARGETS`): the main job's verdict."""
+    best = next((r for r in rows if tgt.targets_for(r["policy"])), None)
     if best is None:
         return {}
-    checks = {
-        "success": (best["success"], (best["success"] or 0) >= TARGETS["success"]),
-        "false_positive_release": (
-            best["false_positive_release"],
-            (best["false_positive_release"] or 0) <= TARGETS["false_positive_release"],
-        ),
-        "median_release_delay": (
-            best["release_delay_median"],
-            best["release_delay_median"] is not None
-            and best["release_delay_median"] <= TARGETS["median_release_delay"],
-        ),
-    }
+    targets = tgt.targets_for(best["policy"])
+    values = {t.metric: best.get(t.metric) for t in targets}
     return {
         "policy": best["policy"],
-        "targets": TARGETS,
-        "values": {k: v for k, (v, _) in checks.items()},
-        "met": {k: ok for k, (_, ok) in checks.items()},
+        "targets": {t.metric: t.describe() for t in targets},
+        "values": values,
+        "met": tgt.check(targets, values),
     }
 
 
 # -- generalisation ---------------------------------------------------------------------------
-#: Issue 10's targets on HandOver-v1, by policy name (a label's part before ``_``):
-#: ``handed_over`` is the share of obstacle-free firm grasps handed over, ``success`` the
-#: benchmark's success over all episodes, ``false_positive_release`` its rate (at most), and
-#: ``release_delay_from_contact`` the median release delay from first contact (s, at most).
-#: The detector-trigger policy is the LAAS paper's robot (mean reaction 0.37 s, hence 0.45 s);
-#: the learned one is held to the KTH human giver (0.31 s).
-GENERALISATION_TARGETS: dict[str, dict[str, float]] = {
-    "detector-trigger": {
-        "handed_over": 0.95,
-        "false_positive_release": 0.01,
-        "release_delay_from_contact": 0.45,
-    },
-    "learned": {
-        "success": 0.97,
-        "false_positive_release": 0.01,
-        "release_delay_from_contact": 0.31,
-    },
-}
-#: Target metrics that are upper bounds (the others are lower bounds).
-_AT_MOST = frozenset({"false_positive_release", "release_delay_from_contact"})
-#: How the table's note names each target metric.
-_TARGET_NAMES = {
-    "success": "success",
-    "handed_over": "firm grasps handed over",
-    "false_positive_release": "false-positive releases",
-    "release_delay_from_contact": "median release delay from first contact",
-}
 #: Condition of the rows that pool every condition of a policy.
 ALL_CONDITIONS = "all"
 
@@ -366,19 +353,8 @@ def episode_conditions(suite: Any) -> dict[int, str]:
 
 
 def _target_marks(policy: str, values: Mapping[str, float | None]) -> dict[str, bool]:
-    """``{metric: met}`` for the targets of ``policy`` (empty when it has none); a value that
-    could not be measured (``None``) does not meet its target."""
-    targets = GENERALISATION_TARGETS.get(policy.split("_")[0], {})
-    marks = {}
-    for metric, bound in targets.items():
-        value = values.get(metric)
-        if value is None:
-            marks[metric] = False
-        elif metric in _AT_MOST:
-            marks[metric] = value <= bound
-        else:
-            marks[metric] = value >= bound
-    return marks
+    """``{metric: met}`` for the targets of ``policy`` (empty when it has none)."""
+    return tgt.check(tgt.targets_for(policy), values)
 
 
 def generalisation_rows(
@@ -386,7 +362,7 @@ def generalisation_rows(
 ) -> list[dict[str, Any]]:
     """One row per policy and held-out condition (plus one pooling all of a policy's
     conditions, condition :data:`ALL_CONDITIONS`), scored by :func:`summarise` and marked
-    against :data:`GENERALISATION_TARGETS`.
+    against :data:`handover_gym.evaluation.targets.POLICY_TARGETS`.
 
     Parameters
     ----------
@@ -416,11 +392,12 @@ def generalisation_rows(
             if not group:
                 continue
             s = summarise(group)
-            firm = [r for r in group if r.behaviour in HANDOVER_BEHAVIOURS and not r.collided]
-            handed = Rate.of(r.outcome == "handed_over" for r in firm)
+            handed = clear_firm_handed_over(group)
             values = {
                 "success": _num(s.success.rate),
                 "handed_over": _num(handed.rate),
+                "dropped": _num(s.dropped.rate),
+                "collision_stopped": _num(s.collision_stopped.rate),
                 "false_positive_release": _num(s.false_positive_release.rate),
                 "false_negative": _num(s.false_negative.rate),
                 "release_delay_from_contact": _num(s.release_delay_from_contact.median),
@@ -432,6 +409,7 @@ def generalisation_rows(
                     "n": s.n,
                     **values,
                     "handed_over_n": handed.n,
+                    "collision_stopped_n": s.collision_stopped.n,
                     "false_negative_n": s.false_negative.n,
                     "targets": _target_marks(label, values),
                 }
@@ -442,12 +420,12 @@ def generalisation_rows(
 def generalisation_markdown(rows: Sequence[Mapping[str, Any]], title: str = "") -> str:
     """Markdown table of :func:`generalisation_rows`, targets marked ✓ (met) / ✗ (not met)."""
     head = (
-        "| policy | condition | n | success % | firm grasps handed over % "
-        "| false-pos. release % | false neg. % | release delay from first contact median (s) "
-        "| targets met |"
+        "| policy | condition | n | success % | firm grasps handed over % | dropped % "
+        "| premature release % | failure to let go % | collisions stopped % "
+        "| release delay from first contact median (s) | targets met |"
     )
     lines = [f"### {title}", ""] if title else []
-    lines += [head, "|" + " --- |" * 9]
+    lines += [head, "|" + " --- |" * 11]
 
     def cell(row: Mapping[str, Any], metric: str, text: str) -> str:
         met = row["targets"].get(metric)
@@ -461,28 +439,27 @@ def generalisation_markdown(rows: Sequence[Mapping[str, Any]], title: str = "") 
     for row in rows:
         marks = row["targets"]
         met = f"{sum(marks.values())}/{len(marks)}" if marks else "–"
+        stopped_n = row.get("collision_stopped_n")
         lines.append(
             f"| {row['policy']} | {row['condition']} | {row['n']} "
             f"| {cell(row, 'success', pct(row['success']))} "
             f"| {cell(row, 'handed_over', pct(row['handed_over'], row['handed_over_n']))} "
-            f"| {cell(row, 'false_positive_release', pct(row['false_positive_release']))} "
+            f"| {cell(row, 'dropped', pct(row.get('dropped')))} "
+            f"| {pct(row['false_positive_release'])} "
             f"| {pct(row['false_negative'], row['false_negative_n'])} "
-            f"| {cell(row, 'release_delay_from_contact', _sec(row['release_delay_from_contact']))} "
+            f"| {cell(row, 'collision_stopped', pct(row.get('collision_stopped'), stopped_n))} "
+            f"| {_sec(row['release_delay_from_contact'])} "
             f"| {met} |"
         )
-    targets = "; ".join(
-        f"{name}: "
-        + ", ".join(
-            f"{_TARGET_NAMES[metric]} {'<=' if metric in _AT_MOST else '>='} "
-            + (f"{bound:.2f} s" if metric == "release_delay_from_contact" else f"{100 * bound:g} %")
-            for metric, bound in targets.items()
-        )
-        for name, targets in GENERALISATION_TARGETS.items()
+    described = "; ".join(
+        f"{name}: " + ", ".join(t.describe() for t in targets)
+        for name, targets in tgt.POLICY_TARGETS.items()
     )
     lines += [
         "",
-        f"Targets (issue 10) — {targets}. Firm grasps handed over: obstacle-free firm grasps "
-        "ending handed over; false negatives: of the episodes with a secure grasp; the "
+        f"Targets ({described}; `evaluation/targets.py`). Firm grasps handed over: "
+        "obstacle-free firm grasps ending handed over; failures to let go: of the episodes "
+        "with a secure grasp; collisions stopped: of the episodes with an obstacle hit; the "
         "release delay from first contact counts every release at or after it. Other "
         "policies have no targets (–).",
     ]
@@ -532,7 +509,10 @@ def write_leaderboard(
     if generalisation:
         payload["generalisation"] = {
             "title": generalisation_title,
-            "targets": GENERALISATION_TARGETS,
+            "targets": {
+                name: {t.metric: t.describe() for t in targets}
+                for name, targets in tgt.POLICY_TARGETS.items()
+            },
             "rows": list(generalisation),
         }
     try:

@@ -4,7 +4,7 @@ A study run from a checkout (it is not part of the installed package)::
 
     python studies/release_frontier.py --out docs/reports/frontier
 
-The benchmark's targets (``evaluation/report.py``, ``GENERALISATION_TARGETS``) ask the
+The detector-and-policies round's targets (:data:`STUDIED_BOUNDS`) asked the
 detector-trigger policy for at most 1 % false-positive releases (the
 object drops) *and* a median release delay from first contact of at most 0.45 s on
 ``standard-v1``, and the learned policy for 1 % and 0.31 s. Any release rule that reads the
@@ -81,20 +81,22 @@ DELAY_DEFINITION = (
 )
 
 
+#: The bounds this study puts its frontier against: the false-positive and delay targets of
+#: the detector-and-policies round, which the frontier showed out of a binary release's reach
+#: (the benchmark's targets since count drops: ``evaluation/targets.py``).
+STUDIED_BOUNDS: dict[str, dict[str, float]] = {
+    "detector-trigger": {"false_positive_release": 0.01, "release_delay_from_contact": 0.45},
+    "learned": {"false_positive_release": 0.01, "release_delay_from_contact": 0.31},
+}
+
+
 def targets() -> dict[str, dict[str, float]]:
-    """The false-positive and delay targets by policy, from the benchmark report.
+    """The false-positive and delay bounds by policy (:data:`STUDIED_BOUNDS`).
 
     >>> targets()["detector-trigger"]
     {'false_positive_release': 0.01, 'release_delay_from_contact': 0.45}
     """
-    from handover_gym.evaluation.report import GENERALISATION_TARGETS
-
-    keys = ("false_positive_release", "release_delay_from_contact")
-    return {
-        name: {k: bounds[k] for k in keys}
-        for name, bounds in GENERALISATION_TARGETS.items()
-        if all(k in bounds for k in keys)
-    }
+    return {name: dict(bounds) for name, bounds in STUDIED_BOUNDS.items()}
 
 
 # -- input ----------------------------------------------------------------------------------

@@ -136,7 +136,7 @@ def test_benchmark_on_v1_scores_the_wrist_sensor_bound(
     assert bound["reference"] == "wrist-sensor bound" and bound["success"] == 1.0
     assert bound["share_at_release_median"] == pytest.approx(0.55)
     assert bound["summary"]["has_load_truth"] is True
-    assert board["targets"]["policy"] == "fixed-delay"
+    assert board["targets"] == {}  # none of these policies has targets
     assert (tmp_path / "fake-suite" / "plots" / "share_at_release.png").stat().st_size > 0
 
 

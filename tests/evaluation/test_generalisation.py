@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -12,7 +13,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "policies"))
 
-from handover_gym.evaluation import report  # noqa: E402
+from handover_gym.evaluation import report, targets  # noqa: E402
 from handover_gym.evaluation.benchmark import main  # noqa: E402
 from handover_gym.evaluation.metrics import EpisodeResult  # noqa: E402
 from handover_gym.evaluation.suites import Suite, load_suite  # noqa: E402
@@ -101,39 +102,21 @@ def test_rows_score_each_condition_and_mark_the_targets() -> None:
     assert easy["n"] == 4 and easy["handed_over"] == 1.0 and easy["handed_over_n"] == 2
     assert easy["false_positive_release"] == 0.0 and easy["false_negative"] == 0.0
     assert easy["release_delay_from_contact"] == pytest.approx(0.35)
-    assert easy["targets"] == {
-        "handed_over": True,
-        "false_positive_release": True,
-        "release_delay_from_contact": True,
-    }
+    # no obstacle was hit, so the collisions-stopped target has nothing to measure: left out
+    assert easy["targets"] == {"handed_over": True, "dropped": True}
     hard = by["detector-trigger", "hard"]
     assert hard["n"] == 6 and hard["handed_over"] == pytest.approx(2 / 3)
     assert hard["false_positive_release"] == pytest.approx(1 / 6)
+    assert hard["dropped"] == pytest.approx(1 / 6)
     assert hard["false_negative"] == pytest.approx(1 / 3)
     # releases at 0.5 and 0.6 s after contact and the bump's drop at 0.2 s
     assert hard["release_delay_from_contact"] == pytest.approx(0.5)
-    assert hard["targets"] == {
-        "handed_over": False,
-        "false_positive_release": False,
-        "release_delay_from_contact": False,
-    }
+    assert hard["targets"] == {"handed_over": False, "dropped": False}
     pooled = by["detector-trigger", "all"]
     assert pooled["n"] == 10 and pooled["handed_over"] == pytest.approx(4 / 5)
-    # the learned policy is held to success >= 97 %, not to the firm-grasp share
-    learned_hard = by["learned", "hard"]
-    assert set(learned_hard["targets"]) == {
-        "success",
-        "false_positive_release",
-        "release_delay_from_contact",
-    }
-    assert learned_hard["success"] == pytest.approx(5 / 6)
-    assert learned_hard["targets"]["success"] is False
-    assert learned_hard["targets"]["release_delay_from_contact"] is True
-    assert by["learned", "easy"]["targets"] == {
-        "success": True,
-        "false_positive_release": True,
-        "release_delay_from_contact": True,
-    }
+    # the learned policy has the binary-release targets too: it drops nothing here
+    assert by["learned", "hard"]["targets"] == {"handed_over": False, "dropped": True}
+    assert by["learned", "easy"]["targets"] == {"handed_over": True, "dropped": True}
 
 
 def test_markdown_marks_and_policies_without_targets() -> None:
@@ -144,23 +127,28 @@ def test_markdown_marks_and_policies_without_targets() -> None:
     lines = md.splitlines()
     assert lines[0] == "### held out"
     easy = next(line for line in lines if line.startswith("| detector-trigger | easy |"))
-    assert easy.count("✓") == 3 and "✗" not in easy and easy.endswith("| 3/3 |")
+    assert easy.count("✓") == 2 and "✗" not in easy and easy.endswith("| 2/2 |")
     hard = next(line for line in lines if line.startswith("| detector-trigger | hard |"))
-    assert hard.count("✗") == 3 and "| 66.7 ✗ |" in hard and "| 16.7 ✗ |" in hard
-    assert "| 33.3 |" in hard  # false negatives: no target, no mark
+    assert hard.count("✗") == 2 and "| 66.7 ✗ |" in hard and "| 16.7 ✗ |" in hard
+    assert "| 33.3 |" in hard  # failures to let go: no target, no mark
     fixed = next(line for line in lines if line.startswith("| fixed-delay | easy |"))
     assert "✓" not in fixed and "✗" not in fixed and fixed.endswith("| – |")
     # no firm grasp was released, so no delay: '–', and the fixed-delay has no grasps
     assert "| – |" in fixed
-    assert "detector-trigger: firm grasps handed over >= 95 %" in md
-    assert "median release delay from first contact <= 0.45 s" in md
-    assert "learned: success >= 97 %, false-positive releases <= 1 %" in md
+    assert "detector-trigger: firm grasps handed over >= 95 %, dropped <= 1 %" in md
+    assert "collisions stopped >= 95 %" in md and "evaluation/targets.py" in md
 
 
-def test_unmeasured_delay_does_not_meet_its_target() -> None:
-    rows = report.generalisation_rows({"learned": [timed_out(0)]}, {0: "c"})
-    assert rows[0]["release_delay_from_contact"] is None
-    assert rows[0]["targets"]["release_delay_from_contact"] is False
+def test_collisions_stopped_is_marked_once_an_obstacle_was_hit() -> None:
+    hit = dataclasses.replace(
+        kept(0),
+        outcome="collision_handled",
+        collision_times=(0.8,),
+        collision_objects=("box",),
+        stop_time=0.85,
+    )
+    rows = report.generalisation_rows({"learned": [hit]}, {0: "c"})
+    assert rows[0]["collision_stopped"] == 1.0 and rows[0]["targets"]["collision_stopped"]
 
 
 def test_episodes_without_a_condition_are_refused() -> None:
@@ -196,7 +184,9 @@ def test_leaderboard_files_get_the_table_only_when_asked(tmp_path: Path) -> None
     assert text.startswith(plain.rstrip("\n")) and "### Gen" in text
     board = json.loads((tmp_path / "b" / "leaderboard.json").read_text())
     assert board["generalisation"]["rows"] == json.loads(json.dumps(gen))
-    assert board["generalisation"]["targets"] == report.GENERALISATION_TARGETS
+    assert board["generalisation"]["targets"]["learned"] == {
+        t.metric: t.describe() for t in targets.BINARY_RELEASE
+    }
 
 
 def _suite(path: Path, name: str, seed0: int, tagged: bool) -> Path:

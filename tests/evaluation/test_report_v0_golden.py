@@ -1,8 +1,10 @@
 """HandOver-v0 results score exactly as before HandOver-v1's measurements were added.
 
 ``data/v0_results/`` holds results files of five policies on the v0 fake env (written by the
-runner) with the summaries and the leaderboard markdown that the scoring code of commit
-4332ac7 (before the v1 fields) computed from them. The current code must give the same.
+runner) with the summaries that the scoring code of commit 4332ac7 (before the v1 fields)
+computed from them: the current code must give the same scores. ``v0_leaderboard.md`` is the
+current rendering of those scores (re-rendered when the leaderboard's headline changed to
+success, dropped, premature release, failure to let go and the delay from first contact).
 """
 
 from __future__ import annotations

@@ -136,13 +136,17 @@ def test_v1_leaderboard_scores_what_a_wrist_sensor_can_see() -> None:
     assert so["rest_delay_median"] == pytest.approx(0.12)
     assert so["travel_after_collision_median"] == pytest.approx(0.022)
     assert by["never-release"]["share_at_release_median"] is None
-    assert report.target_check(rows)["policy"] == "fixed-delay"  # references are not ranked
+    assert report.target_check(rows) == {}  # none of these policies has targets
     md = report.leaderboard_markdown(rows, "fake v1")
     table = md.split("Load-transfer onset")[0].strip().split("\n\n")[-1].splitlines()
-    assert "release delay from first contact" in table[0] and len(table) == 2 + len(rows)
+    assert "release delay from the secure grasp" in table[0] and len(table) == 2 + len(rows)
     line = next(t for t in table if t.startswith("| sensor-oracle (wrist-sensor bound)"))
     cells = [c.strip() for c in line.strip("|").split("|")]
-    assert cells[1] == "0.240 / 0.240 / 0.240" and cells[2] == "0.200 / 0.200 / 0.200"
+    assert cells[1] == "0.040 / 0.040 / 0.040" and cells[2] == "0.200 / 0.200 / 0.200"
+    head = md.split("\n\n")[1].splitlines()  # the headline: the delay from first contact
+    assert "release delay from first contact" in head[0]
+    first = next(t for t in head if t.startswith("| sensor-oracle (wrist-sensor bound)"))
+    assert [c.strip() for c in first.strip("|").split("|")][6] == "0.240 / 0.240 / 0.240"
     assert cells[3] == "55" and cells[4].startswith("0.0 [")
     assert cells[5] == "0.020" and cells[6] == "0.120 / 0.120 / 0.120" and cells[7] == "0.022"
     assert cells[8].startswith("33.3 [")  # the box hit overloaded the sensor: 1 of 3 episodes
