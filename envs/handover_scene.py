@@ -13,6 +13,7 @@ from importlib import resources
 from typing import NamedTuple
 
 import mujoco
+import mujoco.rollout
 import numpy as np
 from numpy.typing import NDArray
 
@@ -313,6 +314,17 @@ class HandOverScene:
         self._inertial_matrix = np.zeros((15, 6))
         self._jacp = np.zeros((3, m.nv))
         self.object_held = True
+        # ``run`` steps through MuJoCo's rollout (the same mj_step calls, without a Python
+        # loop): from the data's own state and warm start, with the controls and the applied
+        # joint forces of every step given; the data ends as the loop would leave it.
+        self._rollout = mujoco.rollout.Rollout(nthread=0)
+        self._models, self._datas = [m], [self.data]
+        self._control_spec = int(
+            mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
+        )
+        self._state_spec = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        self._state0 = np.empty((1, mujoco.mj_stateSize(m, self._state_spec)))
+        self._warmstart0 = np.empty((1, m.nv))
 
     # ------------------------------------------------------------------ object variants
     @staticmethod
@@ -570,42 +582,68 @@ class HandOverScene:
         """
         m, d = self.model, self.data
         n = arm.shape[0]
-        out = np.empty((n, self.nsensordata))
-        rows = np.empty((n, m.nu))
+        nu = m.nu
+        control = np.empty((1, n, nu + m.nv))  # per step: ctrl, then qfrc_applied
+        rows = control[0, :, :nu]
         cols = self._ctrl_cols
         rows[:, cols.arm] = arm
         rows[:, cols.gripper] = gripper
         rows[:, cols.hand] = hand - PARTNER_ORIGIN
         rows[:, cols.fingers] = fingers[:, None]
-        ctrl = d.ctrl
-        sensordata = d.sensordata  # a view of MjData's buffer (valid for the data's life)
-        step = mujoco.mj_step
+        control[0, :, nu:] = d.qfrc_applied
+        out = np.empty((1, n, self.nsensordata))
         if finger_limits is None and gripper_limits is None:
-            for i in range(n):
-                ctrl[:] = rows[i]
-                step(m, d)
-                out[i] = sensordata
-            return out
-        # Force limits per physics step: scalar writes into the model's array (cheaper than
-        # fancy indexing in this loop), only when a limit changes. A limit not given stays
-        # what the model has (the MJCF's ranges and the scenario's are symmetric).
+            self._stretch(control, out, 0, n)
+            return out[0]
+        # Force limits per physics step: the steps run in stretches of constant limits,
+        # written into the model's array before each stretch. A limit not given stays what
+        # the model has (the MJCF's ranges and the scenario's are symmetric).
         fr = m.actuator_forcerange
         a_left, a_right, a_grip = self._limit_rows
         pads = None if finger_limits is None else _per_step(finger_limits, n)
         grip = None if gripper_limits is None else _per_step(gripper_limits, n)
-        p_now = g_now = math.nan  # nothing written yet (NaN differs from every limit)
-        for i in range(n):
-            ctrl[:] = rows[i]
-            if pads is not None and pads[i] != p_now:
-                p_now = pads[i]
-                fr[a_left, 0] = fr[a_right, 0] = -p_now
-                fr[a_left, 1] = fr[a_right, 1] = p_now
-            if grip is not None and grip[i] != g_now:
-                g_now = grip[i]
-                fr[a_grip, 0], fr[a_grip, 1] = -g_now, g_now
-            step(m, d)
-            out[i] = sensordata
-        return out
+        start = 0
+        for i in range(1, n + 1):
+            if (
+                i < n
+                and (pads is None or pads[i] == pads[start])
+                and (grip is None or grip[i] == grip[start])
+            ):
+                continue
+            if pads is not None:
+                p = pads[start]
+                fr[a_left, 0] = fr[a_right, 0] = -p
+                fr[a_left, 1] = fr[a_right, 1] = p
+            if grip is not None:
+                g = grip[start]
+                fr[a_grip, 0], fr[a_grip, 1] = -g, g
+            self._stretch(control, out, start, i)
+            start = i
+        return out[0]
+
+    def _stretch(self, control: FloatArray, out: FloatArray, start: int, stop: int) -> None:
+        """Physics steps ``start`` to ``stop`` of ``control`` (1, n, nu + nv), their
+        sensordata into ``out`` (1, n, nsensordata)."""
+        m, d = self.model, self.data
+        if stop - start == 1:  # one step: cheaper than the rollout's setup
+            d.ctrl[:] = control[0, start, : m.nu]
+            mujoco.mj_step(m, d)
+            out[0, start] = d.sensordata
+            return
+        mujoco.mj_getState(m, d, self._state0[0], self._state_spec)
+        self._warmstart0[0] = d.qacc_warmstart
+        self._rollout.rollout_.rollout(
+            self._models,
+            self._datas,
+            stop - start,
+            self._control_spec,
+            self._state0,
+            self._warmstart0,
+            control[:, start:stop],
+            None,
+            out[:, start:stop],
+            None,
+        )
 
     def wrist_stream(self, sensordata: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The exact sensor wrench (n, 6), the sensor origin (n, 3, world, m) and the sensor

@@ -264,6 +264,8 @@ class ForceTorqueSensor:
         self._low = -self._range
         self._quant = self._res > 0
         self._quant_all = bool(self._quant.all())
+        # y + 0 * z == y + 0 for every y: without white noise nothing is drawn
+        self._noisy = bool(np.any(self._noise != 0.0))
 
     def reset(self, rng: np.random.Generator | None = None) -> None:
         """Forget the filter state (the next sample starts it again); optionally a new rng."""
@@ -282,20 +284,28 @@ class ForceTorqueSensor:
 
     def process(self, wrench: FloatArray) -> SensorReading:
         """Measure one control period of true wrench samples ``(n, 6)`` (N, N·m)."""
+        y, over = self.measure(wrench)
+        return SensorReading(y, bool(over.any()), over.sum(axis=0))
+
+    def measure(self, wrench: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+        """The measured samples ``(n, 6)`` and where they hit the rated range (``(n, 6)``
+        booleans): :meth:`process` without the per-axis counts. A sensor without white noise
+        (``noise_std`` all zero) draws no numbers from its generator."""
         y = self.filter(wrench)
         y += self._bias  # y is the filter's fresh output
-        y += self.rng.standard_normal(y.shape) * self._noise
+        if self._noisy:
+            y += self.rng.standard_normal(y.shape) * self._noise
         if self._quant_all:
             res = self._res
-            np.multiply(np.round(y / res), res, out=y)
+            q = np.divide(y, res)
+            np.multiply(np.rint(q, out=q), res, out=y)  # np.round(x) is np.rint(x)
         elif self._quant.any():
             quant = self._quant
             y[:, quant] = np.round(y[:, quant] / self._res[quant]) * self._res[quant]
         over = np.abs(y) > self._range
-        clipped = over.sum(axis=0)
         # saturation (ufuncs: np.clip's dispatch costs more than the two operations)
         np.minimum(np.maximum(y, self._low, out=y), self._range, out=y)
-        return SensorReading(y, bool(over.any()), clipped)
+        return y, over
 
 
 # --------------------------------------------------------------------------------------------

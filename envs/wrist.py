@@ -72,8 +72,8 @@ class EstimatedWrist:
 
     def measure(self, wrench: FloatArray, noise: FloatArray) -> tuple[FloatArray, bool]:
         """The sensor's reading of the true sensor wrench plus the episode's noise."""
-        reading = self.sensor.process(wrench + noise)
-        return reading.samples, reading.overload
+        samples, over = self.sensor.measure(wrench + noise)
+        return samples, bool(over.any())
 
     def estimate_payload(
         self, static_raw: FloatArray, axes: FloatArray, nominal_inertia: FloatArray

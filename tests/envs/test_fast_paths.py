@@ -211,6 +211,29 @@ def test_force_torque_sensor_equals_the_plain_chain() -> None:
     assert saturated
 
 
+@pytest.mark.parametrize("bias", [0.0, 0.3])
+def test_force_torque_sensor_without_noise_draws_nothing_and_equals_the_plain_chain(
+    bias: float,
+) -> None:
+    """No white noise (HandOver-v1's sensor): nothing is drawn, and y + b equals
+    y + b + 0 * z bit for bit (zeros included, signed or not)."""
+    spec = dataclasses.replace(MINI45, noise_std=(0.0,) * 6, bias=(bias,) * 6)
+    rng = np.random.default_rng(4)
+    w = rng.normal(size=(300, 6)) * np.array([300.0, 300.0, 600.0, 12.0, 12.0, 12.0])
+    w[:40] = 0.0  # the filter of a zero input gives zeros
+    w[40:60] = -0.0
+    fast = ForceTorqueSensor(spec, np.random.default_rng(5))
+    untouched = np.random.default_rng(5).bit_generator.state
+    plain = _PlainSensor(np.random.default_rng(5))
+    plain.noise, plain.bias = np.asarray(spec.noise_std), np.asarray(spec.bias)
+    for sl in chunks(w.shape[0]):
+        got = fast.process(w[sl])
+        y, overload, clipped = plain.process(w[sl])
+        assert same(got.samples, y) and same(got.clipped, clipped)
+        assert got.overload is overload
+    assert fast.rng.bit_generator.state == untouched
+
+
 def test_force_torque_sensor_with_some_axes_unquantised() -> None:
     spec = dataclasses.replace(MINI45, resolution=(0.25, 0.0, 0.25, 0.0, 0.01, 0.0))
     fast = ForceTorqueSensor(spec, np.random.default_rng(2))
@@ -342,6 +365,44 @@ def test_scene_run_with_limits_equals_writing_them_every_step(free: bool) -> Non
             want[i] = d.sensordata
         assert same(got, want)
         assert same(got_limits, fr)
+
+
+@pytest.mark.parametrize("free", [False, True])
+def test_scene_run_through_the_rollout_equals_the_step_loop(free: bool) -> None:
+    """Stretches of constant limits go through MuJoCo's rollout: the same sensordata, and
+    the data left as the plain loop leaves it (state, warm start, controls, applied forces),
+    over consecutive periods with the payload's feed-forward force applied."""
+    scene = HandOverScene(SceneOptions(free_obstacles=free))
+    m, d = scene.model, scene.data
+    mujoco.mj_forward(m, d)
+    scene.update_payload()
+    plain = mujoco.MjData(m)
+    mujoco.mj_copyData(plain, m, d)
+    n = 20
+    rng = np.random.default_rng(3)
+    spec = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    for _ in range(3):
+        scene.compensate_payload_gravity()
+        plain.qfrc_applied[:] = d.qfrc_applied
+        arm = d.qpos[scene.arm_qadr] + rng.normal(scale=1e-3, size=(n, 7))
+        hand = np.tile(d.xpos[scene.hand_body], (n, 1)) + rng.normal(scale=1e-3, size=(n, 3))
+        fingers = np.linspace(0.0, 0.02, n)
+        got = scene.run(arm, 0.05, hand, fingers)
+        want = np.empty_like(got)
+        for i in range(n):
+            plain.ctrl[scene.arm_act] = arm[i]
+            plain.ctrl[scene.gripper_act] = 0.05
+            plain.ctrl[scene.hand_act] = hand[i] - PARTNER_ORIGIN
+            plain.ctrl[scene.partner_finger_act] = fingers[i]
+            mujoco.mj_step(m, plain)
+            want[i] = plain.sensordata
+        assert same(got, want)
+        states = [np.empty(mujoco.mj_stateSize(m, spec)) for _ in range(2)]
+        mujoco.mj_getState(m, d, states[0], spec)
+        mujoco.mj_getState(m, plain, states[1], spec)
+        assert same(states[0], states[1])
+        for name in ("qacc_warmstart", "ctrl", "qfrc_applied", "qacc", "sensordata"):
+            assert same(getattr(d, name), getattr(plain, name)), name
 
 
 def test_scene_process_with_a_measured_wrench_keeps_every_other_field() -> None:
