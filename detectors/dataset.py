@@ -16,7 +16,11 @@ Files (:func:`save_dataset`, :func:`load_dataset`, through
 ``labels`` (N,) str, ``split`` (N,) str "train"/"test", plus any per-window arrays such as
 ``episode`` (N,) int and ``shift`` (N,) s) and ``<stem>.json`` with ``format``
 (``"handover-gym-windows"``), ``format_version`` (1), the provenance (source, seed, scenarios,
-versions), ``data_sha256`` and the npz's SHA-256; both written atomically.
+``env_code_digest``, versions), ``data_sha256`` and the npz's SHA-256; both written
+atomically. The same format holds whole recorded episodes (layout ``"episodes"``, format
+version 2: the loop recordings of :mod:`handover_gym.detectors.recording`, from which windows
+are cut); :func:`write_dataset_file` and :func:`read_dataset_file` are the one writer and
+reader of both layouts.
 
 :func:`synthetic_windows` makes the same three classes from simple signal models (a load ramp
 for a grasp, a short high-frequency transient for a collision, sensor noise and drift), used
@@ -48,8 +52,10 @@ __all__ = [
     "data_hash",
     "load_dataset",
     "make_synthetic_dataset",
+    "read_dataset_file",
     "save_dataset",
     "synthetic_windows",
+    "write_dataset_file",
 ]
 
 #: Class names in ``classes_`` order (sorted, as scikit-learn sorts labels).
@@ -57,7 +63,13 @@ CLASSES: tuple[str, str, str] = DETECTOR_CLASSES
 #: Shifts (s) of the "wrong moment" noise windows: multiples of 0.05 s, both directions.
 NOISE_SHIFTS: tuple[float, ...] = (-0.15, -0.10, -0.05, 0.05, 0.10, 0.15)
 DATASET_FORMAT = "handover-gym-windows"
+#: Version of a file of cut windows (layout ``"windows"``, no ``layout`` key).
 DATASET_FORMAT_VERSION = 1
+#: Version of a file that also names its layout: ``"windows"`` or ``"episodes"`` (whole
+#: recorded streams with labelled decisions, :mod:`handover_gym.detectors.recording`).
+LAYOUT_FORMAT_VERSION = 2
+#: The layouts of a window-dataset file.
+LAYOUTS: tuple[str, ...] = ("windows", "episodes")
 #: Size limit (bytes) of a dataset file and its decompressed arrays: 879 windows of
 #: 1024 x 6 float64 are 43 MB; 1 GiB leaves room for ~20k windows.
 MAX_DATASET_BYTES = 1 << 30
@@ -253,13 +265,57 @@ def save_dataset(path: str | os.PathLike[str], data: WindowDataset) -> Path:
         "split": np.asarray(data.split, dtype=str),
         **{k: np.asarray(v) for k, v in data.arrays.items()},
     }
-    meta = {
-        **data.meta,
-        "format": DATASET_FORMAT,
-        "format_version": DATASET_FORMAT_VERSION,
-        "data_sha256": data_hash(data.windows, data.labels),
-    }
-    return write_npz_pair(path, arrays, meta, compress=True)
+    meta = {**data.meta, "data_sha256": data_hash(data.windows, data.labels)}
+    return write_dataset_file(path, "windows", arrays, meta)
+
+
+def write_dataset_file(
+    path: str | os.PathLike[str],
+    layout: str,
+    arrays: Mapping[str, NDArray[Any]],
+    meta: Mapping[str, Any],
+) -> Path:
+    """Write a window-dataset file pair of ``layout`` atomically (compressed, no pickles).
+
+    A ``"windows"`` file is format version 1 (as every such file so far); an ``"episodes"``
+    file is version 2 and names its layout.
+    """
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout must be one of {LAYOUTS}, got {layout!r}")
+    head: dict[str, Any] = {"format": DATASET_FORMAT}
+    if layout == "windows":
+        head["format_version"] = DATASET_FORMAT_VERSION
+    else:
+        head.update(format_version=LAYOUT_FORMAT_VERSION, layout=layout)
+    rest = {k: v for k, v in meta.items() if k not in ("format", "format_version", "layout")}
+    return write_npz_pair(path, dict(arrays), {**rest, **head}, compress=True)
+
+
+def read_dataset_file(
+    path: str | os.PathLike[str], layout: str, max_bytes: int = MAX_DATASET_BYTES
+) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
+    """The arrays and metadata of a window-dataset file of ``layout`` (never unpickles).
+
+    Raises
+    ------
+    ValueError
+        Missing, oversized or corrupt files, another format, an unsupported version, or
+        another layout; the message names the file.
+    """
+    arrays, meta = read_npz_pair(path, expected_format=DATASET_FORMAT, max_bytes=max_bytes)
+    where = f"dataset {Path(path)}"
+    version = meta.get("format_version")
+    if version == DATASET_FORMAT_VERSION and "layout" not in meta:
+        found = "windows"
+    elif version == LAYOUT_FORMAT_VERSION and meta.get("layout") in LAYOUTS:
+        found = str(meta["layout"])
+    else:
+        raise ValueError(
+            f"{where}: format version {version!r} (layout {meta.get('layout')!r}) not supported"
+        )
+    if found != layout:
+        raise ValueError(f"{where} holds {found}, not {layout}")
+    return arrays, meta
 
 
 def load_dataset(path: str | os.PathLike[str], max_bytes: int = MAX_DATASET_BYTES) -> WindowDataset:
@@ -276,10 +332,8 @@ def load_dataset(path: str | os.PathLike[str], max_bytes: int = MAX_DATASET_BYTE
         Missing, oversized, truncated or corrupt files, an npz that does not match its sidecar,
         missing arrays or inconsistent lengths; the message names the file.
     """
-    arrays, meta = read_npz_pair(path, expected_format=DATASET_FORMAT, max_bytes=max_bytes)
+    arrays, meta = read_dataset_file(path, "windows", max_bytes)
     where = f"dataset {Path(path)}"
-    if meta.get("format_version") != DATASET_FORMAT_VERSION:
-        raise ValueError(f"{where}: format version {meta.get('format_version')!r} not supported")
     for key in _MAIN_ARRAYS:
         if key not in arrays:
             raise ValueError(f"{where}: the .npz lacks the array {key!r}")

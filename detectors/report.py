@@ -38,6 +38,7 @@ from .baselines import (
 from .dataset import CLASSES, WindowDataset
 from .features import node_paths, windows_to_channels
 from .pipeline import make_paper_detector
+from .train import dataset_env_code_digest
 from .transformers import FisherSelector, WPTFeatures
 
 __all__ = ["PAPER", "markdown", "run_study", "write_figures"]
@@ -158,7 +159,7 @@ def run_study(data: WindowDataset, quick: bool = False) -> dict[str, Any]:
         "dataset": {
             "source": data.meta.get("source"),
             "seed": data.meta.get("seed"),
-            "env_source_sha256": data.meta.get("env_source_sha256"),
+            "env_code_digest": dataset_env_code_digest(data.meta),
             "versions": data.meta.get("versions"),
             "n_train": len(y_tr),
             "n_test": len(y_te),
@@ -257,7 +258,7 @@ def markdown(res: dict[str, Any], command: str | None = None) -> str:
         "no further feature scaling.",
         "",
         f"{made_by}; the env code that recorded the windows has digest "
-        f"`{d.get('env_source_sha256') or '-'}` (see `results.json` for the package versions).",
+        f"`{dataset_env_code_digest(d) or '-'}` (see `results.json` for the package versions).",
         "",
         "## Table 1: error by feature set",
         "",

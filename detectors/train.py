@@ -1,16 +1,18 @@
-"""Fit the paper's WPT-RVM pipeline on a window dataset and describe the model it makes.
+"""Fit detectors on a window dataset and describe the model it makes.
 
-Pure functions of a :class:`~handover_gym.detectors.dataset.WindowDataset`: the
-``handover-gym train-detector`` command (:mod:`handover_gym.evaluation.detector_train`) makes or
-loads the windows (HandOver-v0 recordings by default), calls :func:`fit_paper_model` and writes
-the model with :func:`~handover_gym.detectors.model_io.save_detector` and
-:func:`model_metadata` (default: the bundled ``detectors/models/wpt-rvm.npz`` + ``.json``). The
-same seed and library versions give the same files byte for byte (no time stamps in them).
+Pure functions of a :class:`~handover_gym.detectors.dataset.WindowDataset`: :func:`fit_detector`
+is the one fit of every detector on windows (one BLAS thread), used by the training path of
+``handover-gym train-detector`` (:mod:`handover_gym.evaluation.detector_train`) for both its
+protocols and by the in-loop comparison; :func:`fit_paper_model` and :func:`model_metadata` are
+the paper protocol's fit and card (default: the bundled ``detectors/models/wpt-rvm.npz`` +
+``.json``). The same seed and library versions give the same files byte for byte (no time
+stamps in them).
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -20,10 +22,48 @@ from .dataset import WindowDataset, data_hash
 from .features import windows_to_channels
 from .pipeline import PAPER_SETTINGS, make_paper_detector
 
-__all__ = ["BUNDLED_STEM", "fit_paper_model", "model_metadata"]
+__all__ = [
+    "BUNDLED_STEM",
+    "dataset_env_code_digest",
+    "fit_detector",
+    "fit_paper_model",
+    "model_metadata",
+]
 
 #: Stem of the bundled model files.
 BUNDLED_STEM = Path(__file__).resolve().parent / "models" / "wpt-rvm"
+#: The key under which window datasets and model cards made before the env-code digest had one
+#: name recorded it (the same 64-hex digest).
+LEGACY_DIGEST_KEY = "env_source_sha256"
+
+
+def dataset_env_code_digest(meta: Mapping[str, Any]) -> str | None:
+    """The env-code digest a dataset's or card's metadata records (``env_code_digest``, or
+    the older ``env_source_sha256`` of the committed files).
+
+    >>> dataset_env_code_digest({"env_source_sha256": "ab"}), dataset_env_code_digest({})
+    ('ab', None)
+    """
+    return meta.get("env_code_digest", meta.get(LEGACY_DIGEST_KEY))
+
+
+def fit_detector(estimator: Any, train: WindowDataset) -> tuple[Any, float]:
+    """Fit ``estimator`` on the training part of ``train`` with one BLAS thread (the fits are
+    then the same on every machine's thread count); return (the estimator, seconds).
+
+    Raises
+    ------
+    ValueError
+        No training windows.
+    """
+    w, y = train.part("train")
+    if len(y) == 0:
+        raise ValueError("the dataset has no training windows")
+    X = windows_to_channels(w)
+    t = time.perf_counter()
+    with threadpool_limits(limits=1):
+        estimator.fit(X, y)
+    return estimator, time.perf_counter() - t
 
 
 def fit_paper_model(data: WindowDataset, **overrides: Any) -> tuple[Any, dict[str, Any]]:
@@ -46,16 +86,10 @@ def fit_paper_model(data: WindowDataset, **overrides: Any) -> tuple[Any, dict[st
     ValueError
         No training windows.
     """
+    pipe, fit_s = fit_detector(make_paper_detector(**overrides), data)
     w_tr, y_tr = data.part("train")
     w_te, y_te = data.part("test")
-    if len(y_tr) == 0:
-        raise ValueError("the dataset has no training windows")
     X_tr, X_te = windows_to_channels(w_tr), windows_to_channels(w_te)
-    pipe = make_paper_detector(**overrides)
-    t = time.perf_counter()
-    with threadpool_limits(limits=1):
-        pipe.fit(X_tr, y_tr)
-    fit_s = time.perf_counter() - t
     clf = pipe.named_steps["clf"]
     summary = {
         "n_train": len(y_tr),
@@ -85,11 +119,12 @@ def model_metadata(data: WindowDataset, summary: dict[str, Any], rebuild: str) -
     -------
     dict
     """
-    keys = ("source", "seed", "n_samples", "counts", "env_source_sha256")
+    keys = ("source", "seed", "n_samples", "counts")
     return {
         "paper_settings": PAPER_SETTINGS,
         "dataset": {
             **{k: data.meta.get(k) for k in keys},
+            "env_code_digest": dataset_env_code_digest(data.meta),
             "data_sha256": data_hash(data.windows, data.labels),
         },
         **{k: v for k, v in summary.items() if k != "fit_seconds"},

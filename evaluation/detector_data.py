@@ -13,8 +13,8 @@ and files are :mod:`handover_gym.detectors.dataset` (which never imports the env
 The robot never releases: it continues, and stops once a collision has happened, so a secure
 grasp is followed by a pull on a robot that keeps hold. Train and test windows come from
 disjoint episodes; every episode seed is drawn from ``numpy.random.default_rng(seed)`` and
-stored with its scenario in the metadata, with :func:`env_code_digest` of the code that made
-the recordings.
+stored with its scenario in the metadata, with the ``env_code_digest``
+(:func:`handover_gym.envs.provenance.env_code_digest`) of the code that made the recordings.
 
 ``--protocol loop`` records HandOver-v1 episodes instead, with every decision of the env's
 streaming detector labelled from the ground truth (:mod:`handover_gym.evaluation.detector_loop`);
@@ -48,9 +48,9 @@ from handover_gym.detectors.dataset import (
     save_dataset,
 )
 from handover_gym.detectors.fileio import package_versions
-from handover_gym.envs.provenance import env_code_digest as provenance_digest
+from handover_gym.detectors.recording import save_loop_dataset
+from handover_gym.envs.provenance import env_code_digest
 from handover_gym.envs.spaces import Action
-from handover_gym.evaluation import detector_loop
 
 __all__ = [
     "COLLISION_LAG",
@@ -59,7 +59,6 @@ __all__ = [
     "GRASP_LAG",
     "Episode",
     "cut_window",
-    "env_code_digest",
     "main",
     "make_dataset",
     "make_env_dataset",
@@ -84,14 +83,6 @@ ENV_NOISE_SHIFTS: tuple[float, ...] = tuple(
 )
 #: Sample rate (Hz) of the env's wrist F/T samples (one per 1 ms physics step).
 SAMPLE_RATE_HZ = 1000.0
-
-
-def env_code_digest() -> str:
-    """The envs package's code digest (:func:`handover_gym.envs.provenance.env_code_digest`:
-    its ``*.py`` files, ``assets/*.xml`` scenes and ``data/*/*.tsv`` tables), the one the loop
-    recordings, results files and model cards record too (the recordings depend on them; the
-    package version does not pin them while the scene is developed)."""
-    return provenance_digest()
 
 
 class Episode(NamedTuple):
@@ -278,7 +269,7 @@ def make_env_dataset(
     meta = {
         "source": "env",
         "env_id": ENV_ID,
-        "env_source_sha256": env_code_digest(),
+        "env_code_digest": env_code_digest(),
         "seed": seed,
         "n_samples": n_samples,
         "sample_rate_hz": SAMPLE_RATE_HZ,
@@ -377,11 +368,16 @@ def _main_loop(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int
         parser.error("--protocol loop records the env; --source synthetic does not apply")
     if args.train_episodes + args.test_episodes < 1:
         parser.error("--protocol loop needs at least one episode (--train-episodes N)")
-    ds = detector_loop.record_loop_dataset(
-        args.train_episodes, args.test_episodes, args.seed, randomise=not args.no_randomise
+    from .detector_train import recordings  # the training path's first stage
+
+    ds = recordings(
+        train_episodes=args.train_episodes,
+        test_episodes=args.test_episodes,
+        seed=args.seed,
+        randomise=not args.no_randomise,
     )
     try:
-        path = detector_loop.save_loop_dataset(args.out, ds)
+        path = save_loop_dataset(args.out, ds)
     except OSError as exc:
         print(f"handover-gym make-dataset: cannot write {args.out}: {exc}", file=sys.stderr)
         return 2

@@ -27,7 +27,6 @@ it was chosen from go into its model card.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
@@ -41,13 +40,15 @@ from threadpoolctl import threadpool_limits
 import handover_gym.envs  # noqa: F401  (registers the ids)
 from handover_gym.detectors import DETECTOR_CLASSES
 from handover_gym.detectors.baselines import ForceThresholdDetector, SVMDetector
-from handover_gym.detectors.dataset import WindowDataset
 from handover_gym.detectors.features import windows_to_channels
 from handover_gym.detectors.pipeline import make_paper_detector
+from handover_gym.detectors.recording import LoopDataset
+from handover_gym.detectors.replay import replay
 from handover_gym.detectors.rvm import RVMClassifier
 from handover_gym.detectors.streaming import StreamingDetector
+from handover_gym.detectors.train import fit_detector
 from handover_gym.detectors.window_stream import WindowStreamingDetector
-from handover_gym.evaluation.detector_loop import LOOP_ENV_ID, LoopDataset, replay
+from handover_gym.evaluation.detector_loop import LOOP_ENV_ID
 from handover_gym.evaluation.metrics import EpisodeResult, summarise
 from handover_gym.evaluation.runner import run_episode
 from handover_gym.policies.scripted import DetectorTriggerPolicy
@@ -63,7 +64,7 @@ __all__ = [
     "as_streaming",
     "choose",
     "decision_scores",
-    "fit_detector",
+    "score_in_loop",
     "trigger_scores",
 ]
 
@@ -109,18 +110,6 @@ TRIGGER_TARGETS: dict[str, tuple[str, float]] = {
     "median_delay_from_contact_s": ("<=", 0.45),
     "collision_stopped": (">=", 0.95),
 }
-
-
-def fit_detector(estimator: Any, train: WindowDataset) -> tuple[Any, float]:
-    """Fit ``estimator`` on the training part of ``train`` (one BLAS thread); (estimator, s)."""
-    w, y = train.part("train")
-    if len(y) == 0:
-        raise ValueError("no training windows")
-    X = windows_to_channels(w)
-    t = time.perf_counter()
-    with threadpool_limits(limits=1):
-        estimator.fit(X, y)
-    return estimator, time.perf_counter() - t
 
 
 def _is_rvm_pipeline(estimator: Any) -> bool:
@@ -318,18 +307,46 @@ def compare(
         (:func:`decision_scores`), "trigger" (:func:`trigger_scores` without rows),
         "n_vectors" (relevance / support vectors when the classifier has them)}.
     """
-    policy_kwargs = SELECTION_POLICY if policy_kwargs is None else policy_kwargs
     train = data.windows("train", per_class=per_class, rng=sample_seed, contact_noise=contact_noise)
+    fitted = {name: fit_detector(est, train) for name, est in estimators.items()}
+    return score_in_loop(
+        data,
+        fitted,
+        n_train=len(train.labels),
+        trigger_seeds=trigger_seeds,
+        policy_kwargs=policy_kwargs,
+        sample_seed=sample_seed,
+        test_per_class=test_per_class,
+        env_kwargs=env_kwargs,
+        progress=progress,
+    )
+
+
+def score_in_loop(
+    data: LoopDataset,
+    fitted: Mapping[str, tuple[Any, float]],
+    *,
+    n_train: int,
+    trigger_seeds: Sequence[int],
+    policy_kwargs: Mapping[str, Any] | None = None,
+    sample_seed: int = 0,
+    test_per_class: int = 80,
+    env_kwargs: Mapping[str, Any] | None = None,
+    progress: bool = True,
+) -> dict[str, dict[str, Any]]:
+    """Score fitted estimators: held-out window accuracy, per-decision scores and trigger
+    outcomes (:func:`compare`'s table; ``fitted`` maps names to (estimator, fit seconds),
+    ``n_train`` is the training windows' count, the other arguments are :func:`compare`'s)."""
+    policy_kwargs = SELECTION_POLICY if policy_kwargs is None else policy_kwargs
     test = data.windows(
         "test", per_class=held_out_window_count(data, test_per_class), rng=sample_seed + 1
     )
     X_te = windows_to_channels(test.windows)
     out: dict[str, dict[str, Any]] = {}
-    for name, est in estimators.items():
-        fitted, fit_s = fit_detector(est, train)
+    for name, (est, fit_s) in fitted.items():
         with threadpool_limits(limits=1):
-            acc = float(np.mean(fitted.predict(X_te) == test.labels))
-        det = as_streaming(fitted)
+            acc = float(np.mean(est.predict(X_te) == test.labels))
+        det = as_streaming(est)
         trig = trigger_scores(
             det,
             trigger_seeds,
@@ -340,15 +357,15 @@ def compare(
         )
         rows = trig.pop("rows")
         out[name] = {
-            "estimator": fitted,
+            "estimator": est,
             "fit_seconds": fit_s,
-            "n_train": len(train.labels),
+            "n_train": n_train,
             "window_accuracy": acc,
             "n_test_windows": len(test.labels),
             "decisions": decision_scores(data, det, "test"),
             "trigger": trig,
             "trigger_rows": rows,
-            "n_vectors": _n_vectors(fitted),
+            "n_vectors": _n_vectors(est),
         }
     return out
 

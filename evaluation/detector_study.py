@@ -65,12 +65,12 @@ def _json_ready(value: Any) -> Any:
 
 def _inloop(args: argparse.Namespace, data: Any) -> tuple[str, dict[str, Any]]:
     from handover_gym.detectors import load_detector
+    from handover_gym.detectors.decision_labels import COLLISION_HOLD, GRASP_SHARE
     from handover_gym.detectors.model_io import load_spec
     from handover_gym.detectors.pipeline import make_paper_detector
     from handover_gym.policies.scripted import GRASP_THRESHOLD, LOAD_SHARE_GATE
 
     from . import detector_inloop as il
-    from .detector_loop import COLLISION_HOLD, GRASP_SHARE
 
     seeds = list(il.TRIGGER_SEEDS[: args.trigger_episodes])
     estimators = {n: make_paper_detector(**kw) for n, kw in il.CANDIDATES.items()}
@@ -181,7 +181,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                     args.source, args.train_per_class, args.test_per_class, args.seed
                 )
         else:
-            from .detector_loop import load_loop_dataset, record_loop_dataset
+            from handover_gym.detectors.recording import load_loop_dataset
+
+            from .detector_loop import record_loop_dataset
 
             loop = (
                 load_loop_dataset(args.loop_dataset)

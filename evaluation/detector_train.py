@@ -1,18 +1,25 @@
-"""``handover-gym train-detector``: rebuild the bundled WPT-RVM model from scratch.
+"""``handover-gym train-detector``: the one detector-training path, and the command.
 
-Two protocols:
+The path (``--protocol loop``, the default; the bundled ``detectors/models/wpt-rvm``), one
+function a stage, called in this order by :func:`train_loop_model`:
 
-* ``--protocol loop`` (default; the bundled ``detectors/models/wpt-rvm``): records HandOver-v1
-  episodes in the streaming loop (:mod:`handover_gym.evaluation.detector_loop`, seeded, split
-  by scenario seed), fits every candidate of the LAAS family
-  (:data:`~handover_gym.evaluation.detector_inloop.CANDIDATES`) on the same class-balanced
-  training windows, scores each in the loop on held-out recordings and held-out trigger
-  episodes, keeps the one :func:`~handover_gym.evaluation.detector_inloop.choose` picks, and
-  writes it with a card that says what it is, how it was chosen (the whole selection table)
-  and how long training took;
-* ``--protocol paper``: the paper's window protocol on HandOver-v0 recordings
-  (:mod:`handover_gym.evaluation.detector_data`), the paper pipeline fitted on the 639 training
-  windows (:func:`~handover_gym.detectors.train.fit_paper_model`).
+1. **record** (:func:`recordings`): HandOver-v1 episodes recorded in the streaming loop
+   (:mod:`handover_gym.evaluation.detector_loop`, seeded, split by scenario seed), or a saved
+   recording loaded and checked against the current env code;
+2. **fit candidates** (:func:`training_windows`, :func:`fit_candidates`): every candidate of
+   the LAAS family (:data:`~handover_gym.evaluation.detector_inloop.CANDIDATES`) fitted on the
+   same class-balanced training windows (:func:`~handover_gym.detectors.train.fit_detector`);
+3. **choose in the loop** (:func:`choose_in_loop`): each scored on held-out recordings and
+   held-out trigger episodes (:func:`~handover_gym.evaluation.detector_inloop.score_in_loop`),
+   the one :func:`~handover_gym.evaluation.detector_inloop.choose` picks kept;
+4. **card** (:func:`model_card`): what it is, how it was chosen (the whole selection table),
+   on what data (``env_code_digest`` of the env code that recorded it) and how long training
+   took.
+
+``--protocol paper`` is the paper's window protocol on HandOver-v0 recordings
+(:mod:`handover_gym.evaluation.detector_data`), the paper pipeline fitted on the 639 training
+windows (:func:`~handover_gym.detectors.train.fit_paper_model`, the same
+:func:`~handover_gym.detectors.train.fit_detector`).
 
 The same seed and library versions give the same ``.npz`` byte for byte; the ``.json`` card
 differs between runs only in its ``training_seconds`` / ``fit_seconds``.
@@ -23,8 +30,8 @@ Examples::
     handover-gym train-detector --loop-dataset data/loop.npz --out /tmp/wpt-rvm
     handover-gym train-detector --protocol paper --source synthetic --out /tmp/paper-rvm
 
-While the scene code is developed, recordings (and so the model) change with it: the model's
-metadata records ``env_source_sha256`` of the code that made its data.
+While the scene code is developed, recordings (and so the model) change with it: the card
+records ``env_code_digest`` of the code that made its data.
 """
 
 from __future__ import annotations
@@ -33,17 +40,35 @@ import argparse
 import shlex
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from handover_gym.detectors.dataset import WindowDataset, data_hash, load_dataset, save_dataset
 from handover_gym.detectors.model_io import save_detector
 from handover_gym.detectors.pipeline import make_paper_detector
-from handover_gym.detectors.train import BUNDLED_STEM, fit_paper_model, model_metadata
+from handover_gym.detectors.recording import LoopDataset, load_loop_dataset, save_loop_dataset
+from handover_gym.detectors.train import (
+    BUNDLED_STEM,
+    fit_detector,
+    fit_paper_model,
+    model_metadata,
+)
 
 from .detector_data import add_dataset_arguments, make_dataset
+from .detector_loop import check_env_digest, record_loop_dataset
 
-__all__ = ["LOOP_COUNTS", "LOOP_DEFAULTS", "main", "rebuild_command", "train_loop_model"]
+__all__ = [
+    "LOOP_COUNTS",
+    "LOOP_DEFAULTS",
+    "choose_in_loop",
+    "fit_candidates",
+    "main",
+    "model_card",
+    "rebuild_command",
+    "recordings",
+    "train_loop_model",
+    "training_windows",
+]
 
 #: Defaults of the loop protocol: recorded episodes, training windows per event class
 #: (collision, grasp), noise windows and how many of them from after the first contact
@@ -81,6 +106,135 @@ def rebuild_command(args: argparse.Namespace, data: WindowDataset) -> str:
     return f"handover-gym train-detector --protocol paper --dataset {args.dataset}"
 
 
+def recordings(
+    loop_dataset: str | None = None,
+    *,
+    train_episodes: int = LOOP_DEFAULTS["train_episodes"],
+    test_episodes: int = LOOP_DEFAULTS["test_episodes"],
+    seed: int = LOOP_DEFAULTS["seed"],
+    randomise: bool = True,
+    save_loop: str | None = None,
+    progress: bool = True,
+) -> LoopDataset:
+    """Stage 1, record: the loop recordings, loaded from ``loop_dataset`` (refused if another
+    env code made them) or recorded (domain randomisation unless ``randomise`` is False) and
+    written to ``save_loop`` if given."""
+    if loop_dataset:
+        data = load_loop_dataset(loop_dataset)
+        check_env_digest(data, f"loop dataset {loop_dataset}")
+        return data
+    data = record_loop_dataset(
+        train_episodes, test_episodes, seed=seed, randomise=randomise, progress=progress
+    )
+    if save_loop:
+        save_loop_dataset(save_loop, data)
+    return data
+
+
+def training_windows(
+    data: LoopDataset, counts: Mapping[str, int], contact_noise: int, seed: int
+) -> WindowDataset:
+    """The class-balanced training windows every candidate is fitted on."""
+    return data.windows("train", per_class=counts, rng=seed, contact_noise=contact_noise)
+
+
+def fit_candidates(names: Sequence[str], train: WindowDataset) -> dict[str, tuple[Any, float]]:
+    """Stage 2, fit: each named candidate
+    (:data:`~handover_gym.evaluation.detector_inloop.CANDIDATES`) fitted on ``train``
+    (:func:`~handover_gym.detectors.train.fit_detector`); name -> (pipeline, fit seconds)."""
+    from .detector_inloop import CANDIDATES
+
+    _check_candidates(names)
+    return {n: fit_detector(make_paper_detector(**CANDIDATES[n]), train) for n in names}
+
+
+def _check_candidates(names: Sequence[str]) -> None:
+    from .detector_inloop import CANDIDATES
+
+    unknown = [n for n in names if n not in CANDIDATES]
+    if unknown:
+        raise ValueError(f"unknown candidate(s) {unknown}; known: {list(CANDIDATES)}")
+
+
+def choose_in_loop(
+    data: LoopDataset,
+    fitted: Mapping[str, tuple[Any, float]],
+    *,
+    n_train: int,
+    trigger_seeds: Sequence[int],
+    seed: int,
+    progress: bool = True,
+) -> tuple[str, dict[str, dict[str, Any]]]:
+    """Stage 3, choose: every fitted candidate scored in the loop (held-out recordings and
+    trigger episodes), and the one :func:`~handover_gym.evaluation.detector_inloop.choose`
+    picks; (its name, the whole table)."""
+    from .detector_inloop import choose, score_in_loop
+
+    table = score_in_loop(
+        data,
+        fitted,
+        n_train=n_train,
+        trigger_seeds=trigger_seeds,
+        sample_seed=seed,
+        progress=progress,
+    )
+    return choose(table), table
+
+
+def model_card(
+    data: LoopDataset,
+    train: WindowDataset,
+    chosen: str,
+    table: Mapping[str, Mapping[str, Any]],
+    *,
+    trigger_seeds: Sequence[int],
+    contact_noise: int,
+) -> dict[str, Any]:
+    """Stage 4, card: what the chosen model is, how it was chosen (the whole table), on what
+    data (the recordings' provenance, ``env_code_digest`` included); its timing is added by
+    :func:`train_loop_model`."""
+    from .detector_inloop import CANDIDATES
+
+    best = table[chosen]
+    first, last = trigger_seeds[0], trigger_seeds[-1]
+    return {
+        "variant": chosen,
+        "variant_arguments": CANDIDATES[chosen],
+        "protocol": "loop",
+        "how_chosen": (
+            "evaluation.detector_inloop.choose: most issue-10 trigger targets met on held-out "
+            f"HandOver-v1 trigger episodes (seeds {first}-{last}; detector-trigger "
+            "without its load-share gate, so the detector's own calls decide), then fewer "
+            "false-positive releases, then the shorter median delay, then the higher "
+            "per-decision macro recall on the held-out loop recordings; no bundled suite is used"
+        ),
+        "selection": {
+            name: {
+                "window_accuracy": row["window_accuracy"],
+                "macro_recall": row["decisions"]["macro_recall"],
+                "n_relevance_vectors": row["n_vectors"],
+                "trigger": {k: v for k, v in row["trigger"].items() if k != "outcomes"},
+            }
+            for name, row in table.items()
+        },
+        "dataset": {
+            **{k: data.meta.get(k) for k in ("protocol", "env_id", "seed")},
+            "env_code_digest": data.meta.get("env_code_digest"),
+            "n_train_episodes": sum(ep.part == "train" for ep in data.episodes),
+            "n_test_episodes": sum(ep.part == "test" for ep in data.episodes),
+            "counts": data.meta.get("counts"),
+            "n_train_windows": len(train.labels),
+            "per_class": train.meta["per_class"],
+            "contact_noise": contact_noise,
+            "training_data_sha256": data_hash(train.windows, train.labels),
+        },
+        "test_accuracy": best["window_accuracy"],
+        "n_test_windows": best["n_test_windows"],
+        "n_relevance_vectors": best["n_vectors"],
+        "fit_seconds": round(best["fit_seconds"], 2),
+    }
+
+
 def train_loop_model(
     *,
     loop_dataset: str | None = None,
@@ -95,7 +249,8 @@ def train_loop_model(
     save_loop: str | None = None,
     progress: bool = True,
 ) -> tuple[Any, dict[str, Any], dict[str, dict[str, Any]]]:
-    """Record (or load), fit the candidates, choose; return (pipeline, card metadata, table).
+    """The training path: record (or load), fit the candidates, choose in the loop, write the
+    card's metadata; return (pipeline, card metadata, table).
 
     Parameters
     ----------
@@ -125,80 +280,31 @@ def train_loop_model(
     metadata : dict
         What goes into the model card.
     table : dict
-        :func:`~handover_gym.evaluation.detector_inloop.compare`'s result.
+        :func:`~handover_gym.evaluation.detector_inloop.score_in_loop`'s result.
     """
-    from .detector_inloop import CANDIDATES, TRIGGER_SEEDS, choose, compare
-    from .detector_loop import (
-        check_env_digest,
-        load_loop_dataset,
-        record_loop_dataset,
-        save_loop_dataset,
-    )
+    from .detector_inloop import CANDIDATES, TRIGGER_SEEDS
 
     t_start = time.perf_counter()
     names = list(candidates or CANDIDATES)
-    unknown = [n for n in names if n not in CANDIDATES]
-    if unknown:
-        raise ValueError(f"unknown candidate(s) {unknown}; known: {list(CANDIDATES)}")
-    if loop_dataset:
-        data = load_loop_dataset(loop_dataset)
-        check_env_digest(data, f"loop dataset {loop_dataset}")
-    else:
-        data = record_loop_dataset(train_episodes, test_episodes, seed=seed, progress=progress)
-        if save_loop:
-            save_loop_dataset(save_loop, data)
-    seeds = list(TRIGGER_SEEDS[:trigger_episodes])
-    counts = {"collision": per_class, "grasp": per_class, "noise": noise}
-    table = compare(
-        data,
-        {n: make_paper_detector(**CANDIDATES[n]) for n in names},
-        per_class=counts,
-        contact_noise=contact_noise,
-        trigger_seeds=seeds,
-        sample_seed=seed,
+    _check_candidates(names)  # before anything is recorded
+    data = recordings(
+        loop_dataset,
+        train_episodes=train_episodes,
+        test_episodes=test_episodes,
+        seed=seed,
+        save_loop=save_loop,
         progress=progress,
     )
-    chosen = choose(table)
-    best = table[chosen]
-    train = data.windows("train", per_class=counts, rng=seed, contact_noise=contact_noise)
-    meta: dict[str, Any] = {
-        "variant": chosen,
-        "variant_arguments": CANDIDATES[chosen],
-        "protocol": "loop",
-        "how_chosen": (
-            "evaluation.detector_inloop.choose: most issue-10 trigger targets met on held-out "
-            f"HandOver-v1 trigger episodes (seeds {seeds[0]}-{seeds[-1]}; detector-trigger "
-            "without its load-share gate, so the detector's own calls decide), then fewer "
-            "false-positive releases, then the shorter median delay, then the higher "
-            "per-decision macro recall on the held-out loop recordings; no bundled suite is used"
-        ),
-        "selection": {
-            name: {
-                "window_accuracy": row["window_accuracy"],
-                "macro_recall": row["decisions"]["macro_recall"],
-                "n_relevance_vectors": row["n_vectors"],
-                "trigger": {k: v for k, v in row["trigger"].items() if k != "outcomes"},
-            }
-            for name, row in table.items()
-        },
-        "dataset": {
-            **{k: data.meta.get(k) for k in ("protocol", "env_id", "seed")},
-            "env_source_sha256": data.meta.get("env_code_digest"),
-            "n_train_episodes": sum(ep.part == "train" for ep in data.episodes),
-            "n_test_episodes": sum(ep.part == "test" for ep in data.episodes),
-            "counts": data.meta.get("counts"),
-            "n_train_windows": len(train.labels),
-            "per_class": counts,
-            "contact_noise": contact_noise,
-            "training_data_sha256": data_hash(train.windows, train.labels),
-        },
-        "test_accuracy": best["window_accuracy"],
-        "n_test_windows": best["n_test_windows"],
-        "n_relevance_vectors": best["n_vectors"],
-        "fit_seconds": round(best["fit_seconds"], 2),
-        "training_seconds": round(time.perf_counter() - t_start, 1),
-    }
-    return best["estimator"], meta, table
+    counts = {"collision": per_class, "grasp": per_class, "noise": noise}
+    train = training_windows(data, counts, contact_noise, seed)
+    fitted = fit_candidates(names, train)
+    seeds = list(TRIGGER_SEEDS[:trigger_episodes])
+    chosen, table = choose_in_loop(
+        data, fitted, n_train=len(train.labels), trigger_seeds=seeds, seed=seed, progress=progress
+    )
+    meta = model_card(data, train, chosen, table, trigger_seeds=seeds, contact_noise=contact_noise)
+    meta["training_seconds"] = round(time.perf_counter() - t_start, 1)
+    return table[chosen]["estimator"], meta, table
 
 
 def _loop_command(args: argparse.Namespace, dataset: dict[str, Any]) -> str:
@@ -215,8 +321,7 @@ def _loop_command(args: argparse.Namespace, dataset: dict[str, Any]) -> str:
     return shlex.join(parts)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``handover-gym train-detector``."""
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="handover-gym train-detector",
         description="Rebuild the WPT-RVM detector model from scratch (reproducibly).",
@@ -242,55 +347,68 @@ def main(argv: Sequence[str] | None = None) -> int:
     add_dataset_arguments(paper)
     paper.add_argument("--dataset", help="use this dataset (.npz/.json) instead of making one")
     paper.add_argument("--save-dataset", help="also write the dataset used (.npz/.json)")
-    args = parser.parse_args(list(argv) if argv is not None else None)
-    try:
-        if args.protocol == "loop":
-            for name in LOOP_COUNTS:
-                if getattr(args, name) < 1:
-                    raise ValueError(f"--{name.replace('_', '-')} must be >= 1")
-            pipe, meta, _ = train_loop_model(
-                loop_dataset=args.loop_dataset,
-                train_episodes=args.train_episodes,
-                test_episodes=args.test_episodes,
-                per_class=args.per_class,
-                noise=args.noise,
-                contact_noise=args.contact_noise,
-                trigger_episodes=args.trigger_episodes,
-                seed=args.loop_seed,
-                save_loop=args.save_loop_dataset,
-                progress=not args.no_progress,
-            )
-            meta["rebuild"] = _loop_command(args, meta["dataset"])
-            path = save_detector(pipe, args.out, metadata=meta)
-            acc = meta["test_accuracy"]
-            print(
-                f"wrote {path}: {meta['variant']}, {meta['n_relevance_vectors']} relevance "
-                f"vectors, held-out window accuracy {acc:.4f}, trained in "
-                f"{meta['training_seconds']} s"
-            )
-            return 0
-        if args.dataset:
-            data = load_dataset(args.dataset)
-        else:
-            data = make_dataset(args.source, args.train_per_class, args.test_per_class, args.seed)
-        if args.save_dataset:
-            save_dataset(args.save_dataset, data)
-        t = time.perf_counter()
-        pipe, summary = fit_paper_model(data)
-        meta = model_metadata(data, summary, rebuild_command(args, data))
-        meta.update(
-            protocol="paper",
-            fit_seconds=summary["fit_seconds"],
-            training_seconds=round(time.perf_counter() - t, 1),
-        )
-        path = save_detector(pipe, args.out, metadata=meta)
-    except (ValueError, OSError) as exc:
-        print(f"handover-gym train-detector: {exc}", file=sys.stderr)
-        return 2
+    return parser
+
+
+def _main_loop(args: argparse.Namespace) -> str:
+    """The loop protocol: the training path, the card written; the line to print."""
+    for name in LOOP_COUNTS:
+        if getattr(args, name) < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be >= 1")
+    pipe, meta, _ = train_loop_model(
+        loop_dataset=args.loop_dataset,
+        train_episodes=args.train_episodes,
+        test_episodes=args.test_episodes,
+        per_class=args.per_class,
+        noise=args.noise,
+        contact_noise=args.contact_noise,
+        trigger_episodes=args.trigger_episodes,
+        seed=args.loop_seed,
+        save_loop=args.save_loop_dataset,
+        progress=not args.no_progress,
+    )
+    meta["rebuild"] = _loop_command(args, meta["dataset"])
+    path = save_detector(pipe, args.out, metadata=meta)
+    return (
+        f"wrote {path}: {meta['variant']}, {meta['n_relevance_vectors']} relevance "
+        f"vectors, held-out window accuracy {meta['test_accuracy']:.4f}, trained in "
+        f"{meta['training_seconds']} s"
+    )
+
+
+def _main_paper(args: argparse.Namespace) -> str:
+    """The paper protocol: windows made or loaded, the paper pipeline fitted, the card
+    written; the line to print."""
+    if args.dataset:
+        data = load_dataset(args.dataset)
+    else:
+        data = make_dataset(args.source, args.train_per_class, args.test_per_class, args.seed)
+    if args.save_dataset:
+        save_dataset(args.save_dataset, data)
+    t = time.perf_counter()
+    pipe, summary = fit_paper_model(data)
+    meta = model_metadata(data, summary, rebuild_command(args, data))
+    meta.update(
+        protocol="paper",
+        fit_seconds=summary["fit_seconds"],
+        training_seconds=round(time.perf_counter() - t, 1),
+    )
+    path = save_detector(pipe, args.out, metadata=meta)
     acc = summary["test_accuracy"]
-    print(
+    return (
         f"wrote {path}: {summary['n_relevance_vectors']} relevance vectors, "
         f"test accuracy {acc if acc is None else f'{acc:.4f}'}, "
         f"fit {summary['fit_seconds']} s"
     )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``handover-gym train-detector``."""
+    args = _parser().parse_args(list(argv) if argv is not None else None)
+    try:
+        line = _main_loop(args) if args.protocol == "loop" else _main_paper(args)
+    except (ValueError, OSError) as exc:
+        print(f"handover-gym train-detector: {exc}", file=sys.stderr)
+        return 2
+    print(line)
     return 0

@@ -17,7 +17,7 @@ Every setting is fitted on the training windows ``handover-gym train-detector`` 
 scored on the held-out windows the model card's ``test_accuracy`` is measured on
 (:func:`~handover_gym.evaluation.detector_inloop.compare`: ``test_per_class`` windows per class
 of the test episodes, sample seed + 1), through
-:meth:`~handover_gym.evaluation.detector_loop.LoopDataset.windows`. The features of a set do not
+:meth:`~handover_gym.detectors.recording.LoopDataset.windows`. The features of a set do not
 depend on the scaling or the kernel, so they are computed once per set (the pipeline's
 ``features`` step fitted on the training windows) and the pipeline's ``scale`` and ``clf`` steps
 are fitted per setting: the same operations as fitting the whole pipeline, which the script
@@ -25,7 +25,7 @@ checks on the bundled setting (raw E+S+L, ``gamma="scale"``: the card's relevanc
 accuracy) and on the other two card candidates.
 
 Context: other classifiers on the same windows (the report's SVM and kNN baselines refitted
-through :func:`~handover_gym.evaluation.detector_inloop.fit_detector`, plus kNN, RBF SVMs and a
+through :func:`~handover_gym.detectors.train.fit_detector`, plus kNN, RBF SVMs and a
 random forest on cached features, the best of them chosen *on the held-out windows*: an
 optimistic estimate of how separable these windows are under these labels at all), and where
 the most accurate models err (true class, time from the grasp point or the impact, the
@@ -75,27 +75,23 @@ from tqdm import tqdm  # noqa: E402
 from handover_gym.detectors import DETECTOR_CLASSES  # noqa: E402
 from handover_gym.detectors.baselines import SVMDetector  # noqa: E402
 from handover_gym.detectors.dataset import WindowDataset, data_hash  # noqa: E402
+from handover_gym.detectors.decision_labels import HOP, SAMPLE_RATE_HZ, WINDOW  # noqa: E402
 from handover_gym.detectors.features import windows_to_channels  # noqa: E402
 from handover_gym.detectors.fileio import atomic_write, machine  # noqa: E402
 from handover_gym.detectors.pipeline import make_paper_detector  # noqa: E402
+from handover_gym.detectors.recording import LoopDataset, load_loop_dataset  # noqa: E402
 from handover_gym.detectors.rvm import RVMClassifier, resolve_gamma  # noqa: E402
-from handover_gym.detectors.train import BUNDLED_STEM  # noqa: E402
+from handover_gym.detectors.train import BUNDLED_STEM, fit_detector  # noqa: E402
 from handover_gym.evaluation.detector_inloop import (  # noqa: E402
     BASELINES,
     CANDIDATES,
     CONTACT_NOISE,
     TRAIN_COUNTS,
     compare,
-    fit_detector,
     held_out_window_count,
 )
 from handover_gym.evaluation.detector_loop import (  # noqa: E402
-    HOP,
-    SAMPLE_RATE_HZ,
-    WINDOW,
-    LoopDataset,
     check_env_digest,
-    load_loop_dataset,
     record_loop_dataset,
 )
 from handover_gym.evaluation.detector_train import LOOP_DEFAULTS  # noqa: E402

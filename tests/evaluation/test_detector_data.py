@@ -13,6 +13,7 @@ import pytest
 import handover_gym.envs
 from handover_gym.detectors import dataset as ds
 from handover_gym.detectors.model_io import load_detector
+from handover_gym.envs.provenance import env_code_digest
 from handover_gym.evaluation import detector_data as dd
 from handover_gym.evaluation import detector_study, detector_train
 
@@ -31,7 +32,7 @@ def test_env_dataset_follows_the_protocol(tmp_path: Path) -> None:
     assert counts["train"] == {"collision": 2, "grasp": 2, "noise": 2}
     assert counts["test"] == {"collision": 1, "grasp": 1, "noise": 1}
     assert data.windows.shape == (9, 1024, 6) and np.all(np.isfinite(data.windows))
-    assert data.meta["env_source_sha256"] == dd.env_code_digest()
+    assert data.meta["env_code_digest"] == env_code_digest()
     episodes = data.meta["episodes"]
     ep_ids, shifts = data.arrays["episode"], data.arrays["shift"]
     # train and test windows come from different episodes
@@ -59,8 +60,8 @@ def test_env_dataset_follows_the_protocol(tmp_path: Path) -> None:
 def test_env_code_digest_covers_the_envs_sources() -> None:
     root = Path(handover_gym.envs.__file__).parent
     assert (root / "assets").is_dir() and any(root.glob("assets/*.xml"))
-    digest = dd.env_code_digest()
-    assert len(digest) == 64 and digest == dd.env_code_digest()
+    digest = env_code_digest()
+    assert len(digest) == 64 and digest == env_code_digest()
 
 
 def test_make_dataset_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -10,8 +10,11 @@ import numpy as np
 import pytest
 
 from handover_gym.detectors import DETECTOR_CLASSES
+from handover_gym.detectors import decision_labels as dlab
+from handover_gym.detectors import recording as rec
 from handover_gym.detectors.pipeline import make_paper_detector
 from handover_gym.detectors.streaming import StreamingDetector
+from handover_gym.detectors.train import fit_detector
 from handover_gym.detectors.window_stream import WindowStreamingDetector
 from handover_gym.evaluation import detector_inloop as il
 from handover_gym.evaluation import detector_loop as dl
@@ -28,7 +31,7 @@ COUNTS = {"collision": 4, "grasp": 4, "noise": 8}
 
 
 @pytest.fixture(scope="module")
-def loop() -> dl.LoopDataset:
+def loop() -> rec.LoopDataset:
     """Three training and two held-out short episodes."""
     return dl.record_loop_dataset(3, 2, seed=3, progress=False, env_kwargs=SHORT)
 
@@ -75,19 +78,19 @@ def test_trigger_seeds_are_outside_every_suite() -> None:
     assert not seeds & set(dl.TRAIN_SEEDS[:1000]) and il.TRIGGER_SEEDS[-1] < dl.TRAIN_SEEDS[0]
 
 
-def test_as_streaming_uses_the_compiled_plan_for_rvms_only(loop: dl.LoopDataset) -> None:
+def test_as_streaming_uses_the_compiled_plan_for_rvms_only(loop: rec.LoopDataset) -> None:
     train = loop.windows("train", per_class=COUNTS, contact_noise=2)
     # the windows carry the recording code's digest under the key model cards use
-    assert train.meta["env_source_sha256"] == loop.meta["env_code_digest"]
-    assert len(train.meta["env_source_sha256"]) == 64
-    rvm, _ = il.fit_detector(make_paper_detector(use_level=True, scale="standard"), train)
+    assert train.meta["env_code_digest"] == loop.meta["env_code_digest"]
+    assert len(train.meta["env_code_digest"]) == 64
+    rvm, _ = fit_detector(make_paper_detector(use_level=True, scale="standard"), train)
     assert isinstance(il.as_streaming(rvm), StreamingDetector)
-    thr, _ = il.fit_detector(il.BASELINES["force threshold"](), train)
+    thr, _ = fit_detector(il.BASELINES["force threshold"](), train)
     assert isinstance(il.as_streaming(thr), WindowStreamingDetector)
 
 
 def test_compare_scores_in_the_loop_and_the_report_names_the_bundled(
-    loop: dl.LoopDataset,
+    loop: rec.LoopDataset,
 ) -> None:
     estimators = {"E+S+L": make_paper_detector(use_level=True, scale="standard")}
     table = il.compare(
@@ -116,8 +119,8 @@ def test_compare_scores_in_the_loop_and_the_report_names_the_bundled(
         "per_class": COUNTS,
         "contact_noise": 2,
         "trigger_seeds": (il.TRIGGER_SEEDS[0], il.TRIGGER_SEEDS[0]),
-        "grasp_share": dl.GRASP_SHARE,
-        "collision_hold": dl.COLLISION_HOLD,
+        "grasp_share": dlab.GRASP_SHARE,
+        "collision_hold": dlab.COLLISION_HOLD,
     }
     text = il.markdown(table, chosen="E+S+L", meta=meta)
     assert "**E+S+L** (bundled)" in text and "handover-gym detector-report --out X" in text

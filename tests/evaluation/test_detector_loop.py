@@ -14,11 +14,15 @@ import pytest
 
 from handover_gym.detectors import DETECTOR_CLASSES, load_detector
 from handover_gym.detectors import dataset as wds
+from handover_gym.detectors import decision_labels as dlab
+from handover_gym.detectors import recording as rec
+from handover_gym.detectors import replay as rp
 from handover_gym.envs.scenario import MAX_PEAK_GRIP, Scenario, draw_scenario
 from handover_gym.envs.sensor import MINI45_RESOLUTION
 from handover_gym.envs.spaces import Action
 from handover_gym.evaluation import detector_data as dd
 from handover_gym.evaluation import detector_loop as dl
+from handover_gym.evaluation import loop_draws as draws
 from handover_gym.evaluation.suites import BUILTIN_SUITES, load_suite
 
 #: Short firm-grasp episodes (3.6 s: the grasp comes at ~2-3 s) keep the tests fast.
@@ -30,7 +34,7 @@ FIRM: dict[str, Any] = {
 
 
 @pytest.fixture(scope="module")
-def firm() -> dl.LoopDataset:
+def firm() -> rec.LoopDataset:
     """Two training and one test firm-grasp episodes."""
     return dl.record_loop_dataset(2, 1, seed=5, progress=False, env_kwargs=FIRM)
 
@@ -41,15 +45,15 @@ def test_decision_instants_are_the_streaming_detectors() -> None:
     times = []
     for k in range(0, 1300, 20):
         times += [t for t, _ in det.push(rng.normal(size=(20, 6)), 0.001 + k * 0.001, 0.001)]
-    idx = dl.decision_indices(1300)
+    idx = dlab.decision_indices(1300)
     np.testing.assert_allclose(times, 0.001 + idx * 0.001, atol=1e-12)
-    assert idx[0] == 1039 and np.all(np.diff(idx) == dl.HOP)
-    assert (dl.WINDOW, dl.HOP, dl.SAMPLE_RATE_HZ) == (1024, 20, 1000.0)
+    assert idx[0] == 1039 and np.all(np.diff(idx) == dlab.HOP)
+    assert (dlab.WINDOW, dlab.HOP, dlab.SAMPLE_RATE_HZ) == (1024, 20, 1000.0)
 
 
 def test_label_rules() -> None:
     t0 = 0.001
-    idx = dl.decision_indices(4000)
+    idx = dlab.decision_indices(4000)
     t = t0 + idx / 1000.0
 
     def lab(**kw: object) -> np.ndarray:
@@ -60,12 +64,12 @@ def test_label_rules() -> None:
             "collision_times": [],
         }
         args.update(kw)
-        return dl.label_decisions(idx, t0=t0, **args)
+        return dlab.label_decisions(idx, t0=t0, **args)
 
     assert set(lab()) == {"noise"}
     # collision: from the hit's sample for COLLISION_HOLD s (ten decisions)
     y = lab(collision_times=[1.5])
-    hit = (t >= 1.5 - 1e-9) & (t < 1.5 + dl.COLLISION_HOLD - 1e-9)
+    hit = (t >= 1.5 - 1e-9) & (t < 1.5 + dlab.COLLISION_HOLD - 1e-9)
     assert hit.sum() == 10 and set(y[hit]) == {"collision"} and set(y[~hit]) == {"noise"}
     # grasp from t_grasp to the release command; ignored until the window clears the release
     y = lab(grasp_time=2.0, release_time=2.4, release_end_time=2.45, collision_times=[1.97])
@@ -76,17 +80,17 @@ def test_label_rules() -> None:
     assert set(y[t > 2.45 + 1.023 + 1e-9]) == {"noise"}
     # a grasp never released is a grasp for GRASP_HORIZON s, then ignored (the tug)
     y = lab(grasp_time=2.0)
-    within = (t >= 2.0 - 1e-9) & (t <= 2.0 + dl.GRASP_HORIZON + 1e-9)
-    assert set(y[within]) == {"grasp"} and set(y[t > 2.0 + dl.GRASP_HORIZON + 1e-9]) == {""}
+    within = (t >= 2.0 - 1e-9) & (t <= 2.0 + dlab.GRASP_HORIZON + 1e-9)
+    assert set(y[within]) == {"grasp"} and set(y[t > 2.0 + dlab.GRASP_HORIZON + 1e-9]) == {""}
 
 
 def test_grasp_time_is_the_later_of_secure_and_share() -> None:
     times = np.array([1.0, 1.02, 1.04, 1.06])
-    shares = np.array([0.0, 0.1, dl.GRASP_SHARE, 0.5])
-    assert dl.grasp_time(0.9, times, shares) == 1.04
-    assert dl.grasp_time(1.05, times, shares) == 1.05
-    assert dl.grasp_time(math.inf, times, shares) == math.inf
-    assert dl.grasp_time(0.9, times, shares * 0) == math.inf
+    shares = np.array([0.0, 0.1, dlab.GRASP_SHARE, 0.5])
+    assert dlab.grasp_time(0.9, times, shares) == 1.04
+    assert dlab.grasp_time(1.05, times, shares) == 1.05
+    assert dlab.grasp_time(math.inf, times, shares) == math.inf
+    assert dlab.grasp_time(0.9, times, shares * 0) == math.inf
 
 
 def _info(t: float, share: float = 0.0, hits: list[float] | None = None) -> dict:
@@ -95,20 +99,20 @@ def _info(t: float, share: float = 0.0, hits: list[float] | None = None) -> dict
 
 def test_recording_robot_stops_retracts_and_releases() -> None:
     seeds = range(60)
-    robots = [dl.RecordingRobot(np.random.default_rng([s, 1]), "firm_grasp") for s in seeds]
+    robots = [draws.RecordingRobot(np.random.default_rng([s, 1]), "firm_grasp") for s in seeds]
     releasing = sum(r.draws["release"] for r in robots)
     assert 0.5 < releasing / len(robots) < 0.9  # RELEASE_PROBABILITY = 0.7
     for r in robots[:10]:
         d = r.draws
-        assert dl.RELEASE_SHARE[0] <= d["release_share"] <= dl.RELEASE_SHARE[1]
-        assert dl.STOP_REACTION_S[0] <= d["stop_reaction_s"] <= dl.STOP_REACTION_S[1]
+        assert draws.RELEASE_SHARE[0] <= d["release_share"] <= draws.RELEASE_SHARE[1]
+        assert draws.STOP_REACTION_S[0] <= d["stop_reaction_s"] <= draws.STOP_REACTION_S[1]
     rel = next(r for r in robots if r.draws["release"])
     level = rel.draws["release_share"]
     assert rel.act(_info(2.0, level - 0.01)) == Action.CONTINUE
     assert rel.act(_info(2.02, level)) == Action.RELEASE
     assert rel.act(_info(2.04, 1.0)) == Action.CONTINUE  # once
     # weak grasps are never released; a collision is stopped after the drawn reaction
-    weak = dl.RecordingRobot(np.random.default_rng([3, 1]), "weak_grasp")
+    weak = draws.RecordingRobot(np.random.default_rng([3, 1]), "weak_grasp")
     assert not weak.draws["release"]
     retracting = next(r for r in robots if r.draws["retract"])
     d = retracting.draws
@@ -121,7 +125,7 @@ def test_recording_robot_stops_retracts_and_releases() -> None:
     assert first_retract < first_stop + d["retract_delay_s"] + 0.02
     assert acts.count(Action.STOP) == acts.count(Action.RETRACT) == 1
     # the same seed draws the same robot
-    again = dl.RecordingRobot(np.random.default_rng([0, 1]), "firm_grasp")
+    again = draws.RecordingRobot(np.random.default_rng([0, 1]), "firm_grasp")
     assert again.draws == robots[0].draws
 
 
@@ -131,7 +135,7 @@ def test_randomised_scenarios_stay_in_range_and_physical() -> None:
     env.close()
     for seed in range(40):
         nominal = draw_scenario(seed, dist)
-        sc, d = dl.randomise_scenario(nominal, np.random.default_rng([seed, 2]))
+        sc, d = draws.randomise_scenario(nominal, np.random.default_rng([seed, 2]))
         assert d["applied"] and Scenario.from_dict(sc.to_dict()) == sc
         f, f0 = sc.forces, nominal.forces
         assert f is not None and f0 is not None
@@ -141,10 +145,10 @@ def test_randomised_scenarios_stay_in_range_and_physical() -> None:
         assert np.all(np.abs(sc.noise.bias) <= res * np.r_[[2.0] * 3, [4.0] * 3] + 1e-12)
         assert np.all(np.abs(sc.noise.bias[:3]) <= 0.5)
         for name, key, lo, hi in (
-            ("grip_rise_s", "grip_rise_factor", *dl.TIMING_FACTOR),
-            ("contact_to_grip_s", "contact_to_grip_factor", *dl.TIMING_FACTOR),
-            ("load_t50_s", "load_time_factor", *dl.TIMING_FACTOR),
-            ("peak_grip_ratio", "peak_grip_factor", *dl.GRIP_FORCE_FACTOR),
+            ("grip_rise_s", "grip_rise_factor", *draws.TIMING_FACTOR),
+            ("contact_to_grip_s", "contact_to_grip_factor", *draws.TIMING_FACTOR),
+            ("load_t50_s", "load_time_factor", *draws.TIMING_FACTOR),
+            ("peak_grip_ratio", "peak_grip_factor", *draws.GRIP_FORCE_FACTOR),
         ):
             assert lo <= d[key] <= hi
             assert math.isclose(getattr(f, name), d[key] * getattr(f0, name))
@@ -166,7 +170,7 @@ def test_randomisation_redraws_refused_combinations() -> None:
     tight = dataclasses.replace(nominal, forces=forces, grasp_force=ratio * nominal.weight)
     redraws = []
     for seed in range(20):
-        sc, d = dl.randomise_scenario(tight, np.random.default_rng(seed))
+        sc, d = draws.randomise_scenario(tight, np.random.default_rng(seed))
         assert sc.grip_holds(sc.grasp_force)
         if d["applied"]:
             assert d["peak_grip_factor"] * ratio * 2 >= 1.0
@@ -182,18 +186,18 @@ def test_seeds_are_disjoint_from_the_suites() -> None:
             assert ep.seed not in dl.TRAIN_SEEDS and ep.seed not in dl.TEST_SEEDS, name
 
 
-def test_recorded_episodes(firm: dl.LoopDataset) -> None:
+def test_recorded_episodes(firm: rec.LoopDataset) -> None:
     ds = firm
     assert ds.meta["protocol"] == "loop" and ds.meta["env_id"] == dl.LOOP_ENV_ID
     assert ds.meta["n_episodes"] == {"train": 2, "test": 1}
-    parts = {p: {ep.seed for ep in ds.episodes if ep.part == p} for p in dl.PARTS}
+    parts = {p: {ep.seed for ep in ds.episodes if ep.part == p} for p in rec.PARTS}
     assert all(s in dl.TRAIN_SEEDS for s in parts["train"])
     assert all(s in dl.TEST_SEEDS for s in parts["test"])
-    counts = {p: {c: 0 for c in (*DETECTOR_CLASSES, "ignored")} for p in dl.PARTS}
+    counts = {p: {c: 0 for c in (*DETECTOR_CLASSES, "ignored")} for p in rec.PARTS}
     for ep in ds.episodes:
         assert ep.stream.dtype == np.float32 and ep.stream.shape == (20 * len(ep.actions), 6)
         assert math.isclose(ep.t0, 0.001)
-        np.testing.assert_array_equal(ep.decision_index, dl.decision_indices(len(ep.stream)))
+        np.testing.assert_array_equal(ep.decision_index, dlab.decision_indices(len(ep.stream)))
         assert ep.scenario["behaviour"] == "firm_grasp" and ep.randomisation["applied"]
         assert ep.robot["release"] == math.isfinite(ep.events["release_time"])
         for c in counts[ep.part]:
@@ -204,7 +208,7 @@ def test_recorded_episodes(firm: dl.LoopDataset) -> None:
             assert first >= ep.truth["secure_grasp_time"] - 1e-9
             # the share had reached GRASP_SHARE by then (period-end shares)
             k = round((first - ep.t0) * 1000 + 1) // 20 - 1
-            assert ep.load_share[k] >= dl.GRASP_SHARE
+            assert ep.load_share[k] >= dlab.GRASP_SHARE
     assert counts == ds.meta["counts"]
     assert sum(c["grasp"] for c in counts.values()) > 0
 
@@ -220,7 +224,7 @@ def test_randomise_false_plays_the_envs_own_draw() -> None:
     assert set(ep.labels) == {"noise"} and len(ep.labels) == (1200 - 1040) // 20 + 1
 
 
-def test_windows_and_paired(firm: dl.LoopDataset, tmp_path: Path) -> None:
+def test_windows_and_paired(firm: rec.LoopDataset, tmp_path: Path) -> None:
     w = firm.windows("train", None)
     n_labelled = sum(int(np.sum(ep.labels != "")) for ep in firm.episodes if ep.part == "train")
     assert w.windows.shape == (n_labelled, 1024, 6) and w.windows.dtype == np.float64
@@ -250,9 +254,9 @@ def test_windows_and_paired(firm: dl.LoopDataset, tmp_path: Path) -> None:
     np.testing.assert_array_equal(back.arrays["decision"], both.arrays["decision"])
 
 
-def test_save_load_round_trip_and_corrupt_files(firm: dl.LoopDataset, tmp_path: Path) -> None:
-    path = dl.save_loop_dataset(tmp_path / "loop", firm)
-    back = dl.load_loop_dataset(path)
+def test_save_load_round_trip_and_corrupt_files(firm: rec.LoopDataset, tmp_path: Path) -> None:
+    path = rec.save_loop_dataset(tmp_path / "loop", firm)
+    back = rec.load_loop_dataset(path)
     assert back.meta["counts"] == firm.meta["counts"]
     for a, b in zip(firm.episodes, back.episodes, strict=True):
         np.testing.assert_array_equal(a.stream, b.stream)
@@ -272,21 +276,21 @@ def test_save_load_round_trip_and_corrupt_files(firm: dl.LoopDataset, tmp_path: 
     blob = path.read_bytes()
     path.write_bytes(blob[: len(blob) // 2])
     with pytest.raises(ValueError, match="does not match"):
-        dl.load_loop_dataset(path)
+        rec.load_loop_dataset(path)
     path.write_bytes(blob)
     meta_path = path.with_suffix(".json")
     doc = json.loads(meta_path.read_text())
     doc["episode_list"][0]["events"]["t_grasp"] = 0.5  # labels no longer follow
     meta_path.write_text(json.dumps(doc))
     with pytest.raises(ValueError, match="labels do not follow"):
-        dl.load_loop_dataset(path)
+        rec.load_loop_dataset(path)
     with pytest.raises(ValueError, match="above the limit"):
-        dl.load_loop_dataset(path, max_bytes=1000)
+        rec.load_loop_dataset(path, max_bytes=1000)
     with pytest.raises(ValueError, match="does not exist"):
-        dl.load_loop_dataset(tmp_path / "missing")
+        rec.load_loop_dataset(tmp_path / "missing")
 
 
-def test_replay_equals_the_envs_own_detector(firm: dl.LoopDataset) -> None:
+def test_replay_equals_the_envs_own_detector(firm: rec.LoopDataset) -> None:
     """The env run with detector="wpt-rvm", the same scenario and the same actions decides at
     the same instants with the same probabilities as replay() on the recorded stream."""
     ep = firm.episodes[-1]
@@ -304,7 +308,7 @@ def test_replay_equals_the_envs_own_detector(firm: dl.LoopDataset) -> None:
     assert terminated or truncated
     np.testing.assert_array_equal(np.concatenate(chunks).astype(np.float32), ep.stream)
     np.testing.assert_allclose(times, ep.decision_time, atol=1e-9)
-    r = dl.replay(firm, load_detector("wpt-rvm"), part="test")
+    r = rp.replay(firm, load_detector("wpt-rvm"), part="test")
     keep = ep.labels != ""
     assert len(r.y_true) == int(keep.sum()) and set(r.episode) == {len(firm.episodes) - 1}
     np.testing.assert_array_equal(r.y_true, ep.labels[keep])
@@ -321,7 +325,7 @@ def test_make_dataset_protocol_loop_cli(tmp_path: Path, capsys: pytest.CaptureFi
     assert dd.main([*argv, "--out", str(out), "--no-randomise"]) == 0
     text = capsys.readouterr().out
     assert "1 train + 1 test episodes" in text and "grasp" in text and "ignored" in text
-    ds = dl.load_loop_dataset(out)
+    ds = rec.load_loop_dataset(out)
     assert ds.meta["randomise"] is False and len(ds.episodes) == 2
     for bad in (["--train-episodes", "0", "--test-episodes", "0"], ["--source", "synthetic"]):
         with pytest.raises(SystemExit) as exc:
@@ -334,15 +338,15 @@ def test_make_dataset_protocol_loop_cli(tmp_path: Path, capsys: pytest.CaptureFi
 
 
 def test_train_detector_refuses_recordings_of_other_env_code(
-    firm: dl.LoopDataset, tmp_path: Path
+    firm: rec.LoopDataset, tmp_path: Path
 ) -> None:
     from handover_gym.evaluation.detector_train import train_loop_model
 
     dl.check_env_digest(firm, "fresh")  # recorded by this code: accepted
     for meta in ({"env_code_digest": "0" * 64}, {}):
         with pytest.raises(ValueError, match="env code"):
-            dl.check_env_digest(dl.LoopDataset([], meta), "ds")
-    stale = dl.LoopDataset(firm.episodes, {**firm.meta, "env_code_digest": "0" * 64})
-    path = dl.save_loop_dataset(tmp_path / "stale", stale)
+            dl.check_env_digest(rec.LoopDataset([], meta), "ds")
+    stale = rec.LoopDataset(firm.episodes, {**firm.meta, "env_code_digest": "0" * 64})
+    path = rec.save_loop_dataset(tmp_path / "stale", stale)
     with pytest.raises(ValueError, match="recorded by env code 0000"):
         train_loop_model(loop_dataset=str(path), progress=False)

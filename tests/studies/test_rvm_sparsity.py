@@ -15,7 +15,7 @@ import pytest
 from handover_gym.detectors.dataset import WindowDataset, synthetic_windows
 from handover_gym.detectors.features import windows_to_channels
 from handover_gym.detectors.pipeline import make_paper_detector
-from handover_gym.evaluation.detector_inloop import fit_detector
+from handover_gym.detectors.train import fit_detector
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from study_loader import load_study
