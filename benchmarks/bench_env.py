@@ -1,6 +1,6 @@
 """HandOver-v1 and HandOver-v0 throughput against the bare physics, on one core.
 
-Run: ``python benchmarks/bench_env.py [--episodes N] [--envs v1 v0]``
+Run: ``python benchmarks/bench_env.py [--episodes N] [--repeats R] [--envs v1 v0]``
 
 Prints
 
@@ -16,7 +16,10 @@ Prints
    ``HandOverScene.run``-equivalent physics.
 
 Times are process CPU time (``time.process_time``) pinned to one core, so other processes
-on the machine do not inflate them. Target: ratio >= 0.60.
+on the machine do not inflate them (they still share its caches: compare only figures of one
+run). Each repeat plays the same seeded episodes and measures its own bare reference beside
+them; the summary is the median ratio and the spread (min-max) over the repeats.
+Target: ratio >= 0.60.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from __future__ import annotations
 import argparse
 import functools
 import os
+import statistics
 import time
 from collections.abc import Callable
 from typing import Any
@@ -144,29 +148,50 @@ def run(env_class: Callable[[], HandOverEnv], episodes: int) -> dict[str, float]
     }
 
 
+def _report(name: str, episodes: int, r: dict[str, float]) -> tuple[float, float]:
+    """Print one repeat; return its ratios against the bare and the replayed physics."""
+    dt_physics, control_dt = 0.001, 0.02
+    bare = r["bare_rate"] * dt_physics
+    replay = r["replay_rate"] * dt_physics
+    sim = r["env_rate"] * control_dt
+    period_us = 1e6 / r["env_rate"]
+    physics_us = 1e6 * r["frame_skip"] / r["replay_rate"]
+    print(f"HandOver-{name}: {episodes} episodes ({r['steps']:.0f} env steps, seeds 0..)")
+    print(f"  bare mj_step:      {r['bare_rate']:10.0f} steps/s  ({bare:.1f} sim s per CPU s)")
+    print(f"  env (no-op):       {r['env_rate']:10.1f} steps/s  ({sim:.1f} sim s per CPU s)")
+    print(f"  ratio env / bare:  {sim / bare:10.2f}   (target >= 0.60)")
+    print(
+        f"  reference: bare mj_step replaying the env's controls {r['replay_rate']:.0f} "
+        f"steps/s, ratio env / that {sim / replay:.2f}; per period {period_us:.0f} us, "
+        f"of which {period_us - physics_us:.0f} us outside that physics"
+    )
+    return sim / bare, sim / replay
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=40, help="episodes (default 40)")
+    parser.add_argument("--repeats", type=int, default=3, help="repeats per env (default 3)")
     parser.add_argument("--envs", nargs="+", default=list(ENVS), choices=list(ENVS))
     args = parser.parse_args()
+    if args.repeats < 1 or args.episodes < 1:
+        parser.error("--episodes and --repeats must be >= 1")
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
+    summary = []
     for name in args.envs:
-        r = run(ENVS[name], args.episodes)
-        dt_physics, control_dt = 0.001, 0.02
-        bare = r["bare_rate"] * dt_physics
-        replay = r["replay_rate"] * dt_physics
-        sim = r["env_rate"] * control_dt
-        period_us = 1e6 / r["env_rate"]
-        physics_us = 1e6 * r["frame_skip"] / r["replay_rate"]
-        print(f"HandOver-{name}: {args.episodes} episodes ({r['steps']:.0f} env steps, seeds 0..)")
-        print(f"  bare mj_step:      {r['bare_rate']:10.0f} steps/s  ({bare:.1f} sim s per CPU s)")
-        print(f"  env (no-op):       {r['env_rate']:10.1f} steps/s  ({sim:.1f} sim s per CPU s)")
-        print(f"  ratio env / bare:  {sim / bare:10.2f}   (target >= 0.60)")
+        ratios = [_report(name, args.episodes, run(ENVS[name], args.episodes))]
+        for _ in range(args.repeats - 1):
+            ratios.append(_report(name, args.episodes, run(ENVS[name], args.episodes)))
+        summary.append((name, ratios))
+    print(f"summary over {args.repeats} repeat(s): median (min-max)")
+    for name, ratios in summary:
+        bare = sorted(r[0] for r in ratios)
+        replay = sorted(r[1] for r in ratios)
         print(
-            f"  reference: bare mj_step replaying the env's controls {r['replay_rate']:.0f} "
-            f"steps/s, ratio env / that {sim / replay:.2f}; per period {period_us:.0f} us, "
-            f"of which {period_us - physics_us:.0f} us outside that physics"
+            f"  HandOver-{name}: env / bare {statistics.median(bare):.2f} "
+            f"({bare[0]:.2f}-{bare[-1]:.2f}), env / replayed controls "
+            f"{statistics.median(replay):.2f} ({replay[0]:.2f}-{replay[-1]:.2f}); target >= 0.60"
         )
 
 

@@ -849,7 +849,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         obs[OBS.held_load] = held_load.sum() / held_load.shape[0]
         obs[OBS.payload_weight] = self._payload_weight
         qpos = scene.data.qpos
-        left, right = (int(i) for i in scene.finger_qadr)
+        left, right = scene.finger_qadr_pair
         fingers = float(qpos[left]) + float(qpos[right])  # one rounding, as fingers.sum()
         obs[OBS.gripper_opening] = min(max(GRIPPER_SPAN - fingers, 0.0), 0.2)
         obs[OBS.phase.start + PHASES.index(self._phase)] = 1.0
@@ -874,7 +874,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         """The one ``info`` layout of every version (the class docstring's Info section)."""
         scene = self.scene
         assert self.scenario is not None
-        grip = float(np.min(scene.partner_squeeze()))
+        grip = float(np.minimum.reduce(scene.partner_squeeze()))  # np.min, unwrapped
         truth = self.judge.truth()._asdict()
         truth["collision_times"] = list(truth["collision_times"])
         truth["collision_objects"] = list(truth["collision_objects"])
@@ -937,8 +937,13 @@ def _brake_kwargs(limits: ArmLimits | None) -> dict[str, Any]:
     }
 
 
+_ACTIONS = tuple(Action(i) for i in range(4))
+
+
 def _check_action(action: Any) -> Action:
     """The action as an :class:`Action`; anything but an integer in [0, 3] is a ValueError."""
+    if type(action) is int and 0 <= action < 4:  # the common case, without the enum call
+        return _ACTIONS[action]
     value = action
     if isinstance(value, np.ndarray) and value.shape in ((), (1,)):
         value = value.reshape(()).item() if value.dtype.kind in "iu" else None

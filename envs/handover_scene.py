@@ -113,6 +113,11 @@ class SceneOptions:
     hand_timeconst : float or None
         Contact time constant (s) of the partner's palm and finger pads: a human hand is
         compliant; None keeps the MJCF's stiff 4 ms pads.
+    gripper_kp : float or None
+        Stiffness of the gripper's finger servo (N/m on the tendon) and ``gripper_force``
+        its force limit (N per pad), for a force-controlled gripper
+        (:class:`~handover_gym.envs.gripper.GripperSpec`); None keeps the MJCF's (3000 N/m,
+        35 N per pad).
     """
 
     free_obstacles: bool = False
@@ -120,6 +125,8 @@ class SceneOptions:
     box_mass: float = 0.2
     obstacle_friction: float = 0.4
     hand_timeconst: float | None = None
+    gripper_kp: float | None = None
+    gripper_force: float | None = None
 
 
 #: Half height of the fixed stands free obstacles stand on (m): tall enough to reach any
@@ -180,6 +187,17 @@ class EpisodeGeometry(NamedTuple):
     hand_rest: FloatArray  # partner hand origin at rest
 
 
+def _gripper_servo(spec: mujoco.MjSpec, options: SceneOptions) -> None:
+    """A stiffer, stronger finger servo for a force-controlled gripper (the tendon carries
+    both pads: twice the force per pad)."""
+    act = spec.actuator("gripper")
+    if options.gripper_kp is not None:
+        act.gainprm[0] = options.gripper_kp
+        act.biasprm[1] = -options.gripper_kp
+    if options.gripper_force is not None:
+        act.forcerange = [-2.0 * options.gripper_force, 2.0 * options.gripper_force]
+
+
 class HandOverScene:
     """Model, data and named elements of the hand-over scene.
 
@@ -195,6 +213,7 @@ class HandOverScene:
         if options.hand_timeconst is not None:
             for name in ("palm", "partner_pad_left", "partner_pad_right"):
                 spec.geom(name).solref = [options.hand_timeconst, 1.0]
+        _gripper_servo(spec, options)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -221,6 +240,8 @@ class HandOverScene:
         self.finger_qadr = np.array(
             [m.jnt_qposadr[jid("finger_left")], m.jnt_qposadr[jid("finger_right")]]
         )
+        left, right = (int(i) for i in self.finger_qadr)
+        self.finger_qadr_pair = (left, right)  # as ints, for scalar reads
         self.hand_qadr = np.array([m.jnt_qposadr[jid(f"hand_{a}")] for a in "xyz"])
         self.hand_act = np.array([aid(f"hand_{a}") for a in "xyz"])
         self.partner_finger_qadr = np.array(
@@ -279,6 +300,11 @@ class HandOverScene:
             sensor("partner_pad_right").start + 2,
         ]
         self._partner_sign = np.array([-1.0, 1.0])  # left pad pushes -y, right pad +y
+        left, right = self.s_partner_pads
+        # the two columns as a strided slice (a view instead of a gather)
+        self._partner_cols: slice | list[int] = (
+            slice(left, right + 1, right - left) if right > left else self.s_partner_pads
+        )
         # contact sensors: "found" then the 3-D force; gathered in one fancy index per period
         self._contact_cols = np.array(
             [[sensor(name).start + 1 + k for k in range(3)] for name in CONTACT_NAMES]
@@ -513,7 +539,7 @@ class HandOverScene:
 
     def partner_squeeze(self) -> FloatArray:
         """Current squeeze of the partner's two pads on the object (N, along the closing axis)."""
-        return np.asarray(self.data.sensordata[self.s_partner_pads] * self._partner_sign)
+        return np.asarray(self.data.sensordata[self._partner_cols] * self._partner_sign)
 
     def move_hand(self, hand: FloatArray) -> None:
         """Put the partner's hand origin at ``hand`` (world, m), at rest."""
@@ -687,7 +713,7 @@ class HandOverScene:
             wrench=wrench,
             held_load=held,
             pads=sensordata[:, self._pad_cols],
-            partner_pads=sensordata[:, self.s_partner_pads] * self._partner_sign,
+            partner_pads=sensordata[:, self._partner_cols] * self._partner_sign,
             contacts=contacts,
             partner_lift=sensordata[:, self._lift_cols].sum(axis=1),
             pinch_pos=sensordata[:, self.s_pinch_pos],

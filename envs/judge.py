@@ -122,6 +122,14 @@ class ArmStatus(NamedTuple):
     retract_time: float | None
 
 
+def _max_above(row: FloatArray) -> bool:
+    """``row.max() > CONTACT_THRESHOLD`` (a NaN in ``row`` makes it False, as there)."""
+    if row.shape == (2,):  # two pads: plain floats are cheaper than a reduction
+        a, b = row.tolist()
+        return a == a and b == b and (a > CONTACT_THRESHOLD or b > CONTACT_THRESHOLD)
+    return bool(row.max() > CONTACT_THRESHOLD)
+
+
 class EpisodeJudge:
     """Ground truth and outcome of one episode.
 
@@ -158,7 +166,16 @@ class EpisodeJudge:
         self.outcome: str | None = None
         self._secure_since: float | None = None
         self._supported_height = float(start_height)
-        self._obstacles = np.array([i for pair in contacts.obstacles for i in pair])
+        rows = sorted(i for pair in contacts.obstacles for i in pair)
+        consecutive = rows == list(range(rows[0], rows[0] + len(rows)))
+        # the obstacle rows as a slice when they are consecutive (a view, not a gather)
+        self._obstacles: slice | NDArray[np.intp] = (
+            slice(rows[0], rows[-1] + 1) if consecutive else np.array(rows)
+        )
+        self._hits: list[float] = []  # obstacle_hits of the collision lists, kept with them
+        self._hits_of = 0  # the length of the collision lists _hits was taken from
+        self._period: PeriodPhysics | None = None  # the period the last contact hits are of
+        self._period_hits: NDArray[np.bool_] | None = None
         self.load = LoadTracker(scenario.weight)
         self.reaction = ReactionTracker(dt_physics)
         self.peak_force = 0.0
@@ -178,7 +195,7 @@ class EpisodeJudge:
         self.load.update(times, period.partner_lift)
         norms = period.force_norm
         self.peak_force = max(self.peak_force, float(norms.max()))
-        hits = obstacle_hits(self.collision_times, self.collision_objects)
+        hits = self._obstacle_hits()
         if hits:
             after = norms[times >= min(hits) - 1e-9]
             if after.size:
@@ -203,6 +220,7 @@ class EpisodeJudge:
         """First contact, secure grasp and collisions."""
         times, pads = period.times, period.partner_pads
         hits = period.contacts > CONTACT_THRESHOLD
+        self._period, self._period_hits = period, hits  # decide reads the floor row
         rows = self.rows
         if self.first_contact is None:
             touch = (
@@ -223,6 +241,12 @@ class EpisodeJudge:
     def _update_secure(self, times: FloatArray, pads: FloatArray) -> None:
         # Secure: the pads' friction grip could lift the object's weight, and keeps being able
         # to for SECURE_HOLD s (impacts of closing fingers do not count).
+        # 2 μ F is monotonic in F: no sample's weaker pad holds if the strongest pad of the
+        # period does not (unless a NaN is there, which the full check below handles)
+        strongest = float(pads.max())
+        if strongest == strongest and not self.scenario.grip_holds(strongest):
+            self._secure_since = None
+            return
         secure = self.scenario.grip_holds(pads.min(axis=1))
         if not secure.any():  # the loop below would end with the same state
             self._secure_since = None
@@ -246,14 +270,22 @@ class EpisodeJudge:
                 self.collision_times.append(float(times[np.argmax(hit)]))
                 self.collision_objects.append(name)
 
+    def _obstacle_hits(self) -> list[float]:
+        """:func:`obstacle_hits` of the collision lists (taken again when they grow)."""
+        if len(self.collision_times) != self._hits_of:
+            self._hits = obstacle_hits(self.collision_times, self.collision_objects)
+            self._hits_of = len(self.collision_times)
+        return list(self._hits)
+
     @property
     def hit_obstacle(self) -> bool:
         """Whether the arm or the object hit an obstacle (the partner's bump is not one)."""
-        return bool(obstacle_hits(self.collision_times, self.collision_objects))
+        return bool(self._obstacle_hits())
 
     def partner_holding(self, partner_pads: FloatArray) -> bool:
         """Whether the partner's grip at the period's last sample can hold the weight."""
-        return bool(self.scenario.grip_holds(float(np.min(partner_pads[-1]))))
+        # np.minimum.reduce is what np.min calls, without its Python wrapper
+        return bool(self.scenario.grip_holds(float(np.minimum.reduce(partner_pads[-1]))))
 
     # ---------------------------------------------------------------- outcome
     def decide(
@@ -275,17 +307,18 @@ class EpisodeJudge:
 
     def _fall(self, period: PeriodPhysics) -> str | None:
         height = period.object_height
-        supported = bool(period.pads[-1].max() > CONTACT_THRESHOLD) or bool(
-            period.partner_pads[-1].max() > CONTACT_THRESHOLD
-        )
+        supported = _max_above(period.pads[-1]) or _max_above(period.partner_pads[-1])
         if supported:
             self._supported_height = height
-        on_floor = bool((period.contacts[self.rows.floor] > CONTACT_THRESHOLD).any())
+        hits = self._period_hits if period is self._period else None
+        if hits is None:
+            hits = period.contacts > CONTACT_THRESHOLD
+        on_floor = bool(hits[self.rows.floor].any())
         fallen = not supported and height < self._supported_height - DROP_HEIGHT
         return "dropped" if on_floor or fallen else None
 
     def _collision(self, arm: ArmStatus) -> str | None:
-        hits = obstacle_hits(self.collision_times, self.collision_objects)
+        hits = self._obstacle_hits()
         if not hits or arm.released:
             return None  # a released object is decided by the fall or the partner
         reacted = [x for x in (arm.stop_time, arm.retract_time) if x is not None]
