@@ -136,9 +136,7 @@ def _inloop(args: argparse.Namespace, data: Any) -> tuple[str, dict[str, Any]]:
     return text, {"meta": meta, "detectors": results}
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``handover-gym detector-report``."""
-    raw = list(sys.argv[1:] if argv is None else argv)
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="handover-gym detector-report",
         description="The LAAS detector study (Tables 1-2, Figs. 13-14) on HandOver-v1 data, "
@@ -162,7 +160,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     add_dataset_arguments(parser)
     parser.add_argument("--quick", action="store_true", help="shorter subband sweep")
     parser.add_argument("--no-progress", action="store_true")
-    args = parser.parse_args(raw)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``handover-gym detector-report``."""
+    raw = list(sys.argv[1:] if argv is None else argv)
+    args = _parser().parse_args(raw)
     args.command = shlex.join(["handover-gym", "detector-report", *raw])
     out = Path(args.out)
     t_start = time.perf_counter()
