@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from handover_gym.detectors.fileio import atomic_write
+from handover_gym.detectors.tables import DASH, markdown_table, pct, sec
 from handover_gym.envs.calibration import load_kth, measure_kth
 from handover_gym.evaluation import targets as tgt
 from handover_gym.evaluation.metrics import (
@@ -178,36 +179,27 @@ def behaviour_table(runs: Mapping[str, Sequence[EpisodeResult]], metric: str = "
     from handover_gym.evaluation.metrics import summarise_by
 
     behaviours = sorted({r.behaviour for rs in runs.values() for r in rs})
-    lines = [
-        f"| {metric.replace('_', ' ')} % | " + " | ".join(behaviours) + " |",
-        "| --- |" + " --- |" * len(behaviours),
-    ]
+    rows = []
     for label, results in runs.items():
         by = summarise_by(results, "behaviour")
-        cells = []
-        for b in behaviours:
-            rate = getattr(by[b], metric) if b in by else None
-            cells.append(
-                "–" if rate is None or rate.n == 0 else f"{100 * rate.rate:.0f} ({rate.k}/{rate.n})"
-            )
-        lines.append(f"| {label} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        rows.append(
+            [label]
+            + [pct(getattr(by[b], metric) if b in by else None, 0, counts=True) for b in behaviours]
+        )
+    return markdown_table([f"{metric.replace('_', ' ')} %", *behaviours], rows)
 
 
 def _pct(rate: Mapping[str, Any]) -> str:
-    if rate["n"] == 0 or rate["rate"] is None:
-        return "–"
-    return f"{100 * rate['rate']:.1f} [{100 * rate['low']:.1f}, {100 * rate['high']:.1f}]"
+    return pct(rate, ci=True)
 
 
-def _sec(value: float | None) -> str:
-    return "–" if value is None else f"{value:.3f}"
+_sec = sec
 
 
 def _stats(stats: Mapping[str, Any] | None) -> str:
     """``median / mean / p95`` of a :class:`DelayStats` dict (s), ``–`` when empty."""
     if not stats or not stats["n"]:
-        return "–"
+        return DASH
     return f"{_sec(stats['median'])} / {_sec(stats['mean'])} / {_sec(stats['p95'])}"
 
 
@@ -223,36 +215,42 @@ def wrist_truth_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     """
     if not any(row["summary"].get("has_load_truth") for row in rows):
         return ""
-    head = (
-        "| policy | release delay from the secure grasp median / mean / p95 (s) "
-        "| from load-transfer onset median / mean / p95 (s) | partner's share at release "
-        "median % | released below 50 % share % | stop command delay mean (s) "
-        "| arm at rest after the hit median / mean / p95 (s) | travel after the hit median (m) "
-        "| sensor overload % |"
-    )
+    header = [
+        "policy",
+        "release delay from the secure grasp median / mean / p95 (s)",
+        "from load-transfer onset median / mean / p95 (s)",
+        "partner's share at release median %",
+        "released below 50 % share %",
+        "stop command delay mean (s)",
+        "arm at rest after the hit median / mean / p95 (s)",
+        "travel after the hit median (m)",
+        "sensor overload %",
+    ]
+    cells = []
+    for row in rows:
+        s = row["summary"]
+        if not s.get("has_load_truth"):
+            cells.append([_row_name(row)] + [DASH] * 8)
+            continue
+        share, travel = s["share_at_release"], s["travel_after_collision"]
+        cells.append(
+            [
+                _row_name(row),
+                _stats(s["release_delay"]),
+                _stats(s["release_delay_from_onset"]),
+                pct(share["median"] if share["n"] else None, 0),
+                _pct(s["released_below_half_share"]),
+                _sec(s["reaction_delay"]["mean"]),
+                _stats(s["rest_delay"]),
+                _sec(travel["median"] if travel["n"] else None),
+                _pct(s["sensor_overload"]),
+            ]
+        )
     lines = [
         "What a wrist sensor can see (the release delay counted from other instants than the "
         "first table's first contact; the collision reaction scored to the arm at rest):",
         "",
-        head,
-        "|" + " --- |" * 9,
-    ]
-    for row in rows:
-        s = row["summary"]
-        if not s.get("has_load_truth"):
-            lines.append(f"| {_row_name(row)} |" + " – |" * 8)
-            continue
-        share = s["share_at_release"]
-        share_median = "–" if not share["n"] else f"{100 * share['median']:.0f}"
-        travel = s["travel_after_collision"]
-        travel_median = "–" if not travel["n"] else f"{travel['median']:.3f}"
-        lines.append(
-            f"| {_row_name(row)} | {_stats(s['release_delay'])} "
-            f"| {_stats(s['release_delay_from_onset'])} | {share_median} "
-            f"| {_pct(s['released_below_half_share'])} | {_sec(s['reaction_delay']['mean'])} "
-            f"| {_stats(s['rest_delay'])} | {travel_median} | {_pct(s['sensor_overload'])} |"
-        )
-    lines += [
+        markdown_table(header, cells),
         "",
         "Load-transfer onset: the partner first carries 5 % of the object's weight. Reference: "
         f"the human giver of the KTH-RPL hand-over let go at about "
@@ -270,22 +268,34 @@ def leaderboard_markdown(rows: Sequence[Mapping[str, Any]], title: str = "") -> 
 
     Followed by :func:`wrist_truth_markdown` when a row has load-transfer ground truth.
     """
-    head = (
-        "| policy | n | success % [95 % CI] | dropped % [95 % CI] | premature release % "
-        "| failure to let go % | release delay from first contact median / mean / p95 (s) "
-        "| stopped/retracted on collision % | stopped before any contact % |"
-    )
+    header = [
+        "policy",
+        "n",
+        "success % [95 % CI]",
+        "dropped % [95 % CI]",
+        "premature release %",
+        "failure to let go %",
+        "release delay from first contact median / mean / p95 (s)",
+        "stopped/retracted on collision %",
+        "stopped before any contact %",
+    ]
+    cells = [
+        [
+            _row_name(row),
+            row["n"],
+            _pct(s["success"]),
+            _pct(s["dropped"]),
+            _pct(s["false_positive_release"]),
+            _pct(s["false_negative"]),
+            _stats(s.get("release_delay_from_contact")),
+            _pct(s["collision_stopped"]),
+            _pct(s["spurious_stop"]),
+        ]
+        for row in rows
+        for s in [row["summary"]]
+    ]
     lines = [f"### {title}", ""] if title else []
-    lines += [head, "|" + " --- |" * 9]
-    for row in rows:
-        s = row["summary"]
-        lines.append(
-            f"| {_row_name(row)} | {row['n']} | {_pct(s['success'])} | {_pct(s['dropped'])} "
-            f"| {_pct(s['false_positive_release'])} | {_pct(s['false_negative'])} "
-            f"| {_stats(s.get('release_delay_from_contact'))} | {_pct(s['collision_stopped'])} "
-            f"| {_pct(s['spurious_stop'])} |"
-        )
-    lines += ["", reference_line()]
+    lines += [markdown_table(header, cells), "", reference_line()]
     wrist = wrist_truth_markdown(rows)
     if wrist:
         lines += ["", wrist]
@@ -419,38 +429,45 @@ def generalisation_rows(
 
 def generalisation_markdown(rows: Sequence[Mapping[str, Any]], title: str = "") -> str:
     """Markdown table of :func:`generalisation_rows`, targets marked ✓ (met) / ✗ (not met)."""
-    head = (
-        "| policy | condition | n | success % | firm grasps handed over % | dropped % "
-        "| premature release % | failure to let go % | collisions stopped % "
-        "| release delay from first contact median (s) | targets met |"
-    )
-    lines = [f"### {title}", ""] if title else []
-    lines += [head, "|" + " --- |" * 11]
+    header = [
+        "policy",
+        "condition",
+        "n",
+        "success %",
+        "firm grasps handed over %",
+        "dropped %",
+        "premature release %",
+        "failure to let go %",
+        "collisions stopped %",
+        "release delay from first contact median (s)",
+        "targets met",
+    ]
 
-    def cell(row: Mapping[str, Any], metric: str, text: str) -> str:
+    def cell(row: Mapping[str, Any], metric: str, n: int | None = None) -> str:
+        text = pct(None if n == 0 else row.get(metric))
         met = row["targets"].get(metric)
         return text if met is None else f"{text} {'✓' if met else '✗'}"
 
-    def pct(value: float | None, n: int | None = None) -> str:
-        if value is None or n == 0:
-            return "–"
-        return f"{100 * value:.1f}"
-
+    cells = []
     for row in rows:
         marks = row["targets"]
-        met = f"{sum(marks.values())}/{len(marks)}" if marks else "–"
-        stopped_n = row.get("collision_stopped_n")
-        lines.append(
-            f"| {row['policy']} | {row['condition']} | {row['n']} "
-            f"| {cell(row, 'success', pct(row['success']))} "
-            f"| {cell(row, 'handed_over', pct(row['handed_over'], row['handed_over_n']))} "
-            f"| {cell(row, 'dropped', pct(row.get('dropped')))} "
-            f"| {pct(row['false_positive_release'])} "
-            f"| {pct(row['false_negative'], row['false_negative_n'])} "
-            f"| {cell(row, 'collision_stopped', pct(row.get('collision_stopped'), stopped_n))} "
-            f"| {_sec(row['release_delay_from_contact'])} "
-            f"| {met} |"
+        cells.append(
+            [
+                row["policy"],
+                row["condition"],
+                row["n"],
+                cell(row, "success"),
+                cell(row, "handed_over", row["handed_over_n"]),
+                cell(row, "dropped"),
+                pct(row["false_positive_release"]),
+                pct(None if row["false_negative_n"] == 0 else row["false_negative"]),
+                cell(row, "collision_stopped", row.get("collision_stopped_n")),
+                _sec(row["release_delay_from_contact"]),
+                f"{sum(marks.values())}/{len(marks)}" if marks else DASH,
+            ]
         )
+    lines = [f"### {title}", ""] if title else []
+    lines.append(markdown_table(header, cells))
     described = "; ".join(
         f"{name}: " + ", ".join(t.describe() for t in targets)
         for name, targets in tgt.POLICY_TARGETS.items()
