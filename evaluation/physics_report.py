@@ -45,6 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import signal
 
+from handover_gym.detectors import tables
 from handover_gym.envs import calibration as cal
 from handover_gym.envs.sensor import MINI45, SensorSpec
 from handover_gym.envs.spaces import happened, obstacle_hits
@@ -510,20 +511,16 @@ def kth_rows() -> list[Row]:
 def markdown_table(rows: Sequence[Row]) -> str:
     """The rows as a GitHub markdown table.
 
-    >>> print(markdown_table([Row("peak, N", "90", "<= 150", "issue 9", True)]))
+    >>> print(markdown_table([Row("peak, N", "90", "<= 150", "docs/calibration.md", True)]))
     | quantity | simulated | reference | source | result |
     | --- | --- | --- | --- | --- |
-    | peak, N | 90 | <= 150 | issue 9 | pass |
+    | peak, N | 90 | <= 150 | docs/calibration.md | pass |
     """
     mark = {True: "pass", False: "**FAIL**", None: "-"}
-    lines = [
-        "| quantity | simulated | reference | source | result |",
-        "| --- | --- | --- | --- | --- |",
-    ]
-    lines += [
-        f"| {r.quantity} | {r.sim} | {r.reference} | {r.source} | {mark[r.passed]} |" for r in rows
-    ]
-    return "\n".join(lines)
+    return tables.markdown_table(
+        ["quantity", "simulated", "reference", "source", "result"],
+        [[r.quantity, r.sim, r.reference, r.source, mark[r.passed]] for r in rows],
+    )
 
 
 def write_markdown(

@@ -84,6 +84,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from handover_gym.detectors.fileio import atomic_write, read_json_file
+from handover_gym.detectors.tables import markdown_table, sec
 from handover_gym.evaluation.runner import _start_ray, import_ray
 from handover_gym.policies.policy_file import card_path
 
@@ -466,28 +467,48 @@ def sort_trials(rows: Sequence[TrialRow]) -> list[TrialRow]:
 
 
 def _fmt(value: float | None, digits: int) -> str:
-    return "-" if value is None else f"{value:.{digits}f}"
+    return sec(value, digits, empty="-")
 
 
 def _markdown(rows: Sequence[TrialRow], sweep: Sweep) -> str:
+    header = [
+        "rank",
+        "trial",
+        "params",
+        "success",
+        "FP release",
+        "median delay (s)",
+        "training (s)",
+        "policy",
+    ]
+    right, left = "right", "left"
+    cells = []
+    for rank, r in enumerate(rows, 1):
+        params = ", ".join(f"{k}={json.dumps(v)}" for k, v in r.params.items())
+        policy = f"`{r.zip}`" if r.error is None else f"failed: {r.error.splitlines()[0][:120]}"
+        cells.append(
+            [
+                rank,
+                r.trial,
+                params,
+                _fmt(r.success, 3),
+                _fmt(r.false_positive_release, 3),
+                _fmt(r.median_release_delay, 3),
+                _fmt(r.training_time_s, 1),
+                policy,
+            ]
+        )
+    table = markdown_table(
+        header, cells, align=[right, left, left, right, right, right, right, left]
+    )
     lines = [
         f"# Sweep {sweep.name}: {len(rows)} trials of {sweep.algo}, {sweep.timesteps} steps each",
         "",
         f"Scored on suite `{sweep.eval_suite}`; best first (success desc, false-positive "
         "release asc, median release delay asc).",
         "",
-        "| rank | trial | params | success | FP release | median delay (s) | training (s) "
-        "| policy |",
-        "| ---: | --- | --- | ---: | ---: | ---: | ---: | --- |",
+        table,
     ]
-    for rank, r in enumerate(rows, 1):
-        params = ", ".join(f"{k}={json.dumps(v)}" for k, v in r.params.items())
-        policy = f"`{r.zip}`" if r.error is None else f"failed: {r.error.splitlines()[0][:120]}"
-        lines.append(
-            f"| {rank} | {r.trial} | {params} | {_fmt(r.success, 3)} | "
-            f"{_fmt(r.false_positive_release, 3)} | {_fmt(r.median_release_delay, 3)} | "
-            f"{_fmt(r.training_time_s, 1)} | {policy} |"
-        )
     return "\n".join(lines) + "\n"
 
 

@@ -52,6 +52,7 @@ from pathlib import Path
 from typing import Any
 
 from handover_gym.detectors.fileio import atomic_write
+from handover_gym.detectors.tables import markdown_table, pct, sec
 from handover_gym.envs import HANDOVER_ENVS
 from handover_gym.envs.handover_v1 import V1, V1_SENSOR
 from handover_gym.envs.scenario import MAX_PEAK_GRIP, Scenario, perturb_scenario
@@ -475,9 +476,7 @@ def score(
 
 # -- report ---------------------------------------------------------------------------------
 def _pct(rate: Mapping[str, Any]) -> str:
-    if rate["rate"] is None:
-        return "–"
-    return f"{100 * rate['rate']:.0f} ({rate['k']}/{rate['n']})"
+    return pct(rate, 0, counts=True)
 
 
 def _level_name(level: float, unit: str) -> str:
@@ -510,22 +509,36 @@ def markdown(payload: Mapping[str, Any]) -> str:
             "",
             block["description"] + ".",
             "",
-            "| level | n | firm grasps handed over % | false-pos. release % | false neg. % "
-            "| release delay from first contact median (s) | bumps stopped % | bumps kept % |"
-            + (" refused |" if refused else ""),
-            "|" + " --- |" * (9 if refused else 8),
         ]
+        header = [
+            "level",
+            "n",
+            "firm grasps handed over %",
+            "false-pos. release %",
+            "false neg. %",
+            "release delay from first contact median (s)",
+            "bumps stopped %",
+            "bumps kept %",
+        ]
+        rows = []
         for lv in block["levels"]:
-            delay = lv["release_delay_from_contact"]
             level = _level_name(lv["level"], block["unit"]) + (
                 " (nominal)" if lv["nominal"] else ""
             )
-            lines.append(
-                f"| {level} | {lv['n']} | {_pct(lv['handed_over'])} "
-                f"| {_pct(lv['false_positive_release'])} | {_pct(lv['false_negative'])} "
-                f"| {'–' if delay is None else f'{delay:.3f}'} | {_pct(lv['bumps_stopped'])} "
-                f"| {_pct(lv['bumps_kept'])} |" + (f" {lv['refused']} |" if refused else "")
+            rows.append(
+                [
+                    level,
+                    lv["n"],
+                    _pct(lv["handed_over"]),
+                    _pct(lv["false_positive_release"]),
+                    _pct(lv["false_negative"]),
+                    sec(lv["release_delay_from_contact"]),
+                    _pct(lv["bumps_stopped"]),
+                    _pct(lv["bumps_kept"]),
+                ]
+                + ([lv["refused"]] if refused else [])
             )
+        lines.append(markdown_table(header + (["refused"] if refused else []), rows))
     return "\n".join(lines) + "\n"
 
 

@@ -51,6 +51,7 @@ from pathlib import Path
 from typing import Any
 
 from handover_gym.detectors.fileio import atomic_write, machine
+from handover_gym.detectors.tables import markdown_table, pct, sec
 from handover_gym.envs.spaces import HANDOVER_BEHAVIOURS
 from handover_gym.evaluation.metrics import (
     DelayStats,
@@ -241,22 +242,11 @@ def conclusion(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
 
 # -- report ---------------------------------------------------------------------------------
 def _pct(rate: Mapping[str, Any]) -> str:
-    if rate["rate"] is None:
-        return "–"
-    return (
-        f"{100 * rate['rate']:.1f} [{100 * rate['low']:.1f}, {100 * rate['high']:.1f}] "
-        f"({rate['k']}/{rate['n']})"
-    )
+    return pct(rate, ci=True, counts=True)
 
 
 def _count(rate: Mapping[str, Any]) -> str:
-    if rate["rate"] is None:
-        return "–"
-    return f"{100 * rate['rate']:.1f} ({rate['k']}/{rate['n']})"
-
-
-def _sec(value: float | None) -> str:
-    return "–" if value is None else f"{value:.3f}"
+    return pct(rate, counts=True)
 
 
 def _delay(value: float | None) -> str:
@@ -335,21 +325,36 @@ def markdown(payload: Mapping[str, Any]) -> str:
         f"`{ORACLE}:share=X`, which releases in the period after the partner's true share of "
         "the object's weight passes X (the bound of any release rule reading the load share).",
         "",
-        "| policy | n | false-pos. release % [95 % CI] (k/n) | of them weak grasps "
-        "| of them bumps | of them ended dropped | obstacle-free firm grasps handed over % "
-        "| release delay from first contact median (s) | weak grasps released without a "
-        "secure grasp % (k/weak) | firm grasps' release delay from first contact median (s) |",
-        "|" + " --- |" * 10,
+        markdown_table(
+            [
+                "policy",
+                "n",
+                "false-pos. release % [95 % CI] (k/n)",
+                "of them weak grasps",
+                "of them bumps",
+                "of them ended dropped",
+                "obstacle-free firm grasps handed over %",
+                "release delay from first contact median (s)",
+                "weak grasps released without a secure grasp % (k/weak)",
+                "firm grasps' release delay from first contact median (s)",
+            ],
+            [
+                [
+                    row["policy"],
+                    row["n"],
+                    _pct(row["false_positive_release"]),
+                    row["fp_weak"],
+                    row["fp_bump"],
+                    row["fp_dropped"],
+                    _count(row["handed_over"]),
+                    sec(row["release_delay_from_contact"]),
+                    _count(row["weak_false_positive"]),
+                    sec(row["firm_release_delay_from_contact"]),
+                ]
+                for row in payload["rows"]
+            ],
+        ),
     ]
-    for row in payload["rows"]:
-        lines.append(
-            f"| {row['policy']} | {row['n']} | {_pct(row['false_positive_release'])} "
-            f"| {row['fp_weak']} | {row['fp_bump']} | {row['fp_dropped']} "
-            f"| {_count(row['handed_over'])} "
-            f"| {_sec(row['release_delay_from_contact'])} "
-            f"| {_count(row['weak_false_positive'])} "
-            f"| {_sec(row['firm_release_delay_from_contact'])} |"
-        )
     lines += [
         "",
         "False-positive release (the issue's measure): the robot let go without a secure grasp "

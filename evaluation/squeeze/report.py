@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from handover_gym.detectors.tables import markdown_table
 from handover_gym.evaluation.squeeze.experiments import CLASSIFIERS, StudyResults
 
 __all__ = ["findings", "write_figures", "write_report"]
@@ -334,7 +335,7 @@ def write_figures(res: StudyResults, out: Path) -> list[str]:
 
 
 def _protocol_lines(res: StudyResults) -> list[str]:
-    lines = ["| dataset | channels | train / val / test | command |", "| --- | --- | --- | --- |"]
+    rows = []
     for d, s in res.specs.items():
         c = s["command"]
         cmd = f"{c['speed'] * 1e3:.1f} mm/s, limit {c['force_threshold']:g} N"
@@ -342,60 +343,53 @@ def _protocol_lines(res: StudyResults) -> list[str]:
             cmd += f", waypoint closure {c['closure']:g}"
         if s["merged"]:
             cmd = "union of " + ", ".join(s["merged"])
-        lines.append(f"| {d} | {s['n_channels']} | {' / '.join(map(str, s['sizes']))} | {cmd} |")
-    return lines
+        rows.append([d, s["n_channels"], " / ".join(map(str, s["sizes"])), cmd])
+    return [markdown_table(["dataset", "channels", "train / val / test", "command"], rows)]
 
 
 def _accuracy_lines(res: StudyResults) -> list[str]:
-    lines = [
-        "| dataset | " + " | ".join(CLASSIFIERS) + " | chosen (val) |",
-        "| --- |" + " --- |" * (len(CLASSIFIERS) + 1),
-    ]
+    rows = []
     for d in res.specs:
-        cells = [f"{res.accuracy(d, c):.3f}" for c in CLASSIFIERS]
         chosen = "; ".join(
             f"{c}: " + ", ".join(f"{k}={v}" for k, v in res.scores[(d, c)].params.items())
             for c in CLASSIFIERS
         )
-        lines.append(f"| {d} | " + " | ".join(cells) + f" | {chosen} |")
-    return lines
+        rows.append([d, *(f"{res.accuracy(d, c):.3f}" for c in CLASSIFIERS), chosen])
+    return [markdown_table(["dataset", *CLASSIFIERS, "chosen (val)"], rows)]
 
 
 def _ablation_lines(res: StudyResults) -> list[str]:
-    lines = [
+    two_finger = [
+        [d, f"{res.accuracy(d, 'feature-SVM'):.3f}"]
+        + [f"{res.ablation[(d, part)]:.3f}" for part in ("position", "effort")]
+        for d in dict.fromkeys(k[0] for k in res.ablation if k[1] == "position")
+    ]
+    barrett = [
+        [d, f"{res.accuracy(d, 'raw-kNN'):.3f}", f"{res.ablation[(d, 'joints+torques')]:.3f}"]
+        for d in dict.fromkeys(k[0] for k in res.ablation if k[1] == "joints+torques")
+    ]
+    return [
         "## Fewer channels\n",
         "One channel alone (feature-SVM, its chosen parameters), 2-finger grippers:\n",
-        "| dataset | both | position only | effort only |",
-        "| --- | --- | --- | --- |",
-    ]
-    for d in dict.fromkeys(k[0] for k in res.ablation if k[1] == "position"):
-        a = [
-            res.accuracy(d, "feature-SVM"),
-            res.ablation[(d, "position")],
-            res.ablation[(d, "effort")],
-        ]
-        lines.append(f"| {d} | " + " | ".join(f"{x:.3f}" for x in a) + " |")
-    lines += [
+        markdown_table(["dataset", "both", "position only", "effort only"], two_finger),
         "",
         "Barrett Hand without its 96 tactile cells (raw-kNN, its chosen k):\n",
-        "| dataset | all 107 channels | 8 joints + 3 torques |",
-        "| --- | --- | --- |",
+        markdown_table(["dataset", "all 107 channels", "8 joints + 3 torques"], barrett),
+        "",
     ]
-    for d in dict.fromkeys(k[0] for k in res.ablation if k[1] == "joints+torques"):
-        lines.append(
-            f"| {d} | {res.accuracy(d, 'raw-kNN'):.3f} | "
-            f"{res.ablation[(d, 'joints+torques')]:.3f} |"
-        )
-    return [*lines, ""]
 
 
 def _transfer_lines(res: StudyResults) -> list[str]:
-    lines = ["| trained on | tested on | raw-kNN | feature-SVM |", "| --- | --- | --- | --- |"]
     pairs = dict.fromkeys((a, b) for a, b, _ in res.transfer if a != b)
-    for a, b in pairs:
-        r = [res.transfer.get((a, b, c), math.nan) for c in ("raw-kNN", "feature-SVM")]
-        lines.append(f"| {a} | {b} | {r[0]:.3f} | {r[1]:.3f} |")
-    return lines
+    rows = [
+        [
+            a,
+            b,
+            *(f"{res.transfer.get((a, b, c), math.nan):.3f}" for c in ("raw-kNN", "feature-SVM")),
+        ]
+        for a, b in pairs
+    ]
+    return [markdown_table(["trained on", "tested on", "raw-kNN", "feature-SVM"], rows)]
 
 
 def _header_lines(res: StudyResults) -> list[str]:
@@ -424,10 +418,11 @@ def write_report(res: StudyResults, out: Path, figures: list[str]) -> list[dict[
     lines = _header_lines(res)
     lines += [
         "## Chapter 4's findings, checked\n",
-        "| finding | simulated | evidence |",
-        "| --- | --- | --- |",
+        markdown_table(
+            ["finding", "simulated", "evidence"],
+            [[f["finding"], f["verdict"], f["evidence"]] for f in found],
+        ),
     ]
-    lines += [f"| {f['finding']} | {f['verdict']} | {f['evidence']} |" for f in found]
     lines += ["", "## Datasets (protocol)\n", *_protocol_lines(res), ""]
     lines += ["## Test accuracy\n", *_accuracy_lines(res), ""]
     lines += [f"![{f}]({f})\n" for f in figures if f.startswith("accuracy_")]
@@ -435,12 +430,13 @@ def write_report(res: StudyResults, out: Path, figures: list[str]) -> list[dict[
     lines += ["", "## Transfer\n", *_transfer_lines(res), "", "![transfer](transfer.png)\n"]
     lines += [
         "## PCA of the scaled features\n",
-        "| hand | dataset | features | PC1 + PC2 |",
-        "| --- | --- | --- | --- |",
-    ]
-    lines += [
-        f"| {g} | {p['dataset']} | {p['n_features']} | {p['first_two']:.3f} |"
-        for g, p in res.pca.items()
+        markdown_table(
+            ["hand", "dataset", "features", "PC1 + PC2"],
+            [
+                [g, p["dataset"], p["n_features"], f"{p['first_two']:.3f}"]
+                for g, p in res.pca.items()
+            ],
+        ),
     ]
     lines += ["", "![pca](pca.png)\n", *_icub_lines(res), *_caveats()]
     (out / "report.md").write_text("\n".join(lines) + "\n")
@@ -457,10 +453,11 @@ def _icub_lines(res: StudyResults) -> list[str]:
         f"`{ic['root']}`; `full_coke` left out as its authors advise), "
         f"{ic['n_channels']} channels (9 encoders + 5 tactile maxima); stratified "
         f"{ic['folds']}-fold cross-validation, fixed hyperparameters:\n",
-        "| classifier | accuracy (mean ± std) |",
-        "| --- | --- |",
+        markdown_table(
+            ["classifier", "accuracy (mean ± std)"],
+            [[c, f"{m:.3f} ± {s:.3f}"] for c, (m, s) in ic["accuracy"].items()],
+        ),
     ]
-    lines += [f"| {c} | {m:.3f} ± {s:.3f} |" for c, (m, s) in ic["accuracy"].items()]
     return [*lines, ""]
 
 
