@@ -392,7 +392,7 @@ def header_env_code_digest(header: Mapping[str, Any]) -> str | None:
     """A results header's env-code digest: ``env_code_digest``, or the 16-digit prefix an older
     file carries under ``env_digest``."""
     if "env_code_digest" in header:
-        return header["env_code_digest"]  # type: ignore[no-any-return]
+        return header["env_code_digest"]
     return header.get(LEGACY_ENV_DIGEST_KEY)
 
 
