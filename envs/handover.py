@@ -788,7 +788,9 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         handle = scene.site_pos(scene.handle_site)
         if self.partner.phase in ("idle", "waiting"):
             return
-        if np.linalg.norm(hand - handle) < ENGAGE_DISTANCE or self.partner.phase != "reach":
+        gap = hand - handle
+        # np.linalg.norm of a vector is sqrt(x.dot(x)), without its Python wrapper
+        if math.sqrt(float(gap.dot(gap))) < ENGAGE_DISTANCE or self.partner.phase != "reach":
             # Present the object: finish the move to the last exchange-point target and wait
             # there (the target's velocity is no longer extrapolated).
             self._phase = "hold"

@@ -16,6 +16,8 @@ weak to take the object) gives up after its patience: it opens its hand and with
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -166,7 +168,8 @@ class PartnerController:
         elif self.phase == "approach" and t < self.path.t_end:
             # Visually guided final approach: follow the handle if it still moves.
             goal = handle + self._approach_offset
-            if float(np.linalg.norm(goal - self.path.goal)) > RETARGET_DISTANCE:
+            gap = goal - self.path.goal
+            if math.sqrt(float(gap.dot(gap))) > RETARGET_DISTANCE:  # np.linalg.norm's sum
                 remaining = max(self.path.t_end - t, MIN_APPROACH_REMAINING)
                 self._move(t, goal, remaining)
                 self.phase_end = self.path.t_end + (0.12 if behaviour == "bump" else 0.0)

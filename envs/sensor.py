@@ -422,7 +422,10 @@ class MotionEstimator:
         self._prev_pos: FloatArray | None = None  # last two filtered positions (2, 3)
         self._prev_rot: FloatArray | None = None  # last orientation (3, 3)
         self._prev_gyro: FloatArray | None = None  # last filtered angular velocity (3,)
-        self._prev_angle_noise: FloatArray | None = None  # last orientation noise (3,)
+        self._noise_z = np.empty((0, 6))  # encoder noise drawn, not used yet (standard)
+        self._noise_rows = np.empty((0, 6))  # the same, scaled as it enters the stage 1
+        self._noise_v: FloatArray | None = None  # orientation noise: last used, then drawn
+        self._noise_key: tuple[object, ...] | None = None  # what it was drawn with
         self._work: dict[int, _MotionBuffers] = {}
 
     @property
@@ -458,16 +461,7 @@ class MotionEstimator:
         raw1[:, :3] = pos
         np.divide(_so3_log_small(rel), dt, out=raw1[:, 3:])
         if self.position_noise_m > 0 or self.angle_noise_rad > 0:
-            # encoder-level noise; one (n, 6) draw per call, so streaming draws the same
-            # numbers as one big call. Orientation noise v_k (rad) enters the body rate as
-            # (v_k - v_{k-1}) / dt: first order in the noise, which is 1e-5 rad.
-            noise = self.rng.standard_normal((n, 6))
-            raw1[:, :3] += noise[:, :3] * self.position_noise_m
-            v = buf.angle_noise  # v[k] = v_{k-1}
-            np.multiply(noise[:, 3:], self.angle_noise_rad, out=v[1:])
-            v[0] = v[1] if self._prev_angle_noise is None else self._prev_angle_noise
-            raw1[:, 3:] += (v[1:] - v[:-1]) / dt
-            self._prev_angle_noise = v[n].copy()
+            raw1 += self._encoder_noise(n, dt)
 
         # stage 1: filtered position and angular velocity (position starts at rest where it is)
         first = np.concatenate([raw1[0, :3], np.zeros(3)]) if self._prev_pos is None else None
@@ -494,6 +488,55 @@ class MotionEstimator:
         acc = np.matmul(acc_world[:, None, :], rot)[:, 0, :]  # R^T (a - g), row form
         return MotionEstimate(acc, gyro, angacc)
 
+    def _encoder_noise(self, n: int, dt: float) -> FloatArray:
+        """The next ``n`` rows of encoder-level noise as they enter the stage-1 input
+        ``(n, 6)``: position noise (m), then the body-rate noise of the orientation noise.
+
+        One standard normal row of 6 per sample, drawn in blocks: the same numbers as one
+        draw per period, or one draw for the whole record. Orientation noise v_k (rad) enters
+        the body rate as (v_k - v_{k-1}) / dt: first order in the noise, which is 1e-5 rad;
+        the first sample after a reset has no previous one (difference 0).
+        """
+        key = (self.rng, self.position_noise_m, self.angle_noise_rad, dt)
+        z, v = self._noise_z, self._noise_v  # raw rows not used yet; v[0]: the last used v
+        rows = self._noise_rows
+        old = self._noise_key
+        if old is not None and not _same_key(old, key):
+            if old[0] is not key[0]:
+                z = z[:0]  # another generator: its numbers from here on
+            rows = self._scaled_noise(z, None if v is None else v[0], dt)
+            v = self._noise_v
+        if z.shape[0] < n:
+            fresh = self.rng.standard_normal((max(n - z.shape[0], _NOISE_BLOCK), 6))
+            more = self._scaled_noise(fresh, None if v is None else v[-1], dt)
+            if z.shape[0]:
+                assert v is not None
+                more_v = self._noise_v
+                rows, z = np.concatenate([rows, more]), np.concatenate([z, fresh])
+                v = np.concatenate([v, more_v[1:]])
+            else:
+                rows, z, v = more, fresh, self._noise_v
+        self._noise_key = key
+        assert v is not None
+        self._noise_z, self._noise_rows, self._noise_v = z[n:], rows[n:], v[n:]
+        return rows[:n]
+
+    def _scaled_noise(self, z: FloatArray, v_prev: FloatArray | None, dt: float) -> FloatArray:
+        """Stage-1 noise rows of raw normal rows ``z`` (k, 6) after the orientation noise
+        ``v_prev`` (3,) of the sample before (None: none, the first after a reset); leaves
+        ``[v_prev, v_1, ..., v_k]`` in ``_noise_v``."""
+        v = np.empty((z.shape[0] + 1, 3))  # v[k] = v_{k-1}
+        np.multiply(z[:, 3:], self.angle_noise_rad, out=v[1:])
+        if v_prev is not None:
+            v[0] = v_prev
+        elif z.shape[0]:
+            v[0] = v[1]
+        rows = np.empty(z.shape)
+        np.multiply(z[:, :3], self.position_noise_m, out=rows[:, :3])
+        np.divide(v[1:] - v[:-1], dt, out=rows[:, 3:])
+        self._noise_v = v
+        return rows
+
     def _buffers(self, n: int) -> _MotionBuffers:
         """Work arrays for periods of ``n`` samples (their contents never outlive a call,
         except the views named ``_prev_*``, which are read before being overwritten)."""
@@ -502,7 +545,6 @@ class MotionEstimator:
             buf = _MotionBuffers(
                 rots=np.empty((n + 1, 3, 3)),
                 raw1=np.empty((n, 6)),
-                angle_noise=np.empty((n + 1, 3)),
                 positions=np.empty((n + 2, 3)),
                 gyros=np.empty((n + 1, 3)),
                 raw2=np.empty((n, 6)),
@@ -511,12 +553,20 @@ class MotionEstimator:
         return buf
 
 
+#: Samples of encoder noise drawn at a time (the numbers do not depend on it).
+_NOISE_BLOCK = 500
+
+
+def _same_key(a: tuple[object, ...], b: tuple[object, ...]) -> bool:
+    """The same generator object and the same noise scales and sample time."""
+    return a[0] is b[0] and a[1:] == b[1:]
+
+
 class _MotionBuffers(NamedTuple):
     """Preallocated work arrays of :meth:`MotionEstimator.process` for one period length."""
 
     rots: FloatArray  # (n + 1, 3, 3) previous orientation, then the period's
     raw1: FloatArray  # (n, 6) stage-1 input
-    angle_noise: FloatArray  # (n + 1, 3) previous orientation noise, then the period's
     positions: FloatArray  # (n + 2, 3) two previous filtered positions, then the period's
     gyros: FloatArray  # (n + 1, 3) previous filtered angular velocity, then the period's
     raw2: FloatArray  # (n, 6) stage-2 input

@@ -343,6 +343,8 @@ class JointTrajectoryGenerator:
         self._otg.reset()
         self._dirty = True  # a re-plan is needed before the next update
         self._raw_target: tuple[list[float], ...] | None = None
+        self._clip_key: tuple[bytes | None, ...] | None = None  # the last track's inputs
+        self._clip_memo: tuple[list[float], list[float], list[float]] = ([], [], [])
         self._predict_target = False
         self._k = 0  # fine steps since the last plan
         self._plan_state: tuple[list[float], list[float], list[float]] | None = None
@@ -503,7 +505,12 @@ class JointTrajectoryGenerator:
         ValueError
             If an argument has the wrong shape or is not finite.
         """
-        target = self._clip_target(target_q, target_qd, target_qdd)
+        key = self._target_key(target_q, target_qd, target_qdd)
+        if key is not None and key == self._clip_key:  # the inputs of the last call
+            target = self._clip_memo
+        else:
+            target = self._clip_target(target_q, target_qd, target_qdd)
+            self._clip_key, self._clip_memo = key, target
         if self._mode == "track" and self._raw_target == target:
             return  # same target: keep the current plan
         q_list, qd_list, qdd_list = target
@@ -519,6 +526,23 @@ class JointTrajectoryGenerator:
         inp.target_acceleration = qdd_list
         inp.minimum_duration = None
         self._dirty = True
+
+    def _target_key(
+        self, target_q: ArrayLike, target_qd: ArrayLike | None, target_qdd: ArrayLike | None
+    ) -> tuple[bytes | None, ...] | None:
+        """The bytes of a target given as float arrays of shape (dofs,) (None otherwise):
+        :meth:`_clip_target` depends on nothing else (the bounds and tracking limits are
+        fixed), so equal bytes give the result of the last call again."""
+        shape = (self._dofs,)
+        key = []
+        for value in (target_q, target_qd, target_qdd):
+            if value is None:
+                key.append(None)
+            elif type(value) is np.ndarray and value.dtype == np.float64 and value.shape == shape:
+                key.append(value.tobytes())
+            else:
+                return None
+        return tuple(key)
 
     def _clip_target(
         self, target_q: ArrayLike, target_qd: ArrayLike | None, target_qdd: ArrayLike | None

@@ -258,6 +258,20 @@ def test_motion_estimator_equals_the_plain_estimate(seed: int) -> None:
         assert all_same(fast.process(pos[sl], rot[sl]), plain.process(pos[sl], rot[sl]))
 
 
+def test_motion_estimator_noise_blocks_follow_a_new_generator_or_scale() -> None:
+    """Encoder noise is drawn in blocks; a generator or noise scale swapped mid-stream (no
+    reset) draws afresh from there, continuing from the last sample used."""
+    pos, rot = poses(300, 7)
+    fast = MotionEstimator(rng=np.random.default_rng(1))
+    plain = _PlainMotion(np.random.default_rng(1))
+    for i, sl in enumerate(chunks(300)):
+        if i == 3:
+            fast.rng, plain.rng = np.random.default_rng(2), np.random.default_rng(2)
+        if i == 6:
+            fast.angle_noise_rad = plain.an = 3e-5
+        assert all_same(fast.process(pos[sl], rot[sl]), plain.process(pos[sl], rot[sl]))
+
+
 def test_motion_estimator_takes_transposed_views_like_the_env() -> None:
     """The env passes ``np.transpose(axes)`` of a strided sensordata view."""
     pos, rot = poses(80, 4)
