@@ -38,6 +38,7 @@ from .baselines import (
 from .dataset import CLASSES, WindowDataset
 from .features import node_paths, windows_to_channels
 from .pipeline import make_paper_detector
+from .tables import markdown_table, sec
 from .train import dataset_env_code_digest
 from .transformers import FisherSelector, WPTFeatures
 
@@ -262,41 +263,47 @@ def markdown(res: dict[str, Any], command: str | None = None) -> str:
         "",
         "## Table 1: error by feature set",
         "",
-        "| features | n features | error (ours) | error (paper) | relevance vectors |",
-        "| --- | --- | --- | --- | --- |",
-    ]
-    for k in ("E", "S", "E+S"):
-        lines.append(
-            f"| {k} | {t1[k]['n_features']} | {t1[k]['error_pct']:.2f} % | {p1[k]:.2f} % "
-            f"| {t1[k]['n_relevance_vectors']} |"
-        )
-    lines += [
+        markdown_table(
+            ["features", "n features", "error (ours)", "error (paper)", "relevance vectors"],
+            [
+                [
+                    k,
+                    t1[k]["n_features"],
+                    f"{t1[k]['error_pct']:.2f} %",
+                    f"{p1[k]:.2f} %",
+                    t1[k]["n_relevance_vectors"],
+                ]
+                for k in ("E", "S", "E+S")
+            ],
+        ),
         "",
         "## Table 2: classifiers on the 77 features",
         "",
-        "| classifier | vectors (ours) | accuracy (ours) | vectors (paper) | accuracy (paper) "
-        "| fit (s) |",
-        "| --- | --- | --- | --- | --- | --- |",
     ]
+    rows = []
     for k, v in t2.items():
         pv = p2.get(k, {})
-        vec = "-" if v["vectors"] is None else str(v["vectors"])
-        pvec = str(pv["vectors"]) if pv else "-"
-        pacc = f"{pv['accuracy_pct']:.2f} %" if pv else "-"
-        lines.append(
-            f"| {k} | {vec} | {v['accuracy_pct']:.2f} % | {pvec} | {pacc} | {v['fit_s']:.2f} |"
+        rows.append(
+            [
+                k,
+                "-" if v["vectors"] is None else v["vectors"],
+                f"{v['accuracy_pct']:.2f} %",
+                pv["vectors"] if pv else "-",
+                f"{pv['accuracy_pct']:.2f} %" if pv else "-",
+                sec(v["fit_s"], 2),
+            ]
         )
+    header = ["classifier", "vectors (ours)", "accuracy (ours)", "vectors (paper)"]
+    lines.append(markdown_table([*header, "accuracy (paper)", "fit (s)"], rows))
     cm = res["confusion"]
     lines += [
         "",
         "## Confusion matrix (E + S RVM, test)",
         "",
-        "| true \\ predicted | " + " | ".join(cm["labels"]) + " |",
-        "| --- |" + " --- |" * len(cm["labels"]),
-    ]
-    for lab, row in zip(cm["labels"], cm["matrix"], strict=True):
-        lines.append(f"| {lab} | " + " | ".join(str(v) for v in row) + " |")
-    lines += [
+        markdown_table(
+            ["true \\ predicted", *cm["labels"]],
+            [[lab, *row] for lab, row in zip(cm["labels"], cm["matrix"], strict=True)],
+        ),
         "",
         "The paper reports that all its errors were grasps called collisions (the robot keeps "
         "hold); compare the grasp row above.",
@@ -311,12 +318,13 @@ def markdown(res: dict[str, Any], command: str | None = None) -> str:
         "",
         "## Subband level (cf. Fig. 14)",
         "",
-        "| level | features | error |",
-        "| --- | --- | --- |",
-    ]
-    for s in res["subband_sweep"]:
-        lines.append(f"| {s['level']} | {s['n_features']} | {s['error_pct']:.2f} % |")
-    lines += [
+        markdown_table(
+            ["level", "features", "error"],
+            [
+                [s["level"], s["n_features"], f"{s['error_pct']:.2f} %"]
+                for s in res["subband_sweep"]
+            ],
+        ),
         "",
         "The paper chose level 5 as a compromise between error and feature count.",
         "",

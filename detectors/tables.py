@@ -18,6 +18,7 @@ unless the report asks for another mark.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
@@ -131,7 +132,7 @@ def pct(
     >>> pct({"k": 0, "n": 0, "rate": None, "low": 0.0, "high": 1.0}, ci=True)
     '–'
     """
-    if value is None or isinstance(value, int | float):
+    if value is None or isinstance(value, numbers.Real):
         return empty if _missing(value) else f"{100 * value:.{digits}f}"
     get = value.get if isinstance(value, Mapping) else lambda key: getattr(value, key)
     rate, n = get("rate"), get("n")

@@ -81,6 +81,7 @@ from handover_gym.detectors.fileio import atomic_write, machine  # noqa: E402
 from handover_gym.detectors.pipeline import make_paper_detector  # noqa: E402
 from handover_gym.detectors.recording import LoopDataset, load_loop_dataset  # noqa: E402
 from handover_gym.detectors.rvm import RVMClassifier, resolve_gamma  # noqa: E402
+from handover_gym.detectors.tables import DASH, markdown_table, pct, sec  # noqa: E402
 from handover_gym.detectors.train import BUNDLED_STEM, fit_detector  # noqa: E402
 from handover_gym.evaluation.detector_inloop import (  # noqa: E402
     BASELINES,
@@ -400,11 +401,8 @@ def window_facts(data: LoopDataset, test: WindowDataset) -> dict[str, NDArray[An
 
 def _confusion(y: NDArray[np.str_], pred: NDArray[np.str_]) -> list[str]:
     cls = y_classes()
-    lines = ["| true \\ predicted | " + " | ".join(cls) + " |", "|---" * (len(cls) + 1) + "|"]
-    for a in cls:
-        cells = " | ".join(str(int(np.sum((y == a) & (pred == b)))) for b in cls)
-        lines.append(f"| {a} | {cells} |")
-    return lines
+    rows = [[a, *(int(np.sum((y == a) & (pred == b))) for b in cls)] for a in cls]
+    return [markdown_table(["true \\ predicted", *cls], rows, compact_rule=True)]
 
 
 def _q(x: NDArray[np.float64]) -> str:
@@ -447,20 +445,24 @@ def error_analysis(
     )
     idx = np.flatnonzero(wrong)
     if idx.size:
-        lines += [
-            "",
-            "| true | predicted | previous decision's label | episode seed | behaviour / "
-            "obstacle | robot | after grasp point (s) | after impact (s) | load share |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
-        ]
         order = sorted(idx.tolist(), key=lambda i: (y[i], pred[i], int(facts["seed"][i])))
-        for i in order[:max_listed]:
-            lines.append(
-                f"| {y[i]} | {pred[i]} | {facts['previous'][i] or '–'} | "
-                f"{int(facts['seed'][i])} | {facts['kind'][i]} | "
-                f"{facts['robot'][i]} | {_f(facts['from_grasp_s'][i])} | "
-                f"{_f(facts['from_impact_s'][i])} | {facts['share'][i]:.2f} |"
-            )
+        header = ["true", "predicted", "previous decision's label", "episode seed"]
+        header += ["behaviour / obstacle", "robot", "after grasp point (s)", "after impact (s)"]
+        rows = [
+            [
+                y[i],
+                pred[i],
+                facts["previous"][i] or DASH,
+                int(facts["seed"][i]),
+                facts["kind"][i],
+                facts["robot"][i],
+                _f(facts["from_grasp_s"][i]),
+                _f(facts["from_impact_s"][i]),
+                f"{facts['share'][i]:.2f}",
+            ]
+            for i in order[:max_listed]
+        ]
+        lines += ["", markdown_table([*header, "load share"], rows)]
         if idx.size > max_listed:
             lines.append(f"\n({idx.size - max_listed} more not listed)")
     lines.append("")
@@ -498,38 +500,42 @@ def _label(row: Row) -> str:
     return f"RVM {row.features}, {row.scaling}, {k}"
 
 
-def _pct(x: float) -> str:
-    return "–" if not np.isfinite(x) else f"{100 * x:.1f}"
+_pct = pct
 
 
 def _table(rows: Sequence[Row]) -> list[str]:
-    lines = [
-        "| features | scaling | kernel | gamma | vectors | held-out acc. % | recall collision / "
-        "grasp / noise % | fit (CPU s) | converged |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    header = ["features", "scaling", "kernel", "gamma", "vectors", "held-out acc. %"]
+    header += ["recall collision / grasp / noise %", "fit (CPU s)", "converged"]
+    cells = [
+        [
+            r.features,
+            r.scaling,
+            "linear" if r.kernel == "linear" else f"RBF x{r.gamma_factor:g}",
+            DASH if r.gamma is None else f"{r.gamma:.3g}",
+            r.n_vectors,
+            _pct(r.accuracy),
+            " / ".join(_pct(r.recall[c]) for c in y_classes()),
+            sec(r.fit_cpu_s, 2),
+            "yes" if r.converged else "**no**",
+        ]
+        for r in rows
     ]
-    for r in rows:
-        k = "linear" if r.kernel == "linear" else f"RBF x{r.gamma_factor:g}"
-        g = "–" if r.gamma is None else f"{r.gamma:.3g}"
-        rec = " / ".join(_pct(r.recall[c]) for c in y_classes())
-        lines.append(
-            f"| {r.features} | {r.scaling} | {k} | {g} | {r.n_vectors} | {_pct(r.accuracy)} | "
-            f"{rec} | {r.fit_cpu_s:.2f} | {'yes' if r.converged else '**no**'} |"
-        )
-    return lines
+    return [markdown_table(header, cells)]
 
 
 def _context_table(rows: Sequence[Row]) -> list[str]:
-    lines = [
-        "| classifier | vectors | held-out acc. % | recall collision / grasp / noise % | "
-        "fit (CPU s) |",
-        "| --- | --- | --- | --- | --- |",
+    header = ["classifier", "vectors", "held-out acc. %", "recall collision / grasp / noise %"]
+    cells = [
+        [
+            r.model,
+            DASH if r.n_vectors is None else r.n_vectors,
+            _pct(r.accuracy),
+            " / ".join(_pct(r.recall[c]) for c in y_classes()),
+            sec(r.fit_cpu_s, 2),
+        ]
+        for r in rows
     ]
-    for r in rows:
-        rec = " / ".join(_pct(r.recall[c]) for c in y_classes())
-        vec = "–" if r.n_vectors is None else str(r.n_vectors)
-        lines.append(f"| {r.model} | {vec} | {_pct(r.accuracy)} | {rec} | {r.fit_cpu_s:.2f} |")
-    return lines
+    return [markdown_table([*header, "fit (CPU s)"], cells)]
 
 
 def reproduction(rows: Sequence[Row], card: Mapping[str, Any], train: WindowDataset) -> list[str]:
