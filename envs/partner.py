@@ -91,6 +91,8 @@ class PartnerController:
         self.lift_per_newton = float(lift_per_newton)
         self.touch_time: float | None = None
         self._lift_correction = 0.0  # N, integrated from the felt load (calibrated partner)
+        # (touch time, time, target lift) of the last sample setpoints() computed the lift at
+        self._last_lift: tuple[float, float, float] | None = None
         self.rest = np.asarray(rest, dtype=float)
         self.pregrasp = np.asarray(pregrasp, dtype=float)
         self.grasp_offset = np.asarray(grasp_offset, dtype=float)
@@ -225,14 +227,21 @@ class PartnerController:
         if self.scenario.forces is None or self.touch_time is None or self.gave_up:
             self._lift_correction = 0.0
             return
-        error = float(self.target_lift(np.array([t]))[0]) - lift
+        last = self._last_lift
+        if last is not None and last[0] == self.touch_time and last[1] == t:
+            target = last[2]  # setpoints() computed it at this time (elementwise: the same)
+        else:
+            target = float(self.target_lift(np.array([t]))[0])
+        error = target - lift
         self._lift_correction += error * dt / LOAD_FEEDBACK_TIME
 
     def setpoints(self, times: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Hand origin positions (n, 3, world) and finger set-points (n,) at ``times``."""
         hand = self.path.position(times)
         if self.scenario.forces is not None and self.touch_time is not None and not self.gave_up:
-            lift = self.target_lift(times) + self._lift_correction
+            target = self.target_lift(times)
+            self._last_lift = (self.touch_time, float(times[-1]), float(target[-1]))
+            lift = target + self._lift_correction
             hand[:, 2] += self.lift_per_newton * lift
         return hand, self.finger_at(times)
 

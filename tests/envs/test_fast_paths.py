@@ -476,3 +476,29 @@ def test_partner_fingers_held_before_and_after_equal_the_formula(
         s = np.minimum(np.maximum((t - t0) / duration, 0.0), 1.0)
         assert same(partner.finger_at(t), start + (target - start) * s)
     assert same(partner.finger_at(np.zeros(0)), np.zeros(0))
+
+
+def test_partner_feels_the_load_against_the_lift_setpoints_computed() -> None:
+    """feel_load reuses the target lift setpoints() computed at the period's last sample:
+    the same correction as computing it again (calibrated partner, touch mid-stream)."""
+    dist = ScenarioDistribution.create(behaviours=("firm_grasp",), calibrated_partner=True)
+    scenario = draw_scenario(3, dist)
+    assert scenario.forces is not None
+    hand = np.zeros(3)
+    fast = PartnerController(scenario, hand, hand, hand, hand, lift_per_newton=1e-3)
+    plain = PartnerController(scenario, hand, hand, hand, hand, lift_per_newton=1e-3)
+    rng = np.random.default_rng(0)
+    for k in range(150):
+        t = 0.02 * k + 0.001 * np.arange(1, 21, dtype=np.float64)
+        if k == 20:
+            fast.touched(float(t[3]))
+            plain.touched(float(t[3]))
+        a, _ = fast.setpoints(t)
+        b, _ = plain.setpoints(t)
+        assert same(a, b)
+        lift = float(rng.normal(scale=3.0))
+        fast.feel_load(float(t[-1]), lift, 0.02)
+        plain._last_lift = None  # computed afresh
+        plain.feel_load(float(t[-1]), lift, 0.02)
+        assert same(fast._lift_correction, plain._lift_correction)
+    assert fast._lift_correction != 0.0
