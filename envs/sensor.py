@@ -416,9 +416,14 @@ class MotionEstimator:
         if rng is not None:
             self.rng = rng
         # stage 1 filters [position, raw angular velocity], stage 2 [acceleration, raw angular
-        # acceleration]: the same low-pass on six channels at a time
-        self._stage1 = BlockLowpass(self._sos)
-        self._stage2 = BlockLowpass(self._sos)
+        # acceleration]: the same low-pass on six channels at a time (built once: a reset
+        # forgets their state, their block matrices depend on the filter only)
+        if getattr(self, "_stage1", None) is None:
+            self._stage1 = BlockLowpass(self._sos)
+            self._stage2 = BlockLowpass(self._sos)
+        else:
+            self._stage1.reset()
+            self._stage2.reset()
         self._prev_pos: FloatArray | None = None  # last two filtered positions (2, 3)
         self._prev_rot: FloatArray | None = None  # last orientation (3, 3)
         self._prev_gyro: FloatArray | None = None  # last filtered angular velocity (3,)
