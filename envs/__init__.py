@@ -17,6 +17,8 @@ from handover_gym.envs.spaces import MAX_EPISODE_STEPS
 #: The hand-over env ids: they share the contract of :mod:`handover_gym.envs.spaces`, and
 #: ``reset(seed)`` plays ``scenario.draw_scenario(seed, distribution)``.
 HANDOVER_ENVS: tuple[str, ...] = ("handover_gym/HandOver-v0", "handover_gym/HandOver-v1")
+#: The env every suite and command plays unless told otherwise (``docs/design.md``, Versions).
+DEFAULT_ENV_ID = "handover_gym/HandOver-v1"
 #: Every environment id this package registers, for tests that parametrise over them.
 ALL_ENVS: tuple[str, ...] = (*HANDOVER_ENVS, "handover_gym/Squeeze-v0")
 

@@ -49,7 +49,7 @@ PARTNER_FRICTION = 1.0
 MAX_NOISE_SCALE = 1000.0
 #: Largest sensor-noise magnitude a scenario accepts (std and |bias| in N or N·m, |drift| in
 #: N/s or N·m/s): ten times the observation's +-1000 saturation; beyond it the period's force
-#: norms and the reward overflow (bias=1e308 gave inf, issue 11).
+#: norms and the reward overflow (a bias of 1e308 N gave an infinite reward).
 MAX_NOISE = 1e4
 #: Physical ranges of a scenario's fields. Generous (the sampler's values are far inside),
 #: they bound what MuJoCo is asked to simulate: a meeting offset or bump depth of 1e300 m
@@ -463,6 +463,16 @@ def sample_scenario(rng: np.random.Generator, dist: ScenarioDistribution) -> Sce
     return calibrate_partner(rng, scenario) if dist.calibrated_partner else scenario
 
 
+#: What a weak grasp's pads can hold by friction, as a share of the object's weight (lowest,
+#: highest; the draw of every weak grasp's grip): never the whole weight,
+#: so a weak grip alone never carries the object, and a release onto it drops the object
+#: unless the palm or an obstacle holds it up.
+WEAK_GRIP_SHARE: tuple[float, float] = (0.25, 0.70)
+#: What a firm grasp's pads can hold, as a multiple of the object's weight (lowest, highest):
+#: a margin for pulling the object away (the KTH sample's peak human grip is ~38 N).
+FIRM_GRIP_SHARE: tuple[float, float] = (2.5, 4.5)
+
+
 #: Calibrated partner: peak grip per pad is at most this (N): the KTH taker's peak (38 N), and
 #: about what the simulated hand's finger servos reach (stiffness 2000 N/m times the travel
 #: left at contact, ~19 mm); a heavier object's ratio to its weight is capped by it.
@@ -607,12 +617,11 @@ def _sample_v0(rng: np.random.Generator, dist: ScenarioDistribution) -> Scenario
             obstacle = str(rng.choice([o for o in real if o != "table"] or ["none"]))
     weight = object_mass(rings) * GRAVITY
 
-    # Grip: a firm grasp can lift 2.5-4.5x the weight (margin for pulling the object away;
-    # peak human grip in the KTH sample is ~38 N); a weak one 25-70 % of what it needs.
+    # Grip: what the partner's pads can hold by friction, a share of the weight.
     if behaviour == "weak_grasp":
-        capacity = weight * rng.uniform(0.25, 0.7)
+        capacity = weight * rng.uniform(*WEAK_GRIP_SHARE)
     else:
-        capacity = weight * rng.uniform(2.5, 4.5)
+        capacity = weight * rng.uniform(*FIRM_GRIP_SHARE)
     grasp_force = float(min(capacity / grip_capacity(1.0), 45.0))
 
     # Tug strength: enough to carry the object (1.3-2x its weight, at least 12 N) but, for a

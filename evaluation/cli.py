@@ -7,11 +7,12 @@ and builds its own :mod:`argparse` parser.
 
 Expected errors never end in a traceback: an error of the user's input or files
 (:data:`EXPECTED_ERRORS`: ``ValueError`` and our own error types derived from it, such as the
-runner's ``ResultsMismatch``, ``TypeError``, ``OSError`` including ``FileNotFoundError``; and
-Gymnasium's ``gymnasium.error.Error``, e.g. a negative seed) is
-printed as one line on stderr, ``handover-gym COMMAND: error: ...``, with exit code 2; Ctrl-C
-exits with 130, SIGTERM the same way (workers stopped, results kept, resumable) with 143.
-Any other exception is a bug and keeps its traceback. Set the environment variable
+runner's ``ResultsMismatch``; ``OSError`` including ``FileNotFoundError``; and Gymnasium's
+``gymnasium.error.Error``, e.g. a negative seed) is printed as one line on stderr,
+``handover-gym COMMAND: error: ...``, with exit code 2; Ctrl-C exits with 130, SIGTERM the same
+way (workers stopped, results kept, resumable) with 143. Any other exception is a bug and
+keeps its traceback: a ``TypeError`` too (the code that reads a user's input turns a value of
+the wrong type into a ``ValueError`` naming it). Set the environment variable
 ``HANDOVER_GYM_TRACEBACK=1`` to see the traceback of an expected error too.
 """
 
@@ -24,7 +25,7 @@ import sys
 import threading
 
 #: Errors of the user's input and files: one line on stderr and exit code 2.
-EXPECTED_ERRORS: tuple[type[BaseException], ...] = (ValueError, TypeError, OSError)
+EXPECTED_ERRORS: tuple[type[BaseException], ...] = (ValueError, OSError)
 #: Exit code of a command interrupted with Ctrl-C (128 + SIGINT, as shells report it).
 EXIT_INTERRUPTED = 130
 #: Exit code of a command stopped with SIGTERM (128 + SIGTERM, by the same convention).

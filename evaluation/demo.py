@@ -13,7 +13,7 @@ import time
 
 import gymnasium as gym
 
-import handover_gym.envs  # noqa: F401  (registers the ids)
+from handover_gym.envs import DEFAULT_ENV_ID  # (importing the package registers the ids)
 from handover_gym.envs.spaces import happened
 from handover_gym.policies.scripted import OraclePolicy
 
@@ -25,7 +25,7 @@ def main(argv: list[str]) -> int:
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
-    env = gym.make("handover_gym/HandOver-v1")
+    env = gym.make(DEFAULT_ENV_ID)
     policy = OraclePolicy()
     print(
         f"{'seed':>4}  {'behaviour':<10} {'speed':<6} {'rings':>5}  {'orientation':<11} "

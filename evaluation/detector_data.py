@@ -1,6 +1,7 @@
-"""Labelled wrench windows recorded from HandOver-v0, and ``handover-gym make-dataset``.
+"""Labelled wrench windows recorded from HandOver-v0 with the paper's protocol, and
+``handover-gym make-dataset``.
 
-The recording protocol follows the LAAS paper (``docs/design.md``); the window format, labels
+The paper protocol (``--protocol paper``) follows the LAAS paper (``docs/design.md``); the window format, labels
 and files are :mod:`handover_gym.detectors.dataset` (which never imports the envs):
 
 * ``grasp``: partners with a firm grasp, no obstacle; the window ends :data:`GRASP_LAG` after
@@ -16,16 +17,16 @@ disjoint episodes; every episode seed is drawn from ``numpy.random.default_rng(s
 stored with its scenario in the metadata, with the ``env_code_digest``
 (:func:`handover_gym.envs.provenance.env_code_digest`) of the code that made the recordings.
 
-``--protocol loop`` records HandOver-v1 episodes instead, with every decision of the env's
-streaming detector labelled from the ground truth (:mod:`handover_gym.evaluation.detector_loop`);
-``paper`` (the default) is the protocol above, which the paper-table commands use.
+``--protocol loop`` (the default, as for ``train-detector``: what the bundled detector learns
+from) records HandOver-v1 episodes instead, with every decision of the env's streaming detector
+labelled from the ground truth (:mod:`handover_gym.evaluation.detector_loop`); ``paper`` is the
+paper's protocol above, on HandOver-v0 (:data:`ENV_ID`), which the paper-table commands use.
 
 Examples::
 
-    handover-gym make-dataset --out data/detector-dataset            # 639 + 240 windows
-    handover-gym make-dataset --source synthetic --out /tmp/synthetic
-    handover-gym make-dataset --protocol loop --train-episodes 200 --test-episodes 100 \\
-        --out data/loop-dataset
+    handover-gym make-dataset --train-episodes 200 --test-episodes 100 --out data/loop-dataset
+    handover-gym make-dataset --protocol paper --out data/detector-dataset   # 639 + 240 windows
+    handover-gym make-dataset --protocol paper --source synthetic --out /tmp/synthetic
 """
 
 from __future__ import annotations
@@ -65,6 +66,8 @@ __all__ = [
     "record_episode",
 ]
 
+#: The env of the paper protocol: the paper's tables are reproduced on HandOver-v0, apart from
+#: the default env of the other commands (:data:`handover_gym.envs.DEFAULT_ENV_ID`).
 ENV_ID = "handover_gym/HandOver-v0"
 #: Reaction moments relative to the ground-truth event times (s). HandOver-v0 dates the
 #: secure grasp back to the start of a sustained secure grip, when the partner's fingers have
@@ -329,16 +332,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``handover-gym make-dataset``: record labelled windows and write ``.npz`` + ``.json``."""
     parser = argparse.ArgumentParser(
         prog="handover-gym make-dataset",
-        description="Record labelled force/torque windows from HandOver-v0 with the paper's "
-        "protocol (or synthetic ones), or whole HandOver-v1 episodes with every streaming "
-        "decision labelled (--protocol loop).",
+        description="Record whole HandOver-v1 episodes with every streaming decision labelled "
+        "(--protocol loop, the default), or labelled force/torque windows from HandOver-v0 "
+        "with the paper's protocol (--protocol paper; or synthetic ones).",
     )
     parser.add_argument("--out", default="detector-dataset", help="output stem (.npz/.json)")
     parser.add_argument(
         "--protocol",
-        choices=("paper", "loop"),
-        default="paper",
-        help="paper: HandOver-v0 windows (Tables 1-2); loop: HandOver-v1 decisions in the loop",
+        choices=("loop", "paper"),
+        default="loop",
+        help="loop (default, what the bundled detector learns from): HandOver-v1 decisions in "
+        "the loop; paper: the paper's protocol, HandOver-v0 windows (Tables 1-2)",
     )
     add_dataset_arguments(parser)
     loop = parser.add_argument_group("--protocol loop")
@@ -365,7 +369,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _main_loop(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     """``make-dataset --protocol loop``: record, write, print the decisions per label/part."""
     if args.source != "env":
-        parser.error("--protocol loop records the env; --source synthetic does not apply")
+        parser.error(
+            "--protocol loop (the default) records the env; --source synthetic needs "
+            "--protocol paper"
+        )
     if args.train_episodes + args.test_episodes < 1:
         parser.error("--protocol loop needs at least one episode (--train-episodes N)")
     from .detector_train import recordings  # the training path's first stage

@@ -22,8 +22,9 @@ a recording's life is elsewhere, one concern a module:
 * the replay of a recording through another detector: :mod:`handover_gym.detectors.replay`.
 
 **Split by scenario seed**: training episodes take seeds from :data:`TRAIN_SEEDS`, test episodes
-from :data:`TEST_SEEDS`; both ranges are disjoint from each other and from every bundled suite's
-seeds (100000-400023; checked by a test).
+from :data:`TEST_SEEDS`, the ``loop-train`` and ``loop-test`` blocks of
+:data:`~handover_gym.evaluation.seeds.SEED_RANGES` (disjoint from each other and from every
+suite's and selection set's seeds; checked by a test).
 
 Examples::
 
@@ -64,6 +65,7 @@ from handover_gym.detectors.recording import (
     decision_counts,
     json_safe,
 )
+from handover_gym.envs import DEFAULT_ENV_ID
 from handover_gym.envs.calibration import KTH_GIVER_RELEASE_SHARE
 from handover_gym.envs.provenance import env_code_digest
 from handover_gym.envs.scenario import draw_scenario
@@ -75,6 +77,7 @@ from .loop_draws import (
     draw_constants,
     randomise_scenario,
 )
+from .seeds import seed_range
 
 __all__ = [
     "LOOP_ENV_ID",
@@ -86,11 +89,10 @@ __all__ = [
 ]
 
 #: The env the datasets are recorded in.
-LOOP_ENV_ID = "handover_gym/HandOver-v1"
-#: Scenario seeds of the two parts: disjoint, and disjoint from the bundled suites' seeds
-#: (100000-400023).
-TRAIN_SEEDS = range(10_000_000, 20_000_000)
-TEST_SEEDS = range(20_000_000, 30_000_000)
+LOOP_ENV_ID = DEFAULT_ENV_ID
+#: Scenario seeds of the two parts (:data:`~handover_gym.evaluation.seeds.SEED_RANGES`).
+TRAIN_SEEDS = seed_range("loop-train").seeds
+TEST_SEEDS = seed_range("loop-test").seeds
 
 
 class _Played(NamedTuple):

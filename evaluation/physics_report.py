@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 from scipy import signal
 
 from handover_gym.detectors import tables
+from handover_gym.envs import DEFAULT_ENV_ID
 from handover_gym.envs import calibration as cal
 from handover_gym.envs.sensor import MINI45, SensorSpec
 from handover_gym.envs.spaces import happened, obstacle_hits
@@ -702,9 +703,7 @@ def _parser() -> argparse.ArgumentParser:
         description="Measure an env's partner, collisions and wrist signal against KTH and "
         "datasheets.",
     )
-    p.add_argument(
-        "--env-id", default="handover_gym/HandOver-v1", help="env id (default: %(default)s)"
-    )
+    p.add_argument("--env-id", default=DEFAULT_ENV_ID, help="env id (default: %(default)s)")
     p.add_argument(
         "--episodes",
         type=int,

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from handover_gym.envs import DEFAULT_ENV_ID
 from handover_gym.envs.spaces import DETECTOR_CLASSES
 from handover_gym.evaluation.runner import PolicySpec, make_env
 
@@ -35,7 +36,7 @@ def _parser() -> argparse.ArgumentParser:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--env-id", default="handover_gym/HandOver-v1")
+    p.add_argument("--env-id", default=DEFAULT_ENV_ID, help="env id (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--time", type=float, default=2.0, help="simulated time of the PNG frame (s)")
     p.add_argument("--camera", default="side", choices=["side", "front"])

@@ -42,8 +42,10 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 import handover_gym.envs  # noqa: F401  (registers the ids, also in spawned env workers)
 from handover_gym.detectors.fileio import atomic_write, read_regular_file
+from handover_gym.envs import DEFAULT_ENV_ID
 from handover_gym.evaluation.metrics import summarise
 from handover_gym.evaluation.runner import PolicySpec, package_versions, read_results, run_suite
+from handover_gym.evaluation.seeds import seed_range
 from handover_gym.evaluation.suites import load_suite
 from handover_gym.evaluation.sweep import import_tune, load_sweep, run_sweep
 from handover_gym.policies.learned import LearnedPolicy, gate_release, gate_stop
@@ -70,8 +72,6 @@ SUBPROC_START_METHOD = (
 #: In-process envs when ``--envs 1`` and ``--n-envs`` is not given (today's default).
 DEFAULT_N_ENVS = 4
 
-#: The env ``train-policy`` trains on by default.
-DEFAULT_ENV_ID = "handover_gym/HandOver-v1"
 #: SB3 algorithm per ``--algo`` name.
 ALGO_CLASSES: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "dqn": DQN}
 #: Default hyper-parameters per algorithm (small MLPs: the observation has 29 entries).
@@ -389,7 +389,7 @@ def _parser() -> argparse.ArgumentParser:
         f"worker subprocess (SubprocVecEnv, start method {SUBPROC_START_METHOD!r}), env i "
         "seeded seed + i",
     )
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=seed_range("training").seeds.start)
     p.add_argument("--detector", default="wpt-rvm", help="detector in the observation")
     p.add_argument(
         "--env-id", default=DEFAULT_ENV_ID, help=f"hand-over env to train on ({DEFAULT_ENV_ID})"
@@ -595,7 +595,7 @@ def train(
     tensorboard: str | None = None,
     eval_suite: str | None = "quick",
     progress: bool = True,
-    env_id: str = "handover_gym/HandOver-v1",
+    env_id: str = DEFAULT_ENV_ID,
     command: list[str] | None = None,
     envs: int = 1,
 ) -> Path:

@@ -53,7 +53,7 @@ from typing import Any
 
 from handover_gym.detectors.fileio import atomic_write
 from handover_gym.detectors.tables import markdown_table, pct, sec
-from handover_gym.envs import HANDOVER_ENVS
+from handover_gym.envs import DEFAULT_ENV_ID
 from handover_gym.envs.handover_v1 import V1, V1_SENSOR
 from handover_gym.envs.scenario import MAX_PEAK_GRIP, Scenario, perturb_scenario
 from handover_gym.envs.spaces import HANDOVER_BEHAVIOURS
@@ -65,6 +65,7 @@ from handover_gym.evaluation.runner import (
     read_results,
     run_suite,
 )
+from handover_gym.evaluation.seeds import seed_range
 from handover_gym.evaluation.suites import Suite
 
 #: How the study is run; the report's first line names it with the arguments.
@@ -72,11 +73,12 @@ COMMAND = "python studies/detector_sensitivity.py"
 #: Default folder of the results files (one per suite of plays).
 DEFAULT_RUNS = "runs/sensitivity"
 
-ENV_ID = HANDOVER_ENVS[1]
+ENV_ID = DEFAULT_ENV_ID
 DEFAULT_POLICY = "detector-trigger"
-#: First seed of the episodes: outside every bundled suite (100000-400023, heldout-v1
-#: 800000+), the detector's in-loop scoring block (500000-509999) and training (0-10000).
-SEED0 = 900_000
+#: First seed of the episodes: the study's block of
+#: :data:`~handover_gym.evaluation.seeds.SEED_RANGES`, outside every suite's, the selection
+#: sets' and training's.
+SEED0 = seed_range("sensitivity").seeds.start
 #: Seeds of one behaviour are ``SEED0 + offset + i``, so more episodes only add seeds.
 _BEHAVIOUR_SEED_STRIDE = 10_000
 #: The mix of every level: (behaviour, weight); :func:`episode_plan` splits ``--episodes``.

@@ -1,7 +1,7 @@
 """Named, versioned suites of seeded hand-over scenarios, stored as JSON data.
 
 A suite is a list of episodes; each episode is a seed for ``env.reset`` plus the scenario
-*narrowing* keyword arguments of HandOver-v0 (``behaviours``, ``speeds``, ``rings``,
+*narrowing* keyword arguments of the hand-over envs (``behaviours``, ``speeds``, ``rings``,
 ``orientations``, ``obstacles``, each a list of allowed values). The env samples the episode's
 scenario from the seed within those values, so a suite pins every scenario without copying
 the scenario fields (which belong to the env).
@@ -11,11 +11,11 @@ File format (``evaluation/suites/<name>.json``)::
     {
       "format": "handover-gym/suite",
       "name": "quick",
-      "version": 0,
+      "version": 1,
       "description": "...",
-      "env_id": "handover_gym/HandOver-v0",
+      "env_id": "handover_gym/HandOver-v1",
       "env_kwargs": {},
-      "episodes": [{"seed": 1000, "env_kwargs": {"behaviours": ["firm_grasp"]}}, ...]
+      "episodes": [{"seed": 400000, "env_kwargs": {"behaviours": ["firm_grasp"]}}, ...]
     }
 
 An episode may also carry a ``"condition"`` name (a string, for grouping in reports) and
@@ -37,7 +37,9 @@ fast partner with two rings, a slow one with none, each orientation), ``quick`` 
 couple of dozen episodes); the same designs on HandOver-v0 stay as ``standard-v0``,
 ``collisions-v0``, ``weak-grasps-v0`` (``quick`` version 0 ran on v0; version 1 runs on v1).
 Each v1 suite uses its v0 twin's seeds, so both envs draw the same partner behaviour, pace,
-object, orientation and obstacle for each episode.
+object, orientation and obstacle for each episode. Each family draws its seeds from its own
+block of :data:`~handover_gym.evaluation.seeds.SEED_RANGES`; a file without ``env_id`` plays
+:data:`~handover_gym.envs.DEFAULT_ENV_ID` (HandOver-v1).
 :func:`generate_builtin` rebuilds the files; a test checks the
 shipped files against it. A user passes a path to a file of their own instead of a name.
 """
@@ -56,12 +58,12 @@ from typing import Any
 import gymnasium as gym
 from gymnasium.envs.registration import load_env_creator
 
-from handover_gym.envs import HANDOVER_ENVS
+from handover_gym.envs import DEFAULT_ENV_ID, HANDOVER_ENVS
 from handover_gym.envs.scenario import Scenario
 from handover_gym.envs.spaces import NARROWING
+from handover_gym.evaluation.seeds import seed_range
 
 FORMAT = "handover-gym/suite"
-DEFAULT_ENV_ID = HANDOVER_ENVS[0]
 
 _TOP_FIELDS = {"format", "name", "version", "description", "env_id", "env_kwargs", "episodes"}
 _REQUIRED_TOP = {"name", "version", "episodes"}
@@ -491,12 +493,12 @@ def standard_episodes(seed0: int, repeats: int = 1) -> tuple[SuiteEpisode, ...]:
     return tuple(episodes)
 
 
-#: First seed of ``heldout-v1``: a block disjoint from every other bundled suite (100000+,
-#: 200000+, 300000+, 400000+), from the detector's in-loop scoring block (500000-509999) and
-#: from the seeds training uses (0-10000); a test checks it.
-HELDOUT_SEED0 = 800_000
-#: The held-out conditions of ``heldout-v1`` (issue 10: a fast partner with two rings, a slow
-#: partner with none, each orientation): name -> narrowing of the env's arguments.
+#: First seed of ``heldout-v1``: its block of :data:`~handover_gym.evaluation.seeds.SEED_RANGES`,
+#: disjoint from every other suite's, the selection sets' and training's (a test checks it).
+HELDOUT_SEED0 = seed_range("heldout").seeds.start
+#: The held-out conditions of ``heldout-v1`` (the generalisation table of the leaderboard: a
+#: fast partner with two rings, a slow partner with none, each orientation): name -> narrowing
+#: of the env's arguments.
 HELDOUT_CONDITIONS: dict[str, dict[str, list[Any]]] = {
     "fast+2rings": {"speeds": ["fast"], "rings": [2]},
     "slow+0rings": {"speeds": ["slow"], "rings": [0]},
@@ -542,13 +544,13 @@ def _designs() -> dict[str, tuple[str, tuple[SuiteEpisode, ...]]]:
             "Default benchmark suite, stratified: every partner behaviour x speed x object mass "
             "(0/1/2 bronze rings) x orientation, a quarter of them with an obstacle (table, "
             "bottle, box in turn) in the arm's path.",
-            standard_episodes(seed0=100_000),
+            standard_episodes(seed0=seed_range("standard").seeds.start),
         ),
         "collisions": (
             "An obstacle in the arm's path in every episode; every behaviour, speed.",
             stratified_episodes(
                 {"behaviours": v["behaviours"], "speeds": v["speeds"], "obstacles": real_obstacles},
-                seed0=200_000,
+                seed0=seed_range("collisions").seeds.start,
                 repeats=2,
             ),
         ),
@@ -562,7 +564,7 @@ def _designs() -> dict[str, tuple[str, tuple[SuiteEpisode, ...]]]:
                     "rings": v["rings"],
                     "obstacles": ["none"],
                 },
-                seed0=300_000,
+                seed0=seed_range("weak-grasps").seeds.start,
                 repeats=4,
             ),
         ),
@@ -571,7 +573,7 @@ def _designs() -> dict[str, tuple[str, tuple[SuiteEpisode, ...]]]:
 
 def generate_builtin() -> dict[str, Suite]:
     """Build the bundled suites from their definitions (the shipped files must match)."""
-    v0_id, v1_id = HANDOVER_ENVS
+    v0_id, v1_id = "handover_gym/HandOver-v0", DEFAULT_ENV_ID
     suites: dict[str, Suite] = {}
     for family, (description, episodes) in _designs().items():
         for version, env_id in ((0, v0_id), (1, v1_id)):
@@ -590,7 +592,7 @@ def generate_builtin() -> dict[str, Suite]:
         env_id=v1_id,
         episodes=stratified_episodes(
             {"behaviours": ["firm_grasp", "weak_grasp", "bump", "miss"], "speeds": v["speeds"]},
-            seed0=400_000,
+            seed0=seed_range("quick").seeds.start,
             repeats=2,
         ),
     )
@@ -598,7 +600,7 @@ def generate_builtin() -> dict[str, Suite]:
         name="heldout-v1",
         version=0,
         description=(
-            "Held-out conditions on HandOver-v1 (issue 10's generalisation table): a fast "
+            "Held-out conditions on HandOver-v1 (the leaderboard's generalisation table): a fast "
             "partner with two rings, a slow partner with none, and each orientation; each "
             "condition 6 firm grasps and 2 of every other behaviour, no obstacles; seeds "
             f"{HELDOUT_SEED0}+, outside every other suite and training."

@@ -72,7 +72,6 @@ def fake_command(monkeypatch: pytest.MonkeyPatch) -> Iterator[types.ModuleType]:
     "error",
     [
         ValueError("bad value\nover two lines"),
-        TypeError("bad type"),
         FileNotFoundError(2, "No such file or directory", "x.json"),
         IsADirectoryError(21, "Is a directory", "runs/out.jsonl"),
         PermissionError(13, "Permission denied", "/root/x"),
@@ -95,9 +94,10 @@ def test_interrupt_is_130_and_bugs_keep_their_traceback(
     fake_command.error = KeyboardInterrupt()  # type: ignore[attr-defined]
     assert cli.main(["fake"]) == cli.EXIT_INTERRUPTED == 130
     assert "interrupted" in capsys.readouterr().err
-    fake_command.error = RuntimeError("a bug")  # type: ignore[attr-defined]
-    with pytest.raises(RuntimeError, match="a bug"):
-        cli.main(["fake"])
+    for bug in (RuntimeError("a bug"), TypeError("a bug too"), KeyError("a bug as well")):
+        fake_command.error = bug  # type: ignore[attr-defined]
+        with pytest.raises(type(bug), match="a bug"):
+            cli.main(["fake"])
     fake_command.error = ValueError("shown in full")  # type: ignore[attr-defined]
     monkeypatch.setenv("HANDOVER_GYM_TRACEBACK", "1")
     with pytest.raises(ValueError, match="shown in full"):

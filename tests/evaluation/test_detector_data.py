@@ -65,7 +65,7 @@ def test_env_code_digest_covers_the_envs_sources() -> None:
 
 
 def test_make_dataset_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    argv = ["--source", "synthetic", "--out", str(tmp_path / "s")]
+    argv = ["--protocol", "paper", "--source", "synthetic", "--out", str(tmp_path / "s")]
     assert dd.main([*argv, "--train-per-class", "3", "--test-per-class", "1"]) == 0
     assert "12 windows" in capsys.readouterr().out
     assert ds.load_dataset(tmp_path / "s").windows.shape == (12, 1024, 6)
