@@ -458,3 +458,44 @@ def test_from_limits_uses_range_and_braking_preset() -> None:
 def test_doctests() -> None:
     module = importlib.import_module("handover_gym.trajectories.generator")
     assert doctest.testmod(module).failed == 0
+
+
+STEP_TARGETS = (
+    np.array([0.1, 0.05, -0.08, 0.12, 0.03, -0.06, 0.09]),
+    np.array([0.23, -0.12, 0.04, 0.31, -0.02, 0.1, 0.17]),
+)
+
+
+def test_settled_tracking_skips_ruckig_and_equals_stepping_it() -> None:
+    """Once a whole step() sat on a reached target at rest, step() returns those rows
+    without Ruckig's updates: the same rows, state and recorded path as updating, through a
+    new target, a brake, a retract and a pickle round trip."""
+    q0 = np.array([0.0, -0.8, 0.0, -2.4, 0.0, 1.6, 0.8])
+    fast = JointTrajectoryGenerator(7, [1.0] * 7, [5.0] * 7, [50.0] * 7, dt=0.001)
+    plain = JointTrajectoryGenerator(7, [1.0] * 7, [5.0] * 7, [50.0] * 7, dt=0.001)
+    coasted = 0
+    for gen in (fast, plain):
+        gen.reset(q0)
+    for k in range(160):
+        target = q0 + STEP_TARGETS[0 if k < 60 else 1]
+        if k == 120:
+            fast.brake()
+            plain.brake()
+        elif k == 140:
+            fast.retract()
+            plain.retract()
+        elif k < 120:
+            fast.track(target, np.zeros(7))
+            plain.track(target, np.zeros(7))
+        if k == 50:  # a copy made while coasting continues the same
+            fast = pickle.loads(pickle.dumps(fast))
+        plain._settled = False  # always Ruckig's updates
+        coasted += fast._settled and not fast._dirty and fast._mode == "track"
+        a, b = fast.step(20), plain.step(20)
+        assert a.tobytes() == b.tobytes()
+        assert fast.position.tobytes() == plain.position.tobytes()
+        assert fast.velocity.tobytes() == plain.velocity.tobytes()
+        assert fast.is_at_rest == plain.is_at_rest
+        assert fast.time_to_target == plain.time_to_target
+        assert fast.recorded_path.tobytes() == plain.recorded_path.tobytes()
+    assert coasted > 20
