@@ -10,12 +10,13 @@ Usage::
 
 Prints one JSON object. Two cores here deliver about one core of throughput (docs/design.md), so
 expect ``workers`` to help little; the figure says how much. When Ray is installed it also plays
-the subset with ``backend="ray"`` on a local Ray with ``--workers`` CPUs (issue 12: target
->= 1.7x the one-core figure with 2 workers): ``ray_start_s`` is Ray's start-up, paid once per
-process and left out of ``ray``'s wall time; ``ray_vs_one_core`` is the ratio of episodes/s.
-``ray`` is the first run (its workers import handover-gym and build the policy and env inside
-the timing, as pool processes do); ``ray_warm`` is a second run on the same Ray, whose worker
-processes have the modules imported (they still rebuild the policy and env per run).
+the subset with ``backend="ray"`` on a local Ray with ``--workers`` CPUs (the target, README's
+speed section: >= 1.7x the one-core figure with 2 workers): ``ray_start_s`` is Ray's start-up,
+paid once per process and left out of ``ray``'s wall time; ``ray_vs_one_core`` is the ratio of
+episodes/s. ``ray`` is the first run (its workers import handover-gym and build the policy and
+env inside the timing, as pool processes do); ``ray_warm`` is a second run on the same Ray,
+whose worker processes have the modules imported (they still rebuild the policy and env per
+run).
 """
 
 from __future__ import annotations

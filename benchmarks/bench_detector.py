@@ -32,7 +32,7 @@ and measures, side by side in one run:
 4. the bundled model's card (``detectors/models/wpt-rvm.json``): relevance vectors and held-out
    accuracy.
 
-Targets (issue 10, deliverable 6), each printed as met / not met with the machine (CPU model,
+Targets (README's speed section), each printed as met / not met with the machine (CPU model,
 ``nproc``, load average: absolute times on a shared machine are inflated, ratios less so):
 streaming decision <= 60 µs and >= 40 x the pywt + scikit-learn path; RVM fit <= 1 s and
 >= 5 x faster than fastrvm's RVC at the same accuracy; bundled model <= 15 relevance vectors at
@@ -403,7 +403,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             card["test_accuracy"] >= 0.97,
         ),
     ]
-    print("\ntargets (issue 10):")
+    print("\ntargets:")
     for name, value, ok in targets:
         print(f"  {name:42s} {_verdict(ok):8s} {value}")
     results["targets"] = {name: {"value": value, "met": ok} for name, value, ok in targets}

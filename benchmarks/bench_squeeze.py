@@ -14,8 +14,9 @@ waypoints, the Barrett Hand's two actions at two velocities) it times
 through the dataset's set, full squeeze and release, recording and sensor model included;
 the Barrett Hand's 107 channels too); then the MuJoCo flex validation model and the
 cross-check ``model="lumped-mujoco"`` at each hand's fastest study speed, and the Squeeze-v0
-env's episodes per second. Target (issue 13): the lumped model at least 20 squeezes per second
-per hand, at every dataset of the protocol; the last lines say whether each hand meets it.
+env's episodes per second. Target (README's speed section): the lumped model at least 20
+squeezes per second per hand, at every dataset of the protocol; the last lines say whether each
+hand meets it.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from handover_gym.envs.squeeze.model import SqueezeCommand, simulate_squeeze
 from handover_gym.envs.squeeze.objects import OBJECT_SETS
 from handover_gym.evaluation.squeeze.protocol import DatasetSpec, study_protocol
 
-#: Target of the lumped model, squeezes per second per hand (issue 13).
+#: Target of the lumped model, squeezes per second per hand (README's speed section).
 TARGET = 20.0
 
 

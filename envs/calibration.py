@@ -1,6 +1,6 @@
 """The human partner's force behaviour, calibrated: measured on KTH, spread from the literature.
 
-Issue 9 item 1. Three parts, all pure (no MuJoCo):
+Three parts, all pure (no MuJoCo):
 
 1. **Measurements on the bundled KTH-RPL human-to-human hand-over** (Khanna et al. 2023; one
    baton hand-over, 120 Hz; :func:`load_kth`, :func:`measure_kth`). How each figure is taken
@@ -306,7 +306,7 @@ def measure_kth(rec: KthRecording | None = None) -> KthMeasurements:
 #: physically grounded release point for a wrist-only policy ("sensor-limited oracle").
 KTH_GIVER_RELEASE_SHARE = 0.616
 #: Duration of the KTH giver's release, s: grip falling from hold - 2 N to < 2 N, 0.392 s
-#: (issue 9: "release itself a 0.39 s ramp").
+#: (:func:`measure_kth`; the design card's "release itself a 0.39 s ramp", docs/calibration.md).
 KTH_GIVER_RELEASE_RAMP_S = 0.392
 
 #: Taker grip rise 10 -> 90 %, s: median = KTH 0.425 s (measure_kth), log-sd 0.25 (stated).

@@ -10,8 +10,9 @@ unfinished results files.
 
 With ``--heldout`` the same policies then play the held-out conditions suite
 (``heldout-v1``, or the suite named after the flag) into ``<out>/<heldout suite>/``, and the
-main leaderboard gets the generalisation table (issue 10: each policy on each condition
-against its targets; :func:`handover_gym.evaluation.report.generalisation_rows`).
+main leaderboard gets the generalisation table (each policy on each condition against its
+targets, :mod:`handover_gym.evaluation.targets`;
+:func:`handover_gym.evaluation.report.generalisation_rows`).
 
 Examples::
 

@@ -1,6 +1,6 @@
 """``handover-gym validate-physics``: the simulated world measured against people and datasheets.
 
-Issue 9 item 6. The report overlays the simulated partner's grip force and load share (aligned
+The report overlays the simulated partner's grip force and load share (aligned
 at the grip onset) on the KTH human-to-human recording, shows the distributions sampled over
 seeded episodes next to the calibrated ranges, and tabulates collision peaks, stop times,
 bump peaks and wrist-signal noise, each row against its reference with pass or fail.
@@ -57,11 +57,12 @@ FloatArray = NDArray[np.float64]
 #: Where ``main`` writes by default.
 DEFAULT_OUT = Path("docs/reports/physics")
 
-#: Issue 9 item 4 targets (over seeded obstacle episodes with an immediate stop).
+#: The design card's targets (over seeded obstacle episodes with an immediate stop;
+#: ``docs/calibration.md``, Checking an env).
 COLLISION_MEDIAN_PEAK_MAX_N = 150.0
 BUMP_MEDIAN_PEAK_MAX_N = 60.0
-#: HandOver-v0 measured 0.22-0.30 s from hit to rest; issue 9: a Panda-class arm decelerates
-#: several times faster. The v1 reference is "faster than v0's best".
+#: HandOver-v0 measured 0.22-0.30 s from hit to rest; a Panda-class arm decelerates several
+#: times faster (its datasheet's joint limits, ``trajectories/limits.py``). The v1 reference is "faster than v0's best".
 COLLISION_TO_REST_MAX_S = 0.22
 #: ATI quotes the Mini45's resolution "after dropping four counts of noise": more than four
 #: counts of force noise at rest is more than a Mini45 shows.
@@ -354,21 +355,21 @@ def collision_rows(
             "collision peak wrist force, median, N",
             f"{_fmt(med)} (n={peaks.size})",
             f"<= {COLLISION_MEDIAN_PEAK_MAX_N:g}",
-            "issue 9 item 4 target",
+            "design target (docs/calibration.md: validate-physics)",
             med <= COLLISION_MEDIAN_PEAK_MAX_N,
         ),
         Row(
             "collision peak wrist force, 95th percentile, N",
             _fmt(p95),
             f"<= {rated:g} (rated Fx, Fy)",
-            f"{spec.model} datasheet; issue 9 item 4",
+            f"{spec.model} datasheet",
             p95 <= rated,
         ),
         Row(
             "collision episodes with sensor overload",
             f"{100.0 * float(np.mean(overloads)):.0f} %",
             "flagged, not hidden",
-            "issue 9 item 4",
+            "design target (docs/calibration.md: validate-physics)",
             None,
         ),
         Row(
@@ -382,14 +383,14 @@ def collision_rows(
             "collision -> arm at rest, median, s",
             _fmt(rest_med),
             f"< {COLLISION_TO_REST_MAX_S:g} (v0: 0.22-0.30)",
-            "issue 9 table (v0 measured); Panda-class arm brakes several times faster",
+            "HandOver-v0 measured; a Panda-class arm brakes several times faster",
             bool(np.isfinite(rest_med) and rest_med < COLLISION_TO_REST_MAX_S),
         ),
         Row(
             "travel after the hit, median, cm",
             _fmt(100.0 * _nanmedian(travel_m)),
             "shorter than v0's 4-12 cm",
-            "issue 9 table (v0 measured); informative",
+            "HandOver-v0 measured; informative",
             None,
         ),
     ]
@@ -411,7 +412,7 @@ def bump_rows(peaks_n: FloatArray) -> list[Row]:
                 "bump peak wrist force, median, N",
                 "n/a (no bump episodes)",
                 "<= 60",
-                "issue 9 item 4",
+                "design target (docs/calibration.md: validate-physics)",
                 None,
             )
         ]
@@ -421,7 +422,7 @@ def bump_rows(peaks_n: FloatArray) -> list[Row]:
             "bump peak wrist force, median, N",
             f"{_fmt(med)} (n={peaks.size})",
             f"<= {BUMP_MEDIAN_PEAK_MAX_N:g}",
-            "issue 9 item 4 target",
+            "design target (docs/calibration.md: validate-physics)",
             med <= BUMP_MEDIAN_PEAK_MAX_N,
         )
     ]

@@ -8,8 +8,8 @@
   of the load at release, and the collision reaction scored to the arm at rest (with the stop
   command's delay and the travel after the hit beside it); the sensor-limited oracle is
   flagged as the wrist-sensor bound.
-- :func:`generalisation_rows` / :func:`generalisation_markdown`: the generalisation table of
-  issue 10, each policy on each held-out condition of a conditions suite (``heldout-v1``:
+- :func:`generalisation_rows` / :func:`generalisation_markdown`: the generalisation table,
+  each policy on each held-out condition of a conditions suite (``heldout-v1``:
   a fast partner with two rings, a slow one with none, each orientation) with success,
   firm grasps handed over, false-positive release, false negatives and the median release
   delay from first contact, marked against :data:`handover_gym.evaluation.targets.POLICY_TARGETS`.

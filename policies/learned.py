@@ -31,7 +31,7 @@ def gate_stop(action: np.ndarray, observation: np.ndarray, gate: float | None) -
     """Turn *stop* and *retract* into *continue* while ``force_peak`` is <= ``gate`` (N).
 
     The one definition of the stop gate: training applies it to every action it sends to the
-    env (``handover_gym.evaluation.training.StopGate``) and :class:`LearnedPolicy` to every
+    env (``handover_gym.evaluation.training.ActionGates``) and :class:`LearnedPolicy` to every
     action it returns, so it is part of the policy: without it PPO learns to freeze (or
     retract) the arm at the start, which keeps the object and avoids every obstacle. ``None``
     disables the gate. Works on one observation ``(29,)`` or a batch ``(n, 29)``.
@@ -56,9 +56,10 @@ def gate_release(action: np.ndarray, observation: np.ndarray, share: float | Non
 
     The one definition of the release gate, like :func:`gate_stop`: training applies it to
     every action it sends to the env and :class:`LearnedPolicy` to every action it returns.
-    A weak grip's friction in HandOver-v1 holds at most 70 % of the weight, and its load
-    transfer follows a firm one's until the grip gives out, so a release below that share can
-    drop the object whatever the policy has seen; a gate past it (the detector-trigger's is
+    A weak grip's friction in HandOver-v1 never holds more than the top of
+    :data:`~handover_gym.envs.scenario.WEAK_GRIP_SHARE` of the weight, and its load transfer
+    follows a firm one's until the grip gives out, so a release below that share can drop
+    the object whatever the policy has seen; a gate past it (the detector-trigger's is
     :data:`~handover_gym.policies.scripted.LOAD_SHARE_GATE`) rules that out. ``None``
     disables it (the bundled policy has none). Works on one observation ``(29,)`` or a
     batch ``(n, 29)``.

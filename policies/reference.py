@@ -4,7 +4,7 @@
 truly carries a set share of the object's weight. A policy that sees only the wrist wrench
 cannot know the partner holds the object before the load on the wrist has moved, so no
 wrist-only policy can release with the partner carrying that share much earlier than this
-one does (HandOver-v1, issue 9 item 3). The truth oracle
+one does (on HandOver-v1, whose judge tracks the load share). The truth oracle
 (:class:`~handover_gym.policies.scripted.OraclePolicy`) releases at the secure grasp, which a
 wrist sensor may not see at all.
 

@@ -44,11 +44,12 @@ from handover_gym.envs.spaces import (
 _TIME_TOL = 1e-5
 _REAL = (int, float, np.integer, np.floating)
 #: Default load-share gate of :class:`DetectorTriggerPolicy`: hold the release until the
-#: wrist has passed 75 % of the object's weight to the partner (chosen on held-out seeds, see
-#: the class docstring; a weak grip's friction in this scene holds at most 70 %).
+#: wrist has passed 75 % of the object's weight to the partner, above the most a weak grip
+#: holds (:data:`handover_gym.envs.scenario.WEAK_GRIP_SHARE`); chosen on held-out seeds
+#: (``docs/reports/policy-selection/README.md``).
 LOAD_SHARE_GATE = 0.75
 #: Default *grasp* and *collision* probability thresholds of :class:`DetectorTriggerPolicy`
-#: (chosen on held-out seeds, see the class docstring).
+#: (chosen on held-out seeds: ``docs/reports/policy-selection/README.md``).
 GRASP_THRESHOLD = 0.6
 COLLISION_THRESHOLD = 0.8
 #: Below this estimated object weight (N) the payload holds no object (the lightest object
@@ -203,36 +204,9 @@ class DetectorTriggerPolicy(ScriptedPolicy):
     ``collision_consecutive`` control periods in a row (one detector decision each at the
     paper's 50 Hz).
 
-    The defaults were chosen for the bundled HandOver-v1 model on held-out episodes (seeds
-    500000+, outside every bundled suite and every training set):
-
-    - 4 periods for a grasp, 1 for a collision, the 3 N contact gate, and threshold 0.8 for
-      both classes at first (``docs/reports/detector``): before the load-share gate existed,
-      a grasp threshold of 0.6 released on 10 % of 60 weak grasps, 0.8 on 3-4 %.
-    - With the load-share gate in place the grasp threshold was chosen again
-      (``docs/reports/policy-selection``, ``studies/policy_selection.py trigger``: the
-      benchmark on ``policy-selection-v1.json`` and ``trigger-selection-v1.json`` over
-      thresholds 0.5-0.8 and 2-4 periods). At 0.8 the policy missed 6 of 100 obstacle-free firm
-      grasps (mostly light objects whose grasp probability hovers at 0.65-0.8 without
-      holding 0.8 for 4 periods; they time out); at 0.6 it missed 2, released 0.035 s
-      sooner (median from first contact), and dropped no more objects (none of 80 weak
-      grasps). Below 0.6, or with 2 periods at 0.6, a weak grasp was dropped. The
-      collision threshold stays 0.8: a single threshold of 0.6 stopped the arm before any
-      contact in 5 % of the episodes against 2 %.
-
-    (The HandOver-v0 model's defaults were threshold 0.6, chosen on seeds 7000-7149.)
-
-    The load-share gate (default :data:`LOAD_SHARE_GATE`, 75 %) was chosen on the same kind
-    of held-out episodes with the bundled model: on seeds 500000-500099 (the whole sampler)
-    no gate dropped 2 objects of 100 (false positives 3 %, median delay from first contact
-    0.554 s), a 65 % gate 1 (0.563 s), 70-80 % none (0.603 / 0.624 / 0.664 s); on 80
-    weak grasps (seeds 500100-500179) a 70 % gate still dropped 2 (the partner's true share
-    at the release 67-69 %: the wrist reads a few per cent high), 75 % none. A weak grip's
-    friction holds at most 70 % of the weight in this scene (``envs/scenario.py``). The gate
-    does not make every release safe: some weak grasps end up carrying the object on the
-    palm (true share past 90 %, no secure grip); a release then leaves the object in the
-    partner's hand, and the metrics count it as a false-positive release all the same (5 of
-    those 80 weak grasps with the 75 % gate; ``docs/reports/frontier/``).
+    The defaults (the streaks, :data:`GRASP_THRESHOLD`, :data:`COLLISION_THRESHOLD`, the 3 N
+    contact gate and :data:`LOAD_SHARE_GATE`) were chosen for the bundled HandOver-v1 model on
+    held-out seeds: how, and on which, is in ``docs/reports/policy-selection/README.md``.
 
     Parameters
     ----------

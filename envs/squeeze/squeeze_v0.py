@@ -231,11 +231,12 @@ class SqueezeEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
 
     ## Version History
 
-    * v0: initial version (issue 5). Revised without changing the spaces (issues 11 and 13):
-      the study's own objects and the Barrett Hand; ``info`` keeps one structure at every
-      step and at reset (fixed-size, zero-padded recordings with a sample count; ``outcome``
-      and ``decision`` as strings); bad weights, non-integer actions, unknown reset options,
-      ``step`` before ``reset`` and after the end are refused; ``render_mode="rgb_array"``.
+    * v0: the CTU study's own objects (its Tables 2.1-2.3) squeezed by its four hands,
+      Barrett Hand included; ``info`` has one structure at every step and at reset
+      (fixed-size, zero-padded recordings with a sample count; ``outcome`` and ``decision``
+      as strings); bad weights, non-integer actions, unknown reset options, ``step`` before
+      ``reset`` and after the end are refused; ``render_mode="rgb_array"``. (How it came to
+      be is in ``docs/changelog.md``.)
     """
 
     metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}  # noqa: RUF012
