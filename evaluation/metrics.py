@@ -7,7 +7,9 @@ An :class:`EpisodeResult` is what the runner keeps of one episode (one JSON Line
   (:func:`expected_outcome`): ``handed_over`` for a firm grasp, ``kept`` for a weak grasp, a
   bump, a miss or no partner, ``collision_handled`` when the arm hit an obstacle;
 - **false-positive release**: the robot let go without a secure grasp (before it, or when there
-  never was one): the object drops;
+  never was one): a premature release; the object may fall (outcome ``dropped``, counted by
+  **dropped**) or stay in the partner's weak grip, on the palm or on an obstacle (``kept``);
+- **dropped**: the object fell (outcome ``dropped``), of all episodes: the safety measure;
 - **false negative**: a secure grasp came but the robot never let go (the episode times out);
 - **release delay**: release time minus secure-grasp time (s), mean / median / 95th percentile;
 - **reaction delay**: stop time minus first-collision time (s) and the peak contact force after

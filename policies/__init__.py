@@ -1,4 +1,4 @@
-"""Release policies for HandOver-v0: scripted ones and SB3-learned ones.
+"""Release policies for the hand-over envs: scripted ones and SB3-learned ones.
 
 Every policy has stable-baselines3's ``predict(observation, state=None, episode_start=None,
 deterministic=False) -> (action, state)`` and a ``reset()``. Build one by name::

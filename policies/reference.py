@@ -52,7 +52,7 @@ class SensorLimitedOraclePolicy(ScriptedPolicy):
     ValueError
         ``share`` is not a number in (0, 1] or ``stop_on_collision`` not a bool (the
         message names the argument); at the first ``info`` of an env that does not report
-        ``info["truth"]["load_share"]`` (HandOver-v0).
+        ``info["truth"]["load_share"]`` (every hand-over version reports it).
 
     Examples
     --------
@@ -104,8 +104,8 @@ class SensorLimitedOraclePolicy(ScriptedPolicy):
         if LOAD_SHARE_KEY not in truth:
             raise ValueError(
                 "sensor-oracle: the env does not report the load share "
-                "(info['truth']['load_share'] is missing; HandOver-v0 has none): run it on "
-                "an env with load-transfer ground truth such as HandOver-v1"
+                "(info['truth']['load_share'] is missing): run it on a hand-over env, which "
+                "tracks the load-transfer ground truth"
             )
         value = truth[LOAD_SHARE_KEY]
         share = float(value) if value is not None else math.nan

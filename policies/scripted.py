@@ -1,4 +1,5 @@
-"""Scripted release policies for HandOver-v0, with stable-baselines3's ``predict`` signature.
+"""Scripted release policies for the hand-over envs, with stable-baselines3's ``predict``
+signature.
 
 Every policy here answers ``predict(observation, state=None, episode_start=None,
 deterministic=False) -> (action, state)`` like an SB3 model, so the evaluation runner scores
@@ -9,7 +10,7 @@ matching entries of a batch.
 Only :class:`OraclePolicy` reads ground truth, through an explicit :meth:`OraclePolicy.
 observe_info` hook the runner calls with every ``info``; the others see the observation only.
 
-After a release every policy here sends *continue*: HandOver-v0 itself brakes a moving arm on
+After a release every policy here sends *continue*: the env itself brakes a moving arm on
 release and retracts once the gripper has opened (the LAAS robot: "on grasp, open the
 gripper; if still moving, stop, then retract along the same path"). After a stop for a
 collision, the policy keeps the arm stopped, and may still release on a later grasp (the
