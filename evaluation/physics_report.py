@@ -602,7 +602,7 @@ def _quiet_samples(traces: Sequence[EpisodeTrace]) -> FloatArray:
 
 def _event(value: float | None) -> float:
     """An info time or quantity as a float for the statistics: NaN until it happened (the
-    env reports ``inf``, or None for HandOver-v0)."""
+    env reports ``inf`` until then; ``None`` is read the same way)."""
     return float(value) if value is not None and happened(value) else math.nan
 
 

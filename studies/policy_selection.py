@@ -35,7 +35,8 @@ from pathlib import Path
 
 #: The report folder, beside this checkout's studies/.
 REPORT = Path(__file__).resolve().parents[1] / "docs" / "reports" / "policy-selection"
-#: The selection suites (seeds 500000-500279, outside every bundled suite and training).
+#: The selection suites (seeds 500000-500279: the ``selection`` block of
+#: ``handover_gym.evaluation.seeds.SEED_RANGES``, apart from every suite and training set).
 SELECTION_SUITE = "policy-selection-v1"
 TRIGGER_SUITE = "trigger-selection-v1"
 #: The leaderboard files the benchmark writes into ``<runs>/<suite>/``.

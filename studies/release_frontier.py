@@ -357,7 +357,7 @@ def markdown(payload: Mapping[str, Any]) -> str:
     ]
     lines += [
         "",
-        "False-positive release (the issue's measure): the robot let go without a secure grasp "
+        "False-positive release (the frontier's measure): the robot let go without a secure grasp "
         "(before it, or with none); rate over all episodes, 95 % Wilson interval. Some of "
         "these objects fall (outcome `dropped`, counted apart); the others stay in the "
         "partner's hand (a weak grip, the object on the palm) until the episode ends. "

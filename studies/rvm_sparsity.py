@@ -664,7 +664,7 @@ def report(
     best_rvm = max(rvm, key=lambda r: (r.accuracy, -(r.n_vectors or 0)))
     best_ctx = max(ctx, key=lambda r: r.accuracy)
     lines = [
-        "# WPT-RVM sparsity on the loop recordings (issue 10, deliverable 6)",
+        "# WPT-RVM sparsity on the loop recordings",
         "",
         f"Command: `{command}`  ",
         f"Started {started}; wall time {wall_s:.0f} s; machine: {m['cpu']}, nproc "
