@@ -1,8 +1,9 @@
 """Labelled wrench windows recorded from HandOver-v0 with the paper's protocol, and
 ``handover-gym make-dataset``.
 
-The paper protocol (``--protocol paper``) follows the LAAS paper (``docs/design.md``); the window format, labels
-and files are :mod:`handover_gym.detectors.dataset` (which never imports the envs):
+The paper protocol (``--protocol paper``) follows the LAAS paper (``docs/design.md``); the
+window format, labels and files are :mod:`handover_gym.detectors.dataset` (which never imports
+the envs):
 
 * ``grasp``: partners with a firm grasp, no obstacle; the window ends :data:`GRASP_LAG` after
   the secure grasp (the load has been taken);

@@ -62,7 +62,8 @@ DEFAULT_OUT = Path("docs/reports/physics")
 COLLISION_MEDIAN_PEAK_MAX_N = 150.0
 BUMP_MEDIAN_PEAK_MAX_N = 60.0
 #: HandOver-v0 measured 0.22-0.30 s from hit to rest; a Panda-class arm decelerates several
-#: times faster (its datasheet's joint limits, ``trajectories/limits.py``). The v1 reference is "faster than v0's best".
+#: times faster (its datasheet's joint limits, ``trajectories/limits.py``). The v1 reference
+#: is "faster than v0's best".
 COLLISION_TO_REST_MAX_S = 0.22
 #: ATI quotes the Mini45's resolution "after dropping four counts of noise": more than four
 #: counts of force noise at rest is more than a Mini45 shows.
