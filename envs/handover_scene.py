@@ -330,6 +330,14 @@ class HandOverScene:
         self._contact_block = base if np.array_equal(cols, expected) else None
         self._pad_cols = _columns(np.array(self.s_pads))
         self._arm_dofs = _columns(self.arm_dadr)
+        # views of the data's buffers (valid for the data's life): the wrist site's
+        # orientation (3, 3) and position, and the applied joint forces
+        d = self.data
+        self._wrist_views = (
+            d.site_xmat[self.wrist_site].reshape(3, 3),
+            d.site_xpos[self.wrist_site],
+            d.qfrc_applied,
+        )
         self._gripper_body = int(self.gripper_bodies[0])
         self._limit_rows = (
             int(self.partner_finger_act[0]),
@@ -581,12 +589,12 @@ class HandOverScene:
         it the position servos sag by a few mrad under the load. Called at the control rate.
         """
         m, d = self.model, self.data
-        rot = d.site_xmat[self.wrist_site].reshape(3, 3)
-        com = d.site_xpos[self.wrist_site] + rot @ self.payload.com
+        rot, origin, applied = self._wrist_views
+        com = origin + rot @ self.payload.com
         mujoco.mj_jac(m, d, self._jacp, None, com, self._gripper_body)
         lift = self.payload.mass * GRAVITY
         dofs = self._arm_dofs
-        d.qfrc_applied[dofs] = self._jacp[2, dofs] * lift
+        applied[dofs] = self._jacp[2, dofs] * lift
 
     # ------------------------------------------------------------------ inner loop
     def run(

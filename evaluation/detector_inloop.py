@@ -1,8 +1,8 @@
 """The detector where it acts: in-loop scores of the WPT family and its baselines on HandOver-v1.
 
-Issue 10's study, on recordings made by :mod:`handover_gym.evaluation.detector_loop` (every
-decision window of seeded HandOver-v1 episodes, labelled from the ground truth, split by
-scenario seed):
+The study that chooses the bundled detector, on recordings made by
+:mod:`handover_gym.evaluation.detector_loop` (every decision window of seeded HandOver-v1
+episodes, labelled from the ground truth, split by scenario seed):
 
 * **candidates** of the LAAS family (:data:`CANDIDATES`): the paper's features (13
   Fisher-selected relative energies + the level-5 low subband, E + S) and the same with the
@@ -46,11 +46,13 @@ from handover_gym.detectors.recording import LoopDataset
 from handover_gym.detectors.replay import replay
 from handover_gym.detectors.rvm import RVMClassifier
 from handover_gym.detectors.streaming import StreamingDetector
+from handover_gym.detectors.tables import DASH, markdown_table, pct, sec
 from handover_gym.detectors.train import fit_detector
 from handover_gym.detectors.window_stream import WindowStreamingDetector
 from handover_gym.evaluation.detector_loop import LOOP_ENV_ID
 from handover_gym.evaluation.metrics import EpisodeResult, summarise
 from handover_gym.evaluation.runner import run_episode
+from handover_gym.evaluation.seeds import seed_range
 from handover_gym.policies.scripted import DetectorTriggerPolicy
 
 __all__ = [
@@ -93,10 +95,10 @@ BASELINES: dict[str, Callable[[], Any]] = {
 TRAIN_COUNTS: dict[str, int] = {"collision": 213, "grasp": 213, "noise": 900}
 #: Noise windows (of ``TRAIN_COUNTS["noise"]``) drawn from decisions after the first contact.
 CONTACT_NOISE = 600
-#: Seeds of the held-out trigger episodes (the env's whole sampler): outside every bundled
-#: suite (standard 100000+, collisions 200000+, weak grasps 300000+, quick 400000+, heldout
-#: 800000+), the sensitivity study (900000+) and the loop recordings (10000000+).
-TRIGGER_SEEDS = range(500_000, 500_000 + 10_000)
+#: Seeds of the held-out trigger episodes (the env's whole sampler): the ``selection`` block
+#: of :data:`~handover_gym.evaluation.seeds.SEED_RANGES`, apart from every suite, study and
+#: training set.
+TRIGGER_SEEDS = seed_range("selection").seeds
 #: Detector-trigger arguments the detectors are compared and chosen with: the paper's rule,
 #: without the policy's load-share gate, so the detector's own calls decide (the gate holds
 #: every detector's early releases alike and would hide their differences), and with the
@@ -385,10 +387,6 @@ def _n_vectors(estimator: Any) -> int | None:
     return None
 
 
-def _pct(x: float) -> str:
-    return "–" if not np.isfinite(x) else f"{100 * x:.1f}"
-
-
 def _mark(trig: Mapping[str, Any], key: str) -> str:
     return "met" if trig["targets_met"][key] else "**not met**"
 
@@ -414,7 +412,7 @@ def markdown(
         the trigger table only (the bundled file with the policy's defaults).
     """
     lines = [
-        "## In the loop: HandOver-v1 (issue 10)",
+        "## In the loop: HandOver-v1",
         "",
         f"Recordings: {meta['n_train_episodes']} training and {meta['n_test_episodes']} "
         "held-out episodes of HandOver-v1 recorded in the streaming loop "
@@ -429,22 +427,25 @@ def markdown(
         "",
         "### Per-decision scores on the held-out episodes",
         "",
-        "| detector | windows acc. % | decisions | grasp P / R % | collision P / R % | "
-        "noise P / R % | vectors | fit (s) |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
+    header = ["detector", "windows acc. %", "decisions", "grasp P / R %", "collision P / R %"]
+    rows = []
     for name, row in table.items():
         d = row["decisions"]["per_class"]
-        label = f"**{name}** (bundled)" if name == chosen else name
-        pr = " | ".join(
-            f"{100 * d[c]['precision']:.1f} / {100 * d[c]['recall']:.1f}"
-            for c in ("grasp", "collision", "noise")
+        rows.append(
+            [
+                f"**{name}** (bundled)" if name == chosen else name,
+                pct(row["window_accuracy"]),
+                row["decisions"]["n_decisions"],
+                *(
+                    f"{pct(d[c]['precision'])} / {pct(d[c]['recall'])}"
+                    for c in ("grasp", "collision", "noise")
+                ),
+                DASH if row["n_vectors"] is None else row["n_vectors"],
+                sec(row["fit_seconds"], 2),
+            ]
         )
-        vec = "–" if row["n_vectors"] is None else str(row["n_vectors"])
-        lines.append(
-            f"| {label} | {100 * row['window_accuracy']:.1f} | "
-            f"{row['decisions']['n_decisions']} | {pr} | {vec} | {row['fit_seconds']:.2f} |"
-        )
+    lines.append(markdown_table([*header, "noise P / R %", "vectors", "fit (s)"], rows))
     first, last = meta["trigger_seeds"]
     lines += [
         "",
@@ -452,27 +453,29 @@ def markdown(
         "",
         f"{meta['n_trigger']} held-out HandOver-v1 episodes (seeds {first}-{last}, the env's "
         f"whole sampler, outside every suite); policy `detector-trigger` "
-        f"{meta.get('policy') or '(defaults)'}. Targets (issue 10): obstacle-free firm grasps "
-        "handed over >= 95 %, false-positive releases <= 1 %, median release delay from first "
-        "contact <= 0.45 s, collisions stopped >= 95 %.",
+        f"{meta.get('policy') or '(defaults)'}. Targets (`evaluation/targets.py`): "
+        "obstacle-free firm grasps handed over >= 95 %, false-positive releases <= 1 %, median "
+        "release delay from first contact <= 0.45 s, collisions stopped >= 95 %.",
         "",
-        "| detector | success % | firm grasps handed over % | false-pos. release % | "
-        "false neg. % | median delay from contact (s) | collisions stopped % |",
-        "| --- | --- | --- | --- | --- | --- | --- |",
     ]
+    header = ["detector", "success %", "firm grasps handed over %", "false-pos. release %"]
+    header += ["false neg. %", "median delay from contact (s)", "collisions stopped %"]
     trigger_rows = [(name, row["trigger"]) for name, row in table.items()]
     trigger_rows += list(meta.get("extra_trigger_rows", {}).items())
-    for name, t in trigger_rows:
-        label = f"**{name}** (bundled)" if name == chosen else name
-        delay = t["median_delay_from_contact_s"]
-        lines.append(
-            f"| {label} | {_pct(t['success'])} | {_pct(t['firm_handed_over'])} "
-            f"({_mark(t, 'firm_handed_over')}) | {_pct(t['false_positive_release'])} "
-            f"({_mark(t, 'false_positive_release')}) | {_pct(t['false_negative'])} | "
-            f"{'–' if not np.isfinite(delay) else f'{delay:.3f}'} "
-            f"({_mark(t, 'median_delay_from_contact_s')}) | {_pct(t['collision_stopped'])} "
-            f"({_mark(t, 'collision_stopped')}, n={t['n_collisions']}) |"
-        )
+    rows = [
+        [
+            f"**{name}** (bundled)" if name == chosen else name,
+            pct(t["success"]),
+            f"{pct(t['firm_handed_over'])} ({_mark(t, 'firm_handed_over')})",
+            f"{pct(t['false_positive_release'])} ({_mark(t, 'false_positive_release')})",
+            pct(t["false_negative"]),
+            f"{sec(t['median_delay_from_contact_s'])} ({_mark(t, 'median_delay_from_contact_s')})",
+            f"{pct(t['collision_stopped'])} "
+            f"({_mark(t, 'collision_stopped')}, n={t['n_collisions']})",
+        ]
+        for name, t in trigger_rows
+    ]
+    lines.append(markdown_table(header, rows))
     if chosen is not None:
         lines += [
             "",
