@@ -45,3 +45,22 @@ def test_every_drawn_scenario_is_inside_the_ranges(calibrated: bool) -> None:
         s = draw_scenario(seed, dist)  # building it checks the ranges
         assert max(abs(v) for v in s.meeting_offset) < sc.MAX_OFFSET / 2
         assert s.patience < sc.MAX_SCENARIO_TIME / 4 and s.bump_depth < sc.MAX_BUMP_DEPTH / 4
+
+
+@pytest.mark.parametrize("calibrated", [False, True])
+def test_a_weak_grip_holds_its_named_share_of_the_weight(calibrated: bool) -> None:
+    """The draw of a weak grasp's grip is :data:`~handover_gym.envs.scenario.WEAK_GRIP_SHARE`
+    of the weight, the one place the docstrings cite (a firm one's: ``FIRM_GRIP_SHARE``)."""
+    low, high = sc.WEAK_GRIP_SHARE
+    assert (low, high) == (0.25, 0.70) and high < 1.0
+    for behaviour, (lo, hi) in (
+        ("weak_grasp", sc.WEAK_GRIP_SHARE),
+        ("firm_grasp", sc.FIRM_GRIP_SHARE),
+    ):
+        dist = ScenarioDistribution(behaviours=(behaviour,), calibrated_partner=calibrated)
+        for seed in range(40):
+            s = draw_scenario(seed, dist)
+            share = s.grip_capacity / (sc.object_mass(s.rings) * sc.GRAVITY)
+            # a calibrated partner's firm grip is its drawn profile's peak instead
+            capped = behaviour == "firm_grasp" and (calibrated or s.grasp_force >= 45.0)
+            assert lo - 1e-9 <= share <= hi + 1e-9 or capped, (behaviour, seed, share)

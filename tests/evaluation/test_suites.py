@@ -12,6 +12,7 @@ import pytest
 
 from handover_gym.envs.spaces import NARROWING
 from handover_gym.evaluation import suites
+from handover_gym.evaluation.seeds import SEED_RANGES
 from handover_gym.evaluation.suites import BUILTIN_SUITES, Suite, load_suite, save_suite
 
 
@@ -126,10 +127,9 @@ def test_v1_suites_are_their_v0_twins_on_v1() -> None:
     assert load_suite("quick").env_id == "handover_gym/HandOver-v1"
 
 
-#: Seeds training and detector selection use (issue 10: 0-10000 for training, 7000-7149
-#: inside it; the in-loop detector scores 500000-509999).
-_TRAINING_SEEDS = range(0, 10_001)
-_DETECTOR_SEEDS = range(500_000, 510_000)
+#: Seeds training and detector selection use (the registry's blocks, ``evaluation/seeds.py``).
+_TRAINING_SEEDS = SEED_RANGES["training"].seeds
+_DETECTOR_SEEDS = SEED_RANGES["selection"].seeds
 
 
 def test_heldout_seeds_are_disjoint_from_every_other_suite_and_training() -> None:
