@@ -25,7 +25,6 @@ Ruckig's intermediate waypoints need its cloud service and are not used here.
 from __future__ import annotations
 
 import math
-import struct
 from collections.abc import Sequence
 from itertools import chain
 from typing import Any, Literal
@@ -52,14 +51,6 @@ Limits = Sequence[float] | NDArray[np.float64]
 _chain = chain.from_iterable
 _WORKING = ruckig.Result.Working
 _FINISHED = ruckig.Result.Finished
-
-
-def _same_rows(rows: list[list[float]]) -> bool:
-    """Whether every row equals the first bit for bit (signed zeros told apart)."""
-    first = struct.pack(f"{len(rows[0])}d", *rows[0])
-    return all(struct.pack(f"{len(r)}d", *r) == first for r in rows[1:])
-
-
 _POSITION = ruckig.ControlInterface.Position
 _VELOCITY = ruckig.ControlInterface.Velocity
 
@@ -353,8 +344,6 @@ class JointTrajectoryGenerator:
         self._dirty = True  # a re-plan is needed before the next update
         self._raw_target: tuple[list[float], ...] | None = None
         self._clip_key: tuple[bytes | None, ...] | None = None  # the last track's inputs
-        self._settled = False  # tracking: at the target at rest for a whole step() (see step)
-        self._coasting = False  # step() returned the settled rows without Ruckig's updates
         self._clip_memo: tuple[list[float], list[float], list[float]] = ([], [], [])
         self._predict_target = False
         self._k = 0  # fine steps since the last plan
@@ -460,8 +449,8 @@ class JointTrajectoryGenerator:
 
         While braking this is the time until rest, as Ruckig predicts from the limits.
         """
-        if self._mode in ("idle", "hold") or self._dirty or self._coasting:
-            return 0.0  # coasting: a period past the plan's end (Ruckig's time would be too)
+        if self._mode in ("idle", "hold") or self._dirty:
+            return 0.0
         return max(0.0, self._out.trajectory.duration - self._out.time)
 
     def predict_stop(self) -> StopPrediction:
@@ -753,17 +742,10 @@ class JointTrajectoryGenerator:
         except ruckig.RuckigError as err:
             raise self._ruckig_failed(err) from err
         self._dirty = False
-        self._coasting = False
         self._k += n
         self._p = out.new_position
         self._v = out.new_velocity
         self._a = out.new_acceleration
-        # Past the plan's end with zero velocity and acceleration, Ruckig's state is
-        # p + t (v + t (a / 2)) = p at every later time: a whole period of identical rows
-        # (bit for bit) after it finished means the next ones are these rows again.
-        self._settled = (
-            result == _FINISHED and not any(self._v) and not any(self._a) and _same_rows(rows)
-        )
         return rows, result == _FINISHED
 
     # ------------------------------------------------------------------ hot path
@@ -794,13 +776,6 @@ class JointTrajectoryGenerator:
         mode = self._mode
         if mode == "idle" or mode == "hold":
             self._fine_steps += n
-            return np.tile(np.array(self._p), (n, 1))
-        if mode == "track" and self._settled and not self._dirty:
-            # at rest on the target: the same rows as Ruckig's updates, which would change
-            # nothing (nor would the recorded path: the last row was offered to it already)
-            self._fine_steps += n
-            self._k += n  # as if updated (a pickled copy replays them)
-            self._coasting = True
             return np.tile(np.array(self._p), (n, 1))
         if mode == "retract" and not self._retract_braking:
             self._retract_target()
