@@ -79,7 +79,7 @@ from handover_gym.detectors.decision_labels import HOP, SAMPLE_RATE_HZ, WINDOW  
 from handover_gym.detectors.features import windows_to_channels  # noqa: E402
 from handover_gym.detectors.fileio import atomic_write, machine  # noqa: E402
 from handover_gym.detectors.pipeline import make_paper_detector  # noqa: E402
-from handover_gym.detectors.recording import LoopDataset, load_loop_dataset  # noqa: E402
+from handover_gym.detectors.recording import LoopDataset  # noqa: E402
 from handover_gym.detectors.rvm import RVMClassifier, resolve_gamma  # noqa: E402
 from handover_gym.detectors.tables import DASH, markdown_table, pct, sec  # noqa: E402
 from handover_gym.detectors.train import BUNDLED_STEM, fit_detector  # noqa: E402
@@ -91,11 +91,7 @@ from handover_gym.evaluation.detector_inloop import (  # noqa: E402
     compare,
     held_out_window_count,
 )
-from handover_gym.evaluation.detector_loop import (  # noqa: E402
-    check_env_digest,
-    record_loop_dataset,
-)
-from handover_gym.evaluation.detector_train import LOOP_DEFAULTS  # noqa: E402
+from handover_gym.evaluation.detector_train import LOOP_DEFAULTS, recordings  # noqa: E402
 
 #: Feature sets swept: name -> :func:`make_paper_detector` arguments (the two card candidates'
 #: own arguments for E+S and E+S+L).
@@ -147,16 +143,9 @@ class Row:
 def load_or_record(path: str | None, seed: int, progress: bool) -> tuple[LoopDataset, str]:
     """The loop recordings (a digest-checked file, or recorded as ``train-detector`` does)."""
     t = time.perf_counter()
+    data = recordings(path, seed=seed, progress=progress)  # train-detector's first stage
     if path:
-        data = load_loop_dataset(path)
-        check_env_digest(data, f"loop dataset {path}")
         return data, f"loaded `{path}` in {time.perf_counter() - t:.1f} s"
-    data = record_loop_dataset(
-        LOOP_DEFAULTS["train_episodes"],
-        LOOP_DEFAULTS["test_episodes"],
-        seed=seed,
-        progress=progress,
-    )
     return data, (
         f"recorded ({LOOP_DEFAULTS['train_episodes']} + {LOOP_DEFAULTS['test_episodes']} "
         f"episodes, seed {seed}) in {time.perf_counter() - t:.1f} s"
