@@ -205,8 +205,12 @@ class BlockLowpass:
         if 0 < n <= self.max_block:  # one block (a control period): no loop, no copy
             mats = self._mats.get(n)
             obs, toeplitz, phi, ctrl = mats if mats is not None else self._matrices(n)
-            out = obs @ self.state + toeplitz @ x
-            self.state = phi @ self.state + ctrl @ x
+            state = self.state
+            out = obs @ state
+            out += toeplitz @ x  # the sums of the block loop, added in place
+            new = phi @ state
+            new += ctrl @ x
+            self.state = new
             return out
         out = np.empty_like(x)
         for i in range(0, n, self.max_block):
