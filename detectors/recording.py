@@ -215,15 +215,20 @@ class LoopDataset:
         counts: Mapping[str, int],
         contact_noise: int | None,
         gen: np.random.Generator,
+        asked: object = None,
     ) -> NDArray[np.int64]:
         """Indices into ``candidates`` of ``counts[c]`` decisions of each class, drawn in class
-        order (the noise ones split by first contact when ``contact_noise`` is given)."""
+        order (the noise ones split by first contact when ``contact_noise`` is given);
+        ``asked`` is the ``per_class`` argument, for the error."""
         ep_ids, dec_ids, labels = candidates
         chosen = []
         for c, k in counts.items():
             pool = np.flatnonzero(labels == c)
             if c != "noise" or contact_noise is None:
-                short = f"the {part} part has {pool.size} {c!r} decisions, fewer than per_class={k}"
+                short = (
+                    f"the {part} part has {pool.size} {c!r} decisions, fewer than "
+                    f"per_class={counts if asked is None else asked}"
+                )
                 chosen.append(_draw(gen, pool, k, short))
                 continue
             if not 0 <= int(contact_noise) <= k:
@@ -285,7 +290,8 @@ class LoopDataset:
         ep_ids, dec_ids, labels = self._candidates(part, classes)
         if per_class is not None:
             counts = _class_counts(per_class, classes)
-            sel = self._sample(part, (ep_ids, dec_ids, labels), counts, contact_noise, gen)
+            candidates = (ep_ids, dec_ids, labels)
+            sel = self._sample(part, candidates, counts, contact_noise, gen, per_class)
             ep_ids, dec_ids, labels = ep_ids[sel], dec_ids[sel], labels[sel]
         out = np.empty((len(labels), WINDOW, 6), dtype=np.float64)
         for k, (e, d) in enumerate(zip(ep_ids.tolist(), dec_ids.tolist(), strict=True)):
