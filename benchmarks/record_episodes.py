@@ -83,8 +83,26 @@ def digest(x: Any) -> str:
     return h.hexdigest()
 
 
-def record() -> dict[str, list[str]]:
-    """Per-step digests of every episode, keyed ``version/mix/pattern/seed``."""
+def _without(info: dict[str, Any], drop: tuple[str, ...]) -> dict[str, Any]:
+    """``info`` without the keys ``drop`` names (``"grip_command"``, ``"truth.regrips"``):
+    to compare with digests saved before those keys were added."""
+    if not drop:
+        return info
+    out = dict(info)
+    truth = dict(out.get("truth", {}))
+    for key in drop:
+        if key.startswith("truth."):
+            truth.pop(key[len("truth.") :], None)
+        else:
+            out.pop(key, None)
+    if "truth" in out:
+        out["truth"] = truth
+    return out
+
+
+def record(drop: tuple[str, ...] = ()) -> dict[str, list[str]]:
+    """Per-step digests of every episode, keyed ``version/mix/pattern/seed`` (``drop``: info
+    keys left out of the digests, see :func:`_without`)."""
     out: dict[str, list[str]] = {}
     for version in ENVS:
         for mix, (kwargs, seeds) in MIXES.items():
@@ -92,11 +110,11 @@ def record() -> dict[str, list[str]]:
             for pattern in PATTERNS:
                 for seed in range(seeds):
                     obs, info = env.reset(seed=seed)
-                    steps = [digest((obs, info))]
+                    steps = [digest((obs, _without(info, drop)))]
                     for k in range(MAX_STEPS):
                         result = env.step(action(pattern, k, info, version))
                         info = result[4]
-                        steps.append(digest(result))
+                        steps.append(digest((*result[:4], _without(info, drop))))
                         if result[2] or result[3]:
                             break
                     out[f"{version}/{mix}/{pattern}/{seed}"] = steps
@@ -107,8 +125,16 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("mode", choices=("save", "compare"))
     parser.add_argument("path", help="JSON file of digests")
+    parser.add_argument(
+        "--drop",
+        nargs="*",
+        default=[],
+        metavar="KEY",
+        help="info keys to leave out (truth.KEY for the truth's), to compare with digests "
+        "saved before those keys existed",
+    )
     args = parser.parse_args()
-    got = record()
+    got = record(tuple(args.drop))
     steps = sum(len(v) for v in got.values())
     if args.mode == "save":
         with open(args.path, "w", encoding="utf-8") as f:

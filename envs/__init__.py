@@ -16,14 +16,22 @@ from handover_gym.envs.spaces import MAX_EPISODE_STEPS
 
 #: The hand-over env ids: they share the contract of :mod:`handover_gym.envs.spaces`, and
 #: ``reset(seed)`` plays ``scenario.draw_scenario(seed, distribution)``.
-HANDOVER_ENVS: tuple[str, ...] = ("handover_gym/HandOver-v0", "handover_gym/HandOver-v1")
+HANDOVER_ENVS: tuple[str, ...] = (
+    "handover_gym/HandOver-v0",
+    "handover_gym/HandOver-v1",
+    "handover_gym/HandOver-v2",
+)
 #: The env every suite and command plays unless told otherwise (``docs/design.md``, Versions).
 DEFAULT_ENV_ID = "handover_gym/HandOver-v1"
 #: Every environment id this package registers, for tests that parametrise over them.
 ALL_ENVS: tuple[str, ...] = (*HANDOVER_ENVS, "handover_gym/Squeeze-v0")
 
 #: Each hand-over id is the one env class with a version's configuration, by name.
-_HANDOVER_VERSIONS = {"handover_gym/HandOver-v0": "v0", "handover_gym/HandOver-v1": "v1"}
+_HANDOVER_VERSIONS = {
+    "handover_gym/HandOver-v0": "v0",
+    "handover_gym/HandOver-v1": "v1",
+    "handover_gym/HandOver-v2": "v2",
+}
 _ENTRY_POINTS = {
     "handover_gym/Squeeze-v0": ("handover_gym.envs.squeeze.squeeze_v0:SqueezeEnv", 200),
 }

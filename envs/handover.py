@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from handover_gym.envs.gripper import GripDriver, GripperSpec
 from handover_gym.envs.handover_scene import (
     ARM_JOINTS,
     CONTACT_NAMES,
@@ -40,12 +41,19 @@ from handover_gym.envs.sensor import SensorSpec
 from handover_gym.envs.spaces import (
     DETECTOR_CLASSES,
     GRAVITY,
+    GRIP_LADDER_N,
+    HOLD_LEVEL,
     OBS,
-    OBS_SIZE,
+    OBS_GRIP_COMMAND,
+    OBS_GRIP_MEASURED,
     PHASES,
+    PROBE_DEPTH,
+    PROBE_TIME,
     Action,
+    ArmCommand,
     action_space,
     event_time,
+    grip_action_space,
     is_success,
     observation_space,
     saturation_bounds,
@@ -106,6 +114,12 @@ class HandOverVersion:
         The wrist sensor model (anti-aliasing, quantisation, saturation) with compensation
         from an estimated payload and estimated motion; None: the simulator's exact wrench
         and motion, compensated with the exact payload.
+    gripper : GripperSpec or None
+        A force-controlled gripper whose grip force the policy commands (the action becomes
+        ``MultiDiscrete([4, 12])``: the arm and a grip level, and the observation gains the
+        commanded and the measured grip); None: the binary release of ``Discrete(4)``. Its
+        finger speed replaces ``gripper_speed``; its servo and force limit go into the scene
+        (``SceneOptions.gripper_kp``, ``gripper_force``).
 
     Examples
     --------
@@ -120,6 +134,7 @@ class HandOverVersion:
     gripper_speed: float | None = None
     brake_limits: ArmLimits | None = None
     sensor: SensorSpec | None = None
+    gripper: GripperSpec | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -128,6 +143,7 @@ class HandOverVersion:
             ("scene", self.scene, SceneOptions),
             ("brake_limits", self.brake_limits, ArmLimits),
             ("sensor", self.sensor, SensorSpec),
+            ("gripper", self.gripper, GripperSpec),
         ):
             if value is not None and not isinstance(value, kind):
                 raise TypeError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
@@ -158,8 +174,9 @@ class HandOverVersion:
             ("scene", SceneOptions),
             ("brake_limits", ArmLimits),
             ("sensor", SensorSpec),
+            ("gripper", GripperSpec),
         ):
-            value = parts[key]
+            value = parts.get(key)
             if value is not None:
                 if not isinstance(value, Mapping):
                     raise TypeError(f"version {key} must be a dict or null, got {value!r}")
@@ -169,8 +186,16 @@ class HandOverVersion:
 
 
 def _check_keys(where: str, data: Mapping[str, Any], kind: type) -> None:
-    names = {f.name for f in dataclasses.fields(kind)}
-    unknown, missing = sorted(set(data) - names), sorted(names - set(data))
+    """Unknown keys, and missing keys without a default, are a ValueError (a key added to a
+    configuration later takes its default in an older dict)."""
+    fields = dataclasses.fields(kind)
+    names = {f.name for f in fields}
+    required = {
+        f.name
+        for f in fields
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    }
+    unknown, missing = sorted(set(data) - names), sorted(required - set(data))
     if unknown or missing:
         raise ValueError(f"{where}: unknown keys {unknown}, missing keys {missing}")
 
@@ -190,8 +215,10 @@ def resolve_version(version: HandOverVersion | Mapping[str, Any] | str) -> HandO
     if isinstance(version, str):
         from handover_gym.envs.handover_v0 import V0 as v0
         from handover_gym.envs.handover_v1 import V1 as v1
+        from handover_gym.envs.handover_v2 import V2 as v2
+        from handover_gym.envs.handover_v2 import V2_DRIVER as v2_driver
 
-        known = {"v0": v0, "v1": v1}
+        known = {"v0": v0, "v1": v1, "v2": v2, "v2-driver-15hz": v2_driver}
         if version not in known:
             raise ValueError(f"version must be one of {sorted(known)}, got {version!r}")
         return known[version]
@@ -371,7 +398,9 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
     period's compensated wrench, ``(frame_skip, 6)``; at reset the last period of the static
     window measured before the episode, or none without a sensor model), ``ft_raw``,
     ``ft_time``, ``time``, ``phase``, ``release_time``, ``stop_time``, ``retract_time``,
-    ``peak_force``, ``sensor_overload``, ``reflex``, ``outcome`` (``""`` while the episode
+    ``peak_force``, ``sensor_overload``, ``reflex``, ``grip_command`` (N per pad: the
+    commanded grip, 35 N while holding in the binary versions, 0 once released),
+    ``grip_force`` (N per pad, the gripper motor's force), ``outcome`` (``""`` while the episode
     runs), ``truth`` (:class:`~handover_gym.envs.judge.EpisodeTruth` as a dict, with the
     partner's state), ``detector`` (the decisions of the period) and the reward terms. The
     reset's ``info`` also holds ``scenario`` (the episode's scenario as a dict). Times, and
@@ -457,7 +486,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         self.width, self.height, self.camera = width, height, camera
 
         version = self.version
-        self.scene = HandOverScene(version.scene)
+        self.scene = HandOverScene(_scene_options(version))
         # Render arguments are checked here, not at the first render.
         model = self.scene.model
         for name, size, limit in (
@@ -493,9 +522,11 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         self.detector = own_detector(detector)
         self._contacts = ContactIndex.from_names(CONTACT_NAMES)
 
-        self.action_space = action_space()
-        self.observation_space = observation_space()
-        self._obs_low, self._obs_high = saturation_bounds()
+        self._grip = version.gripper is not None
+        self.action_space = grip_action_space() if self._grip else action_space()
+        self.observation_space = observation_space(self._grip)
+        self._obs_low, self._obs_high = saturation_bounds(self._grip)
+        self._obs_size = int(self._obs_low.shape[0])
         self._renderer: mujoco.Renderer | None = None
         self.scenario: Scenario | None = None
 
@@ -538,6 +569,9 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
 
         geometry = scene.prepare_episode(s)
         self._geometry = geometry
+        if self._grip:  # the force-controlled gripper holds with the hold level at reset
+            hold = 2.0 * GRIP_LADDER_N[HOLD_LEVEL]  # the tendon carries both pads
+            scene.model.actuator_forcerange[scene.gripper_act] = (-hold, hold)
         scene.update_payload()
         scene.compensate_payload_gravity()
         scene.settle(SETTLE_TIME)
@@ -566,6 +600,16 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             self._estimate_payload(q, geometry.hand_rest)
         self._gripper_from = GRIPPER_CLOSED
         self._gripper_force = float(scene.model.actuator_forcerange[scene.gripper_act, 1])
+        self._grip_command = GRIP_LADDER_N[HOLD_LEVEL] if self._grip else 0.5 * self._gripper_force
+        self._last_release: float | None = None
+        self._regrip_time: float | None = None
+        self._regrips = 0
+        self._probe_start: float | None = None
+        self._target_xyz: FloatArray | None = None
+        if self.version.gripper is not None:
+            self._grip_driver = GripDriver(
+                self.version.gripper, self.dt_physics, self._grip_command
+            )
         self._reflex_pending = False
         self._overload = False
         self._t = 0.0
@@ -604,7 +648,16 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             raise RuntimeError("call reset() before step()")
         if self.judge.outcome is not None:
             raise RuntimeError("the episode has ended; call reset()")
-        action = _check_action(action)
+        if self._grip:
+            arm_command, level = _check_grip_action(action)
+            self._apply_grip(GRIP_LADDER_N[level], self._t)
+            action = Action.STOP if arm_command == ArmCommand.STOP else Action.CONTINUE
+            if arm_command == ArmCommand.RETRACT:
+                action = Action.RETRACT
+            elif arm_command == ArmCommand.PROBE:
+                self._start_probe(self._t)
+        else:
+            action = _check_action(action)
         scene = self.scene
         t = self._t
         dt = self.dt_physics
@@ -657,6 +710,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             released=self._released,
             stop_time=self._stop_time,
             retract_time=self._retract_time,
+            regrips=self._regrips,
         )
         self.judge.record(period, status)
         self._partner_senses(rec, times)
@@ -713,6 +767,8 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         speed (v1): the grip force first falls to zero while the fingers back off through the
         pads' compliance (:data:`PAD_COMPLIANCE` at that speed), then the fingers open from
         where they were."""
+        if self._grip:
+            return self._commanded_grip(times)
         if not self._released:
             return GRIPPER_CLOSED, None
         speed = self.version.gripper_speed
@@ -725,6 +781,28 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         opening = np.maximum(since - unload, 0.0) * speed
         target = np.where(since < unload, GRIPPER_CLOSED, self._gripper_from - opening)
         return np.maximum(target, GRIPPER_OPEN), force
+
+    def _commanded_grip(self, times: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """A force-controlled gripper's tendon set-points and force limits: the force as its
+        driver applies the command (:class:`~handover_gym.envs.gripper.GripDriver`); the
+        fingers closed while the command is not 0 (closing at the gripper's speed after a
+        regrip), and opening at that speed after a release once the pads' compliance is
+        unloaded (as in HandOver-v1)."""
+        spec = self.version.gripper
+        assert spec is not None
+        force = 2.0 * self._grip_driver.limits(times, self._grip_command)  # both pads
+        speed = spec.speed
+        if self._released:
+            assert self._last_release is not None
+            since = times - self._last_release
+            unload = PAD_COMPLIANCE / speed
+            opening = np.maximum(since - unload, 0.0) * speed
+            target = np.where(since < unload, GRIPPER_CLOSED, self._gripper_from - opening)
+            return np.maximum(target, GRIPPER_OPEN), force
+        if self._regrip_time is None:
+            return np.full(times.shape[0], GRIPPER_CLOSED), force
+        closing = (times - self._regrip_time) * speed
+        return np.minimum(self._gripper_from + closing, GRIPPER_CLOSED), force
 
     def _partner_senses(self, rec: PeriodRecord, times: FloatArray) -> None:
         """The partner feels its first touch (its force profile starts) and the load in its
@@ -743,21 +821,61 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         force = -self.force_weight * max(0.0, peak - FORCE_FREE)
         return {"reward_outcome": 0.0, "reward_delay": delay, "reward_force": force}
 
+    def _release(self, t: float) -> None:
+        """Open the gripper: the robot no longer counts the object in its payload; a moving
+        arm brakes (then retracts once the gripper had time to open)."""
+        gen = self.generator
+        self._released = True
+        if self._release_time is None:
+            self._release_time = t
+        self._last_release = t
+        fingers = self.scene.data.qpos[self.scene.finger_qadr]
+        self._gripper_from = float(fingers.mean())  # the tendon is the fingers' mean
+        self._grip_command = 0.0
+        self.scene.object_held = False
+        self.scene.update_payload()
+        if self.wrist is not None:  # the robot switches to its calibrated gripper
+            self.wrist.set_payload(self.scene.payload)
+        self._payload_weight = self._believed_payload_mass() * GRAVITY
+        if not gen.is_at_rest and self._phase != "retract":
+            gen.brake()
+            self._phase = "stop"
+
+    def _apply_grip(self, force: float, t: float) -> None:
+        """A grip-commanding version's grip part: 0 N lets go, a force after a release
+        closes the fingers again (a regrip: the robot counts the object in its payload
+        again); any other force is the new command."""
+        if force == 0.0:
+            if not self._released:
+                self._release(t)
+            return
+        if self._released:
+            self._released = False
+            self._regrips += 1
+            self._regrip_time = t
+            fingers = self.scene.data.qpos[self.scene.finger_qadr]
+            self._gripper_from = float(fingers.mean())
+            self.scene.object_held = True
+            self.scene.update_payload()
+            if self.wrist is not None:
+                self.wrist.set_payload(self.scene.payload)
+            self._payload_weight = self._believed_payload_mass() * GRAVITY
+        self._grip_command = force
+
+    def _start_probe(self, t: float) -> None:
+        """Start a probe (a small tug towards the robot and back) while presenting."""
+        if self._phase == "hold" and self._probe_start is None and not self._released:
+            self._probe_start = t
+
+    def _grip_measured(self) -> float:
+        """The grip force the gripper's motor applies (N per pad): its current, the tendon
+        actuator's force over the two pads."""
+        return 0.5 * abs(float(self.scene.data.actuator_force[self.scene.gripper_act]))
+
     def _apply_action(self, action: Action, t: float) -> None:
         gen = self.generator
         if action == Action.RELEASE and not self._released:
-            self._released = True
-            self._release_time = t
-            fingers = self.scene.data.qpos[self.scene.finger_qadr]
-            self._gripper_from = float(fingers.mean())  # the tendon is the fingers' mean
-            self.scene.object_held = False
-            self.scene.update_payload()
-            if self.wrist is not None:  # the robot switches to its calibrated gripper
-                self.wrist.set_payload(self.scene.payload)
-            self._payload_weight = self._believed_payload_mass() * GRAVITY
-            if not gen.is_at_rest and self._phase != "retract":
-                gen.brake()
-                self._phase = "stop"
+            self._release(t)
         elif action == Action.STOP and self._phase in ("track", "hold"):
             self._stop_time = t
             gen.brake()
@@ -770,8 +888,8 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         if (
             self._released
             and self._phase != "retract"
-            and self._release_time is not None
-            and t >= self._release_time + RETRACT_AFTER_RELEASE
+            and self._last_release is not None
+            and t >= self._last_release + RETRACT_AFTER_RELEASE
             and gen.is_at_rest
         ):
             if self._retract_time is None:
@@ -782,6 +900,9 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
     def _plan_arm(self) -> None:
         """Track the exchange point in the partner's frame (IK at the control rate)."""
         if self._phase not in ("track", "hold") or self._released:
+            return
+        if self._phase == "hold" and self._probe_start is not None:
+            self._probe()
             return
         scene = self.scene
         hand = scene.data.xpos[scene.hand_body]
@@ -800,12 +921,30 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         g = self._geometry
         exchange = hand - g.grasp_offset - np.array([STANDOFF, 0.0, 0.0])
         target = np.clip(exchange - g.handle_from_pinch, WORKSPACE_LOW, WORKSPACE_HIGH)
+        self._target_xyz = target
         result = self.ik.solve(self._ik_q, target, g.pinch_mat)
         q_new = result.q
         qd = (q_new - self._q_target) / self.control_dt
         self._q_target = q_new
         self._ik_q = q_new
         self.generator.track(q_new, qd)
+
+    def _probe(self) -> None:
+        """One control period of a probe: the pinch target pulled up to :data:`PROBE_DEPTH`
+        towards the robot (world -x, away from the partner) and back, a half sine over
+        :data:`PROBE_TIME` (IK at the control rate, Ruckig in between)."""
+        assert self._probe_start is not None
+        since = self._t + self.control_dt - self._probe_start
+        if since >= PROBE_TIME or self._target_xyz is None:
+            self._probe_start = None
+            self.generator.track(self._q_target, np.zeros(7))
+            return
+        depth = PROBE_DEPTH * math.sin(math.pi * since / PROBE_TIME)
+        target = self._target_xyz - np.array([depth, 0.0, 0.0])
+        q = self.ik.solve(self._ik_q, target, self._geometry.pinch_mat).q
+        qd = (q - self._ik_q) / self.control_dt
+        self._ik_q = q
+        self.generator.track(q, qd)
 
     def _noise(self, n: int) -> FloatArray:
         """The next ``n`` samples of sensor noise: white + bias + drift * t.
@@ -843,7 +982,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         self, wrench: FloatArray, held_load: FloatArray, force_peak: float, torque_peak: float
     ) -> NDArray[np.float32]:
         scene = self.scene
-        obs = np.zeros(OBS_SIZE, dtype=np.float64)
+        obs = np.zeros(self._obs_size, dtype=np.float64)
         obs[OBS.wrench] = wrench[-1]
         obs[OBS.wrench_mean] = wrench.sum(axis=0) / wrench.shape[0]
         obs[OBS.force_peak] = force_peak
@@ -861,6 +1000,9 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         obs[OBS.time] = self._t
         if self.detector is not None:
             obs[OBS.detector] = self.detector.probabilities
+        if self._grip:
+            obs[OBS_GRIP_COMMAND] = self._grip_command
+            obs[OBS_GRIP_MEASURED] = self._grip_measured()
         # saturation (ufuncs: np.clip's dispatch costs more than the two operations)
         np.minimum(np.maximum(obs, self._obs_low, out=obs), self._obs_high, out=obs)
         return obs.astype(np.float32)
@@ -901,6 +1043,8 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             "peak_force": peak,
             "sensor_overload": self._overload,
             "reflex": self._reflex_pending,
+            "grip_command": float(self._grip_command),
+            "grip_force": self._grip_measured(),
             "outcome": truth["outcome"],
             "truth": truth,
             "detector": {
@@ -929,6 +1073,16 @@ def _rebuild(cls: type[HandOverEnv], kwargs: dict[str, Any]) -> HandOverEnv:
     return cls(**kwargs)
 
 
+def _scene_options(version: HandOverVersion) -> SceneOptions:
+    """The scene of a version: its options, with a force-controlled gripper's servo."""
+    spec = version.gripper
+    if spec is None:
+        return version.scene
+    return dataclasses.replace(
+        version.scene, gripper_kp=spec.servo_kp, gripper_force=spec.force_range[1]
+    )
+
+
 def _brake_kwargs(limits: ArmLimits | None) -> dict[str, Any]:
     """The generator's braking limits from a real arm's datasheet (none: tracking limits)."""
     if limits is None:
@@ -940,6 +1094,23 @@ def _brake_kwargs(limits: ArmLimits | None) -> dict[str, Any]:
 
 
 _ACTIONS = tuple(Action(i) for i in range(4))
+
+
+def _check_grip_action(action: Any) -> tuple[ArmCommand, int]:
+    """A grip-commanding version's action as (arm command, grip level); anything but two
+    integers (arm in [0, 3], level in [0, 11]) is a ValueError."""
+    arr = np.asarray(action)
+    levels = len(GRIP_LADDER_N)
+    if arr.shape != (2,) or arr.dtype.kind not in "iu":
+        raise ValueError(
+            f"action must be two ints [arm in 0..3, grip level in 0..{levels - 1}], got {action!r}"
+        )
+    arm, level = int(arr[0]), int(arr[1])
+    if not 0 <= arm < len(ArmCommand) or not 0 <= level < levels:
+        raise ValueError(
+            f"action must be two ints [arm in 0..3, grip level in 0..{levels - 1}], got {action!r}"
+        )
+    return ArmCommand(arm), level
 
 
 def _check_action(action: Any) -> Action:

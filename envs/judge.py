@@ -47,6 +47,11 @@ DROP_HEIGHT = 0.10
 #: A partner that never starts its reach: the robot has kept the object this long after the
 #: planned reach start (s).
 IDLE_PATIENCE = 3.0
+#: The robot has let go when both its pads press less than this on the object (N): the
+#: criterion the KTH hand-over's giver is measured by (``docs/calibration.md``).
+RELEASED_GRIP = 2.0
+#: Over-holding counts the robot's grip while the partner carries at least this share.
+CARRIED_SHARE = 0.9
 #: Obstacles the judge watches, with the names of their contact pairs in the scene.
 OBSTACLE_NAMES: tuple[str, ...] = ("table", "bottle", "box")
 
@@ -105,6 +110,9 @@ class EpisodeTruth(NamedTuple):
     load_transfer_times: tuple[float, float, float]  # the share reaches 10 / 50 / 90 %
     share_at_release: float  # the share when the robot was told to release
     release_end_time: float  # the robot's pads lose the object after the release
+    release_complete_time: float  # both the robot's pads below RELEASED_GRIP after a release
+    regrips: int  # times the gripper closed again after a release
+    over_holding: float  # N·s, the robot's grip while the partner carries CARRIED_SHARE
     arm_at_rest_time: float  # the arm at rest after an obstacle hit and a stop/retract
     travel_after_collision: float  # m, the pinch point's path from the hit to that rest
     object_weight: float  # N
@@ -120,6 +128,7 @@ class ArmStatus(NamedTuple):
     released: bool
     stop_time: float | None
     retract_time: float | None
+    regrips: int = 0  # times the gripper closed again after a release
 
 
 def _max_above(row: FloatArray) -> bool:
@@ -182,6 +191,10 @@ class EpisodeJudge:
         self.peak_after_hit = math.inf
         self.share_at_release = math.inf
         self.release_end: float | None = None
+        self.release_complete: float | None = None
+        self.over_holding = 0.0
+        self.regrips = 0
+        self._dt = float(dt_physics)
 
     # ---------------------------------------------------------------- events
     def record(self, period: PeriodPhysics, arm: ArmStatus) -> None:
@@ -203,10 +216,19 @@ class EpisodeJudge:
                 self.peak_after_hit = (
                     peak if math.isinf(self.peak_after_hit) else max(self.peak_after_hit, peak)
                 )
+        pad_max = period.pads.max(axis=1)
         if arm.released and self.release_end is None:
-            free = period.pads.max(axis=1) < CONTACT_THRESHOLD
+            free = pad_max < CONTACT_THRESHOLD
             if free.any():
                 self.release_end = float(times[np.argmax(free)])
+        if arm.released and self.release_complete is None:
+            let_go = pad_max < RELEASED_GRIP
+            if let_go.any():
+                self.release_complete = float(times[np.argmax(let_go)])
+        self.regrips = arm.regrips
+        carried = period.partner_lift >= CARRIED_SHARE * self.load.weight
+        if carried.any():
+            self.over_holding += float(period.pads[carried].mean(axis=1).sum()) * self._dt
         reactions = [x for x in (arm.stop_time, arm.retract_time) if x is not None]
         self.reaction.update(
             times,
@@ -364,6 +386,9 @@ class EpisodeJudge:
             load_transfer_times=(event_time(t10), event_time(t50), event_time(t90)),
             share_at_release=self.share_at_release,
             release_end_time=event_time(self.release_end),
+            release_complete_time=event_time(self.release_complete),
+            regrips=self.regrips,
+            over_holding=self.over_holding,
             arm_at_rest_time=event_time(self.reaction.rest_time),
             travel_after_collision=event_time(self.reaction.travel_after_hit()),
             object_weight=self.load.weight,
@@ -372,9 +397,11 @@ class EpisodeJudge:
 
 
 __all__ = [
+    "CARRIED_SHARE",
     "COLLISION_DEADLINE",
     "CONTACT_THRESHOLD",
     "PARTNER",
+    "RELEASED_GRIP",
     "SECURE_HOLD",
     "ArmStatus",
     "ContactIndex",

@@ -66,6 +66,46 @@ class Action(IntEnum):
 
 ACTION_NAMES: tuple[str, ...] = tuple(a.name.lower() for a in Action)
 
+
+class ArmCommand(IntEnum):
+    """The arm part of a grip-commanding version's action (HandOver-v2 on); the release is
+    the grip part's level 0."""
+
+    #: Track the exchange point, or keep doing what was commanded.
+    CONTINUE = 0
+    #: A small tug: pull the object :data:`PROBE_DEPTH` towards the robot and back over
+    #: :data:`PROBE_TIME` (only while presenting it, phase ``hold``).
+    PROBE = 1
+    #: Brake the arm to rest and keep holding (latched).
+    STOP = 2
+    #: Return to the start pose along the recorded path.
+    RETRACT = 3
+
+
+#: The grip part of a grip-commanding version's action: force per pad (N) by level. Level 0
+#: lets go (the fingers open at the gripper's speed); the ladder is fine where a graded
+#: release needs it (an object of 5-10 N held by two pads) and ends at the Robotiq 2F-85's
+#: 235 N; level :data:`HOLD_LEVEL` is the 35 N every version holds with at reset.
+GRIP_LADDER_N: tuple[float, ...] = (
+    0.0,
+    2.0,
+    4.0,
+    6.0,
+    8.0,
+    10.0,
+    12.5,
+    15.0,
+    20.0,
+    35.0,
+    70.0,
+    235.0,
+)
+#: The level of the grip every version holds the object with at reset (35 N per pad).
+HOLD_LEVEL = 9
+#: The probe's tug: how far (m) and how long (s, out and back).
+PROBE_DEPTH = 0.01
+PROBE_TIME = 0.5
+
 #: Arm phases (one-hot in the observation, in this order).
 PHASES: tuple[str, ...] = ("track", "hold", "stop", "retract")
 #: Order of the detector's class probabilities, in the observation and in every model file
@@ -226,6 +266,16 @@ OBS_ENTRIES: tuple[ObsEntry, ...] = (
 )
 
 
+#: What a grip-commanding version appends to the observation.
+GRIP_OBS_ENTRIES: tuple[ObsEntry, ...] = (
+    ObsEntry("grip_command", 1, 0.0, 250.0, "N", "grip force the robot commands, per pad"),
+    ObsEntry("grip_measured", 1, 0.0, 250.0, "N", "grip force the motor applies (its current)"),
+)
+#: Where those two sit in such a version's observation.
+OBS_GRIP_COMMAND = sum(e.length for e in OBS_ENTRIES)
+OBS_GRIP_MEASURED = OBS_GRIP_COMMAND + 1
+
+
 class ObsIndex(NamedTuple):
     """Slices of the observation's named blocks: ``obs[OBS.wrench]``."""
 
@@ -256,27 +306,39 @@ OBS: ObsIndex = _slices()
 OBS_SIZE: int = OBS[-1].stop
 
 
-def _block_bounds() -> tuple[np.ndarray, np.ndarray]:
-    low = np.empty(OBS_SIZE, dtype=np.float32)
-    high = np.empty(OBS_SIZE, dtype=np.float32)
-    for entry, where in zip(OBS_ENTRIES, OBS, strict=True):
-        low[where], high[where] = entry.low, entry.high
+def obs_entries(grip: bool = False) -> tuple[ObsEntry, ...]:
+    """The observation's blocks: :data:`OBS_ENTRIES`, then :data:`GRIP_OBS_ENTRIES` for a
+    version whose action commands the grip."""
+    return OBS_ENTRIES + GRIP_OBS_ENTRIES if grip else OBS_ENTRIES
+
+
+def _block_bounds(grip: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    entries = obs_entries(grip)
+    size = sum(e.length for e in entries)
+    low = np.empty(size, dtype=np.float32)
+    high = np.empty(size, dtype=np.float32)
+    start = 0
+    for entry in entries:
+        low[start : start + entry.length] = entry.low
+        high[start : start + entry.length] = entry.high
+        start += entry.length
     return low, high
 
 
-def observation_space() -> spaces.Box[np.float32]:
-    """The hand-over observation space (``Box(29,)`` float32, the documented block bounds)."""
-    low, high = _block_bounds()
+def observation_space(grip: bool = False) -> spaces.Box[np.float32]:
+    """The hand-over observation space (``Box(29,)`` float32, the documented block bounds;
+    ``Box(31,)`` with the grip blocks)."""
+    low, high = _block_bounds(grip)
     return spaces.Box(low, high, dtype=np.float32)
 
 
-def saturation_bounds() -> tuple[np.ndarray, np.ndarray]:
+def saturation_bounds(grip: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Element-wise ``(low, high)`` the env clips observations to (float64).
 
     The block bounds of :func:`observation_space`, with the torque components of ``wrench``
     and ``wrench_mean`` at ±:data:`TORQUE_RANGE`.
     """
-    low32, high32 = _block_bounds()
+    low32, high32 = _block_bounds(grip)
     low, high = low32.astype(np.float64), high32.astype(np.float64)
     for where in (OBS.wrench, OBS.wrench_mean):
         torques = slice(where.start + 3, where.stop)
@@ -289,6 +351,12 @@ def action_space() -> spaces.Discrete:
     return spaces.Discrete(len(Action))
 
 
+def grip_action_space() -> spaces.MultiDiscrete:
+    """The action space of a version that commands the grip: ``MultiDiscrete([4, 12])``, the
+    arm (:class:`ArmCommand`) and the grip level (:data:`GRIP_LADDER_N`)."""
+    return spaces.MultiDiscrete([len(ArmCommand), len(GRIP_LADDER_N)])
+
+
 __all__ = [
     "ACTION_NAMES",
     "BEHAVIOURS",
@@ -299,31 +367,41 @@ __all__ = [
     "GOOD_OUTCOMES",
     "GRAVITY",
     "GRIPPER_MASS",
+    "GRIP_LADDER_N",
+    "GRIP_OBS_ENTRIES",
     "HANDOVER_BEHAVIOURS",
+    "HOLD_LEVEL",
     "MAX_EPISODE_STEPS",
     "NARROWING",
     "OBS",
     "OBSTACLES",
     "OBS_ENTRIES",
+    "OBS_GRIP_COMMAND",
+    "OBS_GRIP_MEASURED",
     "OBS_SIZE",
     "ORIENTATIONS",
     "OUTCOMES",
     "PARTNER",
     "PHASES",
     "PHYSICS_DT",
+    "PROBE_DEPTH",
+    "PROBE_TIME",
     "RINGS",
     "RING_MASS",
     "SPEEDS",
     "TORQUE_RANGE",
     "Action",
+    "ArmCommand",
     "ObsEntry",
     "ObsIndex",
     "action_space",
     "event_time",
     "expected_outcome",
+    "grip_action_space",
     "happened",
     "is_obstacle",
     "is_success",
+    "obs_entries",
     "observation_space",
     "obstacle_hits",
     "saturation_bounds",

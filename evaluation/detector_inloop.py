@@ -15,7 +15,7 @@ episodes, labelled from the ground truth, split by scenario seed):
 * **trigger outcomes** (:func:`trigger_scores`): the detector-trigger policy (the LAAS robot)
   driven by each detector on held-out seeded HandOver-v1 episodes (seeds
   :data:`TRIGGER_SEEDS`, outside every bundled suite), scored with the benchmark's metrics
-  against issue 10's targets (:data:`TRIGGER_TARGETS`);
+  against the selection targets (:data:`TRIGGER_TARGETS`);
 * **baselines** with the same features and training windows: an RBF SVM with Platt
   probabilities (the paper's Table 2 comparison), kNN, and the force threshold on the raw
   load change.
@@ -49,10 +49,12 @@ from handover_gym.detectors.streaming import StreamingDetector
 from handover_gym.detectors.tables import DASH, markdown_table, pct, sec
 from handover_gym.detectors.train import fit_detector
 from handover_gym.detectors.window_stream import WindowStreamingDetector
+from handover_gym.evaluation import targets
 from handover_gym.evaluation.detector_loop import LOOP_ENV_ID
 from handover_gym.evaluation.metrics import EpisodeResult, summarise
 from handover_gym.evaluation.runner import run_episode
 from handover_gym.evaluation.seeds import seed_range
+from handover_gym.evaluation.targets import DETECTOR_SELECTION, Target
 from handover_gym.policies.scripted import DetectorTriggerPolicy
 
 __all__ = [
@@ -105,13 +107,9 @@ TRIGGER_SEEDS = seed_range("selection").seeds
 #: grasp threshold 0.8 the bundled detector was chosen with (the policy's default grasp
 #: threshold, 0.6, was chosen later, with the gate, for the bundled detector).
 SELECTION_POLICY: dict[str, Any] = {"load_share": None, "threshold": 0.8}
-#: Issue 10's targets for the detector-trigger policy on standard-v1 (fractions, s).
-TRIGGER_TARGETS: dict[str, tuple[str, float]] = {
-    "firm_handed_over": (">=", 0.95),
-    "false_positive_release": ("<=", 0.01),
-    "median_delay_from_contact_s": ("<=", 0.45),
-    "collision_stopped": (">=", 0.95),
-}
+#: What a detector is chosen with in the loop (fractions, s): the one table of
+#: :mod:`handover_gym.evaluation.targets`, by in-loop score name.
+TRIGGER_TARGETS: dict[str, Target] = {t.metric: t for t in DETECTOR_SELECTION}
 
 
 def _is_rvm_pipeline(estimator: Any) -> bool:
@@ -166,6 +164,9 @@ def decision_scores(data: LoopDataset, detector: Any, part: str = "test") -> dic
 
 def _trigger_summary(rows: Sequence[EpisodeResult]) -> dict[str, Any]:
     s = summarise(rows)
+    # Firm grasps with no obstacle placed, as the committed detector report counted them;
+    # the benchmark's metrics.clear_firm_grasps counts those with no obstacle hit. Move to
+    # it when the detector report is next regenerated (its figures would move).
     firm = [r for r in rows if r.behaviour == "firm_grasp" and r.scenario.get("obstacle") == "none"]
     handed = sum(r.outcome == "handed_over" for r in firm)
     delay = s.release_delay_from_contact
@@ -186,11 +187,8 @@ def _trigger_summary(rows: Sequence[EpisodeResult]) -> dict[str, Any]:
 
 
 def meets(key: str, value: float) -> bool:
-    """Whether ``value`` meets the trigger target ``key`` (NaN never does)."""
-    op, bound = TRIGGER_TARGETS[key]
-    if not np.isfinite(value):
-        return False
-    return bool(value >= bound) if op == ">=" else bool(value <= bound)
+    """Whether ``value`` meets the selection target ``key`` (NaN never does)."""
+    return targets.meets(TRIGGER_TARGETS[key], value)
 
 
 def trigger_scores(

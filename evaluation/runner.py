@@ -36,7 +36,7 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, NamedTuple, cast
+from typing import Any, NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -185,7 +185,7 @@ class Trace:
     ft_time: list[np.ndarray] = field(default_factory=list)
     ft: list[np.ndarray] = field(default_factory=list)
     step_time: list[float] = field(default_factory=list)
-    action: list[int] = field(default_factory=list)
+    action: list[Any] = field(default_factory=list)  # an int, or [arm, grip level]
     detector_times: list[float] = field(default_factory=list)
     detector_probabilities: list[list[float]] = field(default_factory=list)
     truth: dict[str, Any] = field(default_factory=dict)
@@ -233,7 +233,7 @@ class Step(NamedTuple):
 
     obs: Any
     info: dict[str, Any]
-    action: int | None
+    action: Any
     reward: float
     terminated: bool
     truncated: bool
@@ -259,13 +259,22 @@ def play_steps(
     yield Step(obs, info, None, 0.0, False, False)
     while True:
         action, _ = policy.predict(obs, deterministic=True)
-        action = int(np.asarray(action).reshape(-1)[0])
+        action = _env_action(action)
         obs, reward, terminated, truncated, info = env.step(action)
         if observe is not None:
             observe(info)
         yield Step(obs, info, action, float(reward), bool(terminated), bool(truncated))
         if terminated or truncated:
             return
+
+
+def _env_action(action: Any) -> Any:
+    """A policy's action as the env takes it: an int for a ``Discrete`` action (SB3 returns
+    arrays of one), int64 values for a grip-commanding version's ``[arm, grip level]``."""
+    arr = np.asarray(action)
+    if arr.size == 1:
+        return int(arr.reshape(-1)[0])
+    return arr.reshape(-1).astype(np.int64)
 
 
 def run_episode(
@@ -327,7 +336,7 @@ def run_episode(
         det_probs.extend(detector["probabilities"])
         if trace is not None:
             trace.step_time.append(float(info["time"]))
-            trace.action.append(cast(int, step.action))  # every step after the reset has one
+            trace.action.append(step.action)  # every step after the reset has one
             trace.ft.append(np.asarray(info["ft"], dtype=float))
             trace.ft_time.append(np.asarray(info["ft_time"], dtype=float))
     truth = dict(info["truth"])

@@ -19,6 +19,7 @@ import json
 from typing import Any
 
 from handover_gym.detectors.fileio import json_depth
+from handover_gym.policies.grip import GradedReleasePolicy
 from handover_gym.policies.learned import LearnedPolicy
 from handover_gym.policies.reference import SensorLimitedOraclePolicy
 from handover_gym.policies.scripted import (
@@ -36,6 +37,7 @@ __all__ = [
     "DetectorTriggerPolicy",
     "FixedDelayPolicy",
     "ForceThresholdPolicy",
+    "GradedReleasePolicy",
     "LearnedPolicy",
     "NeverReleasePolicy",
     "OraclePolicy",
@@ -49,6 +51,7 @@ __all__ = [
 _SCRIPTED_AND_REFERENCE = {
     **SCRIPTED_POLICIES,
     SensorLimitedOraclePolicy.name: SensorLimitedOraclePolicy,
+    GradedReleasePolicy.name: GradedReleasePolicy,
 }
 #: Every name :func:`make_policy` knows.
 POLICY_NAMES: tuple[str, ...] = (*_SCRIPTED_AND_REFERENCE, "learned")

@@ -16,7 +16,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from handover_gym.envs.spaces import OBS, Action
+from handover_gym.envs.spaces import OBS, OBS_SIZE, Action
+from handover_gym.policies.grip import binary_as_grip
 from handover_gym.policies.policy_file import PolicyCard, load_policy_file
 from handover_gym.policies.scripted import partner_share
 
@@ -205,6 +206,10 @@ class LearnedPolicy:
         A DQN acting non-greedily explores with its final epsilon, as SB3's ``DQN.predict``.
         """
         greedy = self.deterministic or deterministic
+        full = np.asarray(observation)
+        grip_version = full.shape[-1] > OBS_SIZE
+        if grip_version:  # the network reads the observation every version shares
+            observation = full[..., :OBS_SIZE]
         if not greedy and self._epsilon > 0 and self._rng.random() < self._epsilon:
             obs = np.asarray(observation)
             n = None if obs.ndim == 1 else len(obs)
@@ -216,7 +221,12 @@ class LearnedPolicy:
                 observation, state=state, episode_start=episode_start, deterministic=greedy
             )
         action = gate_stop(np.asarray(action), observation, self.card.stop_gate)
-        return gate_release(action, observation, self.card.release_gate), new_state
+        action = gate_release(action, observation, self.card.release_gate)
+        if grip_version:  # hold, then let go, as [arm, grip level]
+            released = full[..., OBS.released.start] > 0.5
+            grip = binary_as_grip(np.atleast_1d(action), np.atleast_1d(released))
+            return (grip[0] if full.ndim == 1 else grip), new_state
+        return action, new_state
 
     def __repr__(self) -> str:
         return f"LearnedPolicy({str(self.path)!r}, algo={self.card.algo!r})"

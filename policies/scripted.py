@@ -40,6 +40,7 @@ from handover_gym.envs.spaces import (
     happened,
     is_obstacle,
 )
+from handover_gym.policies.grip import binary_as_grip
 
 #: Tolerance on time comparisons: the observation's clock is float32 (s).
 _TIME_TOL = 1e-5
@@ -142,7 +143,9 @@ class ScriptedPolicy:
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,
     ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        """Choose the action(s) for one observation ``(29,)`` or a batch ``(n, 29)``.
+        """Choose the action(s) for one observation ``(29,)`` or a batch ``(n, 29)``; on a
+        version that commands the grip (``(31,)``) the same decision as ``[arm, grip level]``
+        (:func:`~handover_gym.policies.grip.binary_as_grip`).
 
         ``state`` is passed through unchanged (scripted policies keep their own memory);
         ``episode_start`` (bool per batch entry) clears the memory of the entries it flags.
@@ -167,6 +170,9 @@ class ScriptedPolicy:
                 self._memory.pop(i, None)
             memory = self._memory.setdefault(i, {})
             actions[i] = self._step(row, memory)
+        if batch.shape[1] > OBS_SIZE:  # a grip-commanding version: hold, then let go
+            grip = binary_as_grip(actions, batch[:, OBS.released.start] > 0.5)
+            return (grip[0] if single else grip), state
         return (actions[0] if single else actions), state
 
     # -- helpers for subclasses -----------------------------------------------------------

@@ -19,6 +19,7 @@ from handover_gym.envs.handover import HandOverEnv, HandOverVersion, resolve_ver
 from handover_gym.envs.handover_scene import SceneOptions
 from handover_gym.envs.handover_v0 import V0
 from handover_gym.envs.handover_v1 import V1
+from handover_gym.envs.handover_v2 import V2
 from handover_gym.envs.scenario import Scenario, SensorNoise, calibrate_partner
 from handover_gym.envs.spaces import Action, happened
 
@@ -99,7 +100,11 @@ def test_every_combination_of_options_plays_with_one_info_layout(bits: tuple[boo
     assert layouts[1] == REFERENCE_LAYOUT["layout"]
 
 
-@pytest.mark.parametrize("version", [V0, V1, HandOverVersion(name="x", gripper_speed=0.02)])
+def test_an_older_version_dict_takes_the_defaults_of_later_options() -> None:
+    assert HandOverVersion.from_dict({"name": "v0"}) == V0
+
+
+@pytest.mark.parametrize("version", [V0, V1, V2, HandOverVersion(name="x", gripper_speed=0.02)])
 def test_version_json_round_trip(version: HandOverVersion) -> None:
     data = json.loads(json.dumps(version.to_dict()))
     assert HandOverVersion.from_dict(data) == version
@@ -118,7 +123,7 @@ def test_registered_ids_pass_the_version_by_name_and_make_takes_another() -> Non
     ("version", "word"),
     [
         ("v9", "version must be one of"),
-        ({"name": "v0"}, "missing keys"),
+        ({**V0.to_dict(), "gripper": {"model": "x"}}, "missing keys"),
         ({**V0.to_dict(), "fixed_info": True}, "unknown keys ['fixed_info']"),
         (HandOverVersion(name="x").to_dict() | {"gripper_speed": -1.0}, "gripper_speed"),
         (3, "version must be a name"),
