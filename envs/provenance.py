@@ -3,8 +3,9 @@
 One file set, one function: the hand-over env's Python files (the envs package's top-level
 modules: scene, judge, partner, scenario, sensor, spaces, wrist, truth, wrench, calibration,
 the ``handover*`` env files and their helpers) and its MJCF asset (:func:`env_code_digest`).
-Results files, window datasets and model cards record it, so results of different env code are
-never mixed (the runner refuses to resume a file whose digest differs).
+Results files, window datasets and model cards record it under one name, ``env_code_digest``
+(all 64 hex digits), so results of different env code are never mixed (the runner refuses to
+resume a file whose digest differs).
 
 Sub-packages are not in the set: the squeeze scene (``envs/squeeze/``) has its own digest
 (:func:`handover_gym.envs.squeeze.provenance.squeeze_code_digest`), so editing a foam table
