@@ -37,7 +37,9 @@ gripper whose grip force the policy commands every control period (:data:`V2`):
 | arm | 1 | probe: a 1 cm tug towards the robot and back over 0.5 s (while presenting) |
 | arm | 2 | stop: brake the arm to rest (latched) |
 | arm | 3 | retract: return to the start pose along the recorded path |
-| grip | 0-11 | grip force per pad (N): 0, 2, 4, 6, 8, 10, 12.5, 15, 20, 35, 70, 235 (level 9 = 35 N holds as at reset; level 0 lets go) |
+| grip | 0-11 | grip force per pad (N): 0, 2, 4, 6, 8, 10, 12.5, 15, 20, 35, 70, 235 (by level) |
+
+Level 9 (35 N) holds as at reset; level 0 lets go.
 
 ## Observation Space
 ``Box(31,)`` float32: the 29 entries of every version, then:
