@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from handover_gym.detectors import check_probability_vector
 from handover_gym.envs.gripper import GripDriver, GripperSpec
 from handover_gym.envs.handover_scene import (
     ARM_JOINTS,
@@ -82,6 +83,11 @@ GRIPPER_SPAN = 0.094
 #: is gone (m; silicone fingertip pads compress about a millimetre or two under a grip of
 #: tens of newtons: our assumption, no datasheet gives it).
 PAD_COMPLIANCE = 0.0015
+#: The largest control period (physics steps): the static window measured before an episode
+#: (100 ms at 1 kHz) must hold one period.
+MAX_FRAME_SKIP = 100
+#: The largest reward weight (a weight of 1e308 makes the rewards infinite).
+MAX_WEIGHT = 1e6
 #: Noise is drawn in blocks of this many control periods (the stream does not depend on it).
 NOISE_BLOCK_STEPS = 500
 
@@ -463,16 +469,29 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
                 f"collision_reflex must be None or a force > 0 (N), got {collision_reflex!r}"
             )
         self.collision_reflex = None if collision_reflex is None else float(collision_reflex)
-        if isinstance(frame_skip, bool) or not isinstance(frame_skip, int) or frame_skip < 1:
-            raise ValueError(f"frame_skip must be a positive int, got {frame_skip!r}")
-        for name, value in (
-            ("collision_deadline", collision_deadline),
-            ("outcome_weight", outcome_weight),
-            ("delay_weight", delay_weight),
-            ("force_weight", force_weight),
+        if (
+            isinstance(frame_skip, bool)
+            or not isinstance(frame_skip, int | np.integer)
+            or not 1 <= frame_skip <= MAX_FRAME_SKIP
         ):
-            if not isinstance(value, int | float) or not math.isfinite(value) or value < 0:
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+            raise ValueError(
+                f"frame_skip must be an int in [1, {MAX_FRAME_SKIP}] (physics steps of 1 ms per "
+                f"env step: at most the static window measured before an episode), got "
+                f"{frame_skip!r}"
+            )
+        frame_skip = int(frame_skip)
+        for name, value, high in (
+            ("collision_deadline", collision_deadline, 60.0),
+            ("outcome_weight", outcome_weight, MAX_WEIGHT),
+            ("delay_weight", delay_weight, MAX_WEIGHT),
+            ("force_weight", force_weight, MAX_WEIGHT),
+        ):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float | np.integer | np.floating)
+                or not 0 <= value <= high
+            ):
+                raise ValueError(f"{name} must be a number in [0, {high:g}], got {value!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode={render_mode!r} is not one of {self.metadata['render_modes']}"
@@ -541,16 +560,28 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
 
     # ------------------------------------------------------------------ pickling
     def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle (and ``copy.deepcopy``) rebuild the env from its arguments; mid-episode
+        that would silently give a fresh env, so it is refused."""
+        if self.scenario is not None:
+            raise TypeError(
+                "a HandOverEnv cannot be pickled or copied after reset() (its MuJoCo state, "
+                "partner and detector buffers are not copied): copy it before reset(), or "
+                "build one with the same arguments and replay the scenario "
+                "(reset(options={'scenario': info['scenario']}))"
+            )
         return (_rebuild, (type(self), self._init_kwargs))
 
     # ------------------------------------------------------------------ reset
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool)):
+        if seed is not None and (
+            not isinstance(seed, int | np.integer) or isinstance(seed, bool | np.bool_)
+        ):
             raise TypeError(f"seed must be None or an int >= 0, got {type(seed).__name__}")
         if seed is not None and seed < 0:
             raise ValueError(f"seed must be None or an int >= 0, got {seed!r}")
+        seed = None if seed is None else int(seed)
         if options is not None and not isinstance(options, Mapping):
             raise TypeError(f"options must be None or a dict, got {type(options).__name__}")
         super().reset(seed=seed)
@@ -611,6 +642,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
                 self.version.gripper, self.dt_physics, self._grip_command
             )
         self._reflex_pending = False
+        self._unstable_seen = {k: int(scene.data.warning[k].number) for k in _UNSTABLE}
         self._overload = False
         self._t = 0.0
         self._phase = "track"
@@ -679,6 +711,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         sensordata = scene.run(
             arm, gripper, hand, fingers, self.partner.grip_limits(times), gripper_force
         )
+        self._check_stable()
         noise = self._noise(n)
         if self.wrist is None:
             rec = scene.process(sensordata, noise)
@@ -718,6 +751,8 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         decisions: list[tuple[float, FloatArray]] = []
         if self.detector is not None:
             decisions = self.detector.push(rec.wrench, float(times[0]), dt)
+            for _, probs in decisions:
+                check_probability_vector(probs, len(DETECTOR_CLASSES), "the detector's output")
 
         peak = float(force_norm.max())
         if self.collision_reflex is not None and peak > self.collision_reflex:
@@ -781,6 +816,17 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         opening = np.maximum(since - unload, 0.0) * speed
         target = np.where(since < unload, GRIPPER_CLOSED, self._gripper_from - opening)
         return np.maximum(target, GRIPPER_OPEN), force
+
+    def _check_stable(self) -> None:
+        """An unstable simulation is an error, never an outcome: MuJoCo flags bad
+        accelerations (and resets its state) when the physics diverges."""
+        warnings = self.scene.data.warning
+        for kind in _UNSTABLE:
+            if warnings[kind].number > self._unstable_seen.get(kind, 0):
+                raise SimulationUnstable(
+                    f"the simulation became unstable at t = {self._t:.3f} s "
+                    f"({mujoco.mjtWarning(kind).name}); scenario: {self.scenario}"
+                )
 
     def _commanded_grip(self, times: FloatArray) -> tuple[FloatArray, FloatArray]:
         """A force-controlled gripper's tendon set-points and force limits: the force as its
@@ -1073,6 +1119,18 @@ def _rebuild(cls: type[HandOverEnv], kwargs: dict[str, Any]) -> HandOverEnv:
     return cls(**kwargs)
 
 
+#: MuJoCo's warnings of a diverging simulation.
+_UNSTABLE = (
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+)
+
+
+class SimulationUnstable(RuntimeError):
+    """The physics diverged: the episode cannot be scored."""
+
+
 def _scene_options(version: HandOverVersion) -> SceneOptions:
     """The scene of a version: its options, with a force-controlled gripper's servo."""
     spec = version.gripper
@@ -1125,4 +1183,10 @@ def _check_action(action: Any) -> Action:
     return Action(int(value))
 
 
-__all__ = ["HandOverEnv", "own_detector"]
+__all__ = [
+    "HandOverEnv",
+    "HandOverVersion",
+    "SimulationUnstable",
+    "own_detector",
+    "resolve_version",
+]
