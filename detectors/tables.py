@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 __all__ = ["DASH", "markdown_table", "pct", "sec"]
@@ -133,17 +133,24 @@ def pct(
     '–'
     """
     if value is None or isinstance(value, numbers.Real):
-        return empty if _missing(value) else f"{100 * value:.{digits}f}"
-    get = value.get if isinstance(value, Mapping) else lambda key: getattr(value, key)
+        fraction = None if value is None else float(value)
+        return empty if fraction is None or _missing(fraction) else _percent(fraction, digits)
+    get: Callable[[str], Any] = (
+        value.__getitem__ if isinstance(value, Mapping) else lambda key: getattr(value, key)
+    )
     rate, n = get("rate"), get("n")
-    if n == 0 or _missing(rate):
+    if n == 0 or rate is None or _missing(float(rate)):
         return empty
-    text = f"{100 * rate:.{digits}f}"
+    text = _percent(float(rate), digits)
     if ci:
-        text += f" [{100 * get('low'):.{digits}f}, {100 * get('high'):.{digits}f}]"
+        text += f" [{_percent(float(get('low')), digits)}, {_percent(float(get('high')), digits)}]"
     if counts:
         text += f" ({get('k')}/{n})"
     return text
+
+
+def _percent(fraction: float, digits: int) -> str:
+    return f"{100 * fraction:.{digits}f}"
 
 
 def sec(value: float | None, digits: int = 3, *, empty: str = DASH) -> str:
