@@ -542,7 +542,8 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         self._contacts = ContactIndex.from_names(CONTACT_NAMES)
 
         self._grip = version.gripper is not None
-        self.action_space = grip_action_space() if self._grip else action_space()
+        space = grip_action_space() if self._grip else action_space()
+        self.action_space = cast("gym.spaces.Space[np.int64]", space)
         self.observation_space = observation_space(self._grip)
         self._obs_low, self._obs_high = saturation_bounds(self._grip)
         self._obs_size = int(self._obs_low.shape[0])

@@ -53,7 +53,7 @@ def level_for(force: float) -> int:
     >>> level_for(0.0), level_for(5.0), level_for(500.0)
     (1, 3, 11)
     """
-    return int(min(max(np.searchsorted(LADDER, force), 1), len(LADDER) - 1))
+    return min(max(int(np.searchsorted(LADDER, force)), 1), len(LADDER) - 1)
 
 
 class GradedReleasePolicy:
