@@ -35,6 +35,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+
 from handover_gym.evaluation.suites import (
     BUILTIN_SUITES,
     DEFAULT_SUITE,
@@ -56,6 +58,9 @@ DEFAULT_POLICIES: tuple[str, ...] = (
 #: ``info["truth"]`` keys they read (``required_truth``): the sensor-limited oracle needs
 #: ``load_share``, which HandOver-v1 reports and HandOver-v0 does not.
 TRUTH_DEFAULTS: tuple[str, ...] = ("sensor-oracle",)
+#: Policies a version whose action commands the grip adds first (the binary ones play it as
+#: "hold, then let go").
+GRIP_DEFAULTS: tuple[str, ...] = ("graded-release",)
 #: The held-out conditions suite ``--heldout`` plays by default.
 HELDOUT_SUITE = "heldout-v1"
 
@@ -85,13 +90,27 @@ def env_truth_keys(suite: Suite) -> frozenset[str]:
     return frozenset(info.get("truth") or {})
 
 
-def default_policies(truth_keys: Sequence[str] | frozenset[str]) -> list[str]:
-    """The default line-up for an env whose ``info["truth"]`` has ``truth_keys``.
+def commands_grip(suite: Suite) -> bool:
+    """Whether the suite's env is a version whose action commands the grip (HandOver-v2)."""
+    from handover_gym.evaluation.runner import make_env
+
+    env = make_env(suite.env_id, {**suite.env_kwargs, "detector": None})
+    try:
+        return isinstance(env.action_space, gym.spaces.MultiDiscrete)
+    finally:
+        env.close()
+
+
+def default_policies(truth_keys: Sequence[str] | frozenset[str], grip: bool = False) -> list[str]:
+    """The default line-up for an env whose ``info["truth"]`` has ``truth_keys`` (``grip``:
+    a version whose action commands the grip adds the graded release).
 
     >>> default_policies(frozenset({"secure_grasp_time"}))[-1]
     'oracle'
     >>> default_policies(frozenset({"secure_grasp_time", "load_share"}))[-1]
     'sensor-oracle'
+    >>> default_policies(frozenset({"secure_grasp_time"}), grip=True)[0]
+    'graded-release'
     """
     from handover_gym.policies import make_policy
 
@@ -101,7 +120,7 @@ def default_policies(truth_keys: Sequence[str] | frozenset[str]) -> list[str]:
         for name in TRUTH_DEFAULTS
         if set(getattr(make_policy(name), "required_truth", ())) <= keys
     ]
-    return [*DEFAULT_POLICIES, *extra]
+    return [*(GRIP_DEFAULTS if grip else ()), *DEFAULT_POLICIES, *extra]
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -218,15 +237,22 @@ def main(argv: list[str] | None = None) -> int:
         return _error(f"--heldout {heldout.name!r} is the main suite itself")
     truth_keys: frozenset[str] | None = None
     try:
+        grip = commands_grip(suite)
         if args.policies is None:
             truth_keys = env_truth_keys(suite)
-            names = default_policies(truth_keys)
+            names = default_policies(truth_keys, grip)
         else:
             names = _split_specs(args.policies)
         specs = [PolicySpec.parse(s) for s in names]
         for spec in specs:
             # unknown names, bad arguments, mismatched zips: fail before running
-            needs = set(getattr(spec.build(), "required_truth", ()))
+            built = spec.build()
+            if getattr(built, "commands_grip", False) and not grip:
+                raise ValueError(
+                    f"policy {str(spec)!r} commands the grip: play it on a version whose action "
+                    f"does (HandOver-v2), not {suite.env_id}"
+                )
+            needs = set(getattr(built, "required_truth", ()))
             if needs:
                 if truth_keys is None:
                     truth_keys = env_truth_keys(suite)

@@ -91,6 +91,8 @@ class GradedReleasePolicy:
 
     name: ClassVar[str] = "graded-release"
     needs_detector: ClassVar[bool] = False
+    #: Its actions are ``[arm, grip level]``: it plays versions whose action commands the grip.
+    commands_grip: ClassVar[bool] = True
 
     def __init__(
         self,

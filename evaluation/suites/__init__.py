@@ -35,11 +35,12 @@ default, stratified over behaviours, speeds, masses, orientations and obstacles)
 holding), ``heldout-v1`` (held-out conditions, each episode tagged with its ``condition``: a
 fast partner with two rings, a slow one with none, each orientation), ``quick`` (the README's
 couple of dozen episodes); the same designs on HandOver-v0 stay as ``standard-v0``,
-``collisions-v0``, ``weak-grasps-v0`` (``quick`` version 0 ran on v0; version 1 runs on v1).
-Each v1 suite uses its v0 twin's seeds, so both envs draw the same partner behaviour, pace,
-object, orientation and obstacle for each episode. Each family draws its seeds from its own
-block of :data:`~handover_gym.evaluation.seeds.SEED_RANGES`; a file without ``env_id`` plays
-:data:`~handover_gym.envs.DEFAULT_ENV_ID` (HandOver-v1).
+``collisions-v0``, ``weak-grasps-v0`` (``quick`` version 0 ran on v0; version 1 runs on v1),
+and on HandOver-v2 (the grip as the action) as ``standard-v2``, ``collisions-v2``,
+``weak-grasps-v2``. Each v1 and v2 suite uses its v0 twin's seeds, so every version draws the
+same partner behaviour, pace, object, orientation and obstacle for each episode. Each family
+draws its seeds from its own block of :data:`~handover_gym.evaluation.seeds.SEED_RANGES`; a
+file without ``env_id`` plays :data:`~handover_gym.envs.DEFAULT_ENV_ID` (HandOver-v1).
 :func:`generate_builtin` rebuilds the files; a test checks the
 shipped files against it. A user passes a path to a file of their own instead of a name.
 """
@@ -81,6 +82,9 @@ BUILTIN_SUITES: tuple[str, ...] = (
     "standard-v0",
     "collisions-v0",
     "weak-grasps-v0",
+    "standard-v2",
+    "collisions-v2",
+    "weak-grasps-v2",
 )
 DEFAULT_SUITE = "standard-v1"
 #: Largest suite file read (bytes; the bundled suites are at most 28 kB).
@@ -573,10 +577,10 @@ def _designs() -> dict[str, tuple[str, tuple[SuiteEpisode, ...]]]:
 
 def generate_builtin() -> dict[str, Suite]:
     """Build the bundled suites from their definitions (the shipped files must match)."""
-    v0_id, v1_id = "handover_gym/HandOver-v0", DEFAULT_ENV_ID
+    v0_id, v1_id, v2_id = "handover_gym/HandOver-v0", DEFAULT_ENV_ID, "handover_gym/HandOver-v2"
     suites: dict[str, Suite] = {}
     for family, (description, episodes) in _designs().items():
-        for version, env_id in ((0, v0_id), (1, v1_id)):
+        for version, env_id in ((0, v0_id), (1, v1_id), (2, v2_id)):
             name = f"{family}-v{version}"
             suites[name] = Suite(
                 name=name, version=0, description=description, env_id=env_id, episodes=episodes
