@@ -513,27 +513,26 @@ class MotionEstimator:
         if old is not None and not _same_key(old, key):
             if old[0] is not key[0]:
                 z = z[:0]  # another generator: its numbers from here on
-            rows = self._scaled_noise(z, None if v is None else v[0], dt)
-            v = self._noise_v
+            rows, v = self._scaled_noise(z, None if v is None else v[0], dt)
         if z.shape[0] < n:
             fresh = self.rng.standard_normal((max(n - z.shape[0], _NOISE_BLOCK), 6))
-            more = self._scaled_noise(fresh, None if v is None else v[-1], dt)
-            if z.shape[0]:
-                assert v is not None
-                more_v = self._noise_v
+            more, more_v = self._scaled_noise(fresh, None if v is None else v[-1], dt)
+            if v is not None and z.shape[0]:
                 rows, z = np.concatenate([rows, more]), np.concatenate([z, fresh])
                 v = np.concatenate([v, more_v[1:]])
             else:
-                rows, z, v = more, fresh, self._noise_v
+                rows, z, v = more, fresh, more_v
         self._noise_key = key
         assert v is not None
         self._noise_z, self._noise_rows, self._noise_v = z[n:], rows[n:], v[n:]
         return rows[:n]
 
-    def _scaled_noise(self, z: FloatArray, v_prev: FloatArray | None, dt: float) -> FloatArray:
+    def _scaled_noise(
+        self, z: FloatArray, v_prev: FloatArray | None, dt: float
+    ) -> tuple[FloatArray, FloatArray]:
         """Stage-1 noise rows of raw normal rows ``z`` (k, 6) after the orientation noise
-        ``v_prev`` (3,) of the sample before (None: none, the first after a reset); leaves
-        ``[v_prev, v_1, ..., v_k]`` in ``_noise_v``."""
+        ``v_prev`` (3,) of the sample before (None: none, the first after a reset), and the
+        orientation noise ``[v_prev, v_1, ..., v_k]`` (k + 1, 3)."""
         v = np.empty((z.shape[0] + 1, 3))  # v[k] = v_{k-1}
         np.multiply(z[:, 3:], self.angle_noise_rad, out=v[1:])
         if v_prev is not None:
@@ -543,8 +542,7 @@ class MotionEstimator:
         rows = np.empty(z.shape)
         np.multiply(z[:, :3], self.position_noise_m, out=rows[:, :3])
         np.divide(v[1:] - v[:-1], dt, out=rows[:, 3:])
-        self._noise_v = v
-        return rows
+        return rows, v
 
     def _buffers(self, n: int) -> _MotionBuffers:
         """Work arrays for periods of ``n`` samples (their contents never outlive a call,

@@ -534,7 +534,7 @@ class JointTrajectoryGenerator:
         :meth:`_clip_target` depends on nothing else (the bounds and tracking limits are
         fixed), so equal bytes give the result of the last call again."""
         shape = (self._dofs,)
-        key = []
+        key: list[bytes | None] = []
         for value in (target_q, target_qd, target_qdd):
             if value is None:
                 key.append(None)
