@@ -5,6 +5,7 @@ draws seeds reads the registry."""
 from __future__ import annotations
 
 import itertools
+import re
 import sys
 from pathlib import Path
 
@@ -20,17 +21,14 @@ from study_loader import load_study
 
 SELECTION = Path(__file__).resolve().parents[2] / "docs" / "reports" / "policy-selection"
 
-#: The registry's block of each bundled suite.
-SUITE_RANGES = {
-    "standard-v0": "standard",
-    "standard-v1": "standard",
-    "collisions-v0": "collisions",
-    "collisions-v1": "collisions",
-    "weak-grasps-v0": "weak-grasps",
-    "weak-grasps-v1": "weak-grasps",
-    "quick": "quick",
-    "heldout-v1": "heldout",
-}
+
+def suite_range(name: str) -> str:
+    """The registry's block of a bundled suite: its family (the name without ``-vN``).
+
+    >>> suite_range("standard-v1"), suite_range("heldout-v1"), suite_range("quick")
+    ('standard', 'heldout', 'quick')
+    """
+    return re.sub(r"-v\d+$", "", name)
 
 
 def test_the_ranges_are_pairwise_disjoint_and_named_by_their_key() -> None:
@@ -42,10 +40,10 @@ def test_the_ranges_are_pairwise_disjoint_and_named_by_their_key() -> None:
 
 
 def test_every_bundled_suite_keeps_to_its_range() -> None:
-    assert set(SUITE_RANGES) == set(BUILTIN_SUITES)
-    for suite_name, range_name in SUITE_RANGES.items():
+    assert suite_range("standard-v2") == "standard"
+    for suite_name in BUILTIN_SUITES:
         seeds = [e.seed for e in load_suite(suite_name).episodes]
-        block = seed_range(range_name).seeds
+        block = seed_range(suite_range(suite_name)).seeds
         assert seeds[0] == block.start, suite_name  # the suite's first seed is the block's
         assert all(s in block for s in seeds), suite_name
 
