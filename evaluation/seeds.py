@@ -51,11 +51,11 @@ SEED_RANGES: dict[str, SeedRange] = dict(
             "standard",
             100_000,
             200_000,
-            "the standard-v0 / standard-v1 suites (every behaviour x pace x mass x "
-            "orientation, a quarter with an obstacle)",
+            "the standard-vN suites, one per env version on the same seeds (every behaviour x "
+            "pace x mass x orientation, a quarter with an obstacle)",
         ),
-        _block("collisions", 200_000, 300_000, "the collisions-v0 / collisions-v1 suites"),
-        _block("weak-grasps", 300_000, 400_000, "the weak-grasps-v0 / weak-grasps-v1 suites"),
+        _block("collisions", 200_000, 300_000, "the collisions-vN suites"),
+        _block("weak-grasps", 300_000, 400_000, "the weak-grasps-vN suites"),
         _block("quick", 400_000, 500_000, "the quick suite (the README's)"),
         _block(
             "selection",
