@@ -216,15 +216,16 @@ class EpisodeJudge:
                 self.peak_after_hit = (
                     peak if math.isinf(self.peak_after_hit) else max(self.peak_after_hit, peak)
                 )
-        pad_max = period.pads.max(axis=1)
-        if arm.released and self.release_end is None:
-            free = pad_max < CONTACT_THRESHOLD
-            if free.any():
-                self.release_end = float(times[np.argmax(free)])
-        if arm.released and self.release_complete is None:
-            let_go = pad_max < RELEASED_GRIP
-            if let_go.any():
-                self.release_complete = float(times[np.argmax(let_go)])
+        if arm.released and (self.release_end is None or self.release_complete is None):
+            pad_max = period.pads.max(axis=1)
+            if self.release_end is None:
+                free = pad_max < CONTACT_THRESHOLD
+                if free.any():
+                    self.release_end = float(times[np.argmax(free)])
+            if self.release_complete is None:
+                let_go = pad_max < RELEASED_GRIP
+                if let_go.any():
+                    self.release_complete = float(times[np.argmax(let_go)])
         self.regrips = arm.regrips
         carried = period.partner_lift >= CARRIED_SHARE * self.load.weight
         if carried.any():
