@@ -203,6 +203,9 @@ class EpisodeResult:
     arm_at_rest_time: float | None = None
     travel_after_collision: float | None = None
     sensor_overload: bool | None = None
+    release_complete_time: float | None = None
+    over_holding: float | None = None
+    regrips: int | None = None
 
     def __post_init__(self) -> None:
         if self.outcome not in OUTCOMES:
@@ -256,9 +259,15 @@ class EpisodeResult:
         kwargs["detector_probabilities"] = tuple(
             tuple(float(p) for p in row) for row in data.get("detector_probabilities", ())
         )
-        for key in (*_V0_OPTIONAL, *LOAD_TRUTH_FIELDS):
+        for key in (*_V0_OPTIONAL, *LOAD_TRUTH_FIELDS, *GRIP_FIELDS):
             kwargs[key] = optional_float(data.get(key))
         kwargs["sensor_overload"] = optional_bool(data.get("sensor_overload"))
+        regrips = data.get("regrips")
+        if regrips is not None and (
+            isinstance(regrips, bool) or not isinstance(regrips, int) or regrips < 0
+        ):
+            raise ValueError(f"EpisodeResult: regrips must be an int >= 0 or null, got {regrips!r}")
+        kwargs["regrips"] = regrips
         kwargs["scenario"] = dict(data["scenario"])
         return cls(**kwargs)
 
@@ -293,6 +302,9 @@ class EpisodeResult:
                 "share_at_release": truth["share_at_release"],
                 "arm_at_rest_time": truth["arm_at_rest_time"],
                 "travel_after_collision": truth["travel_after_collision"],
+                "release_complete_time": truth["release_complete_time"],
+                "over_holding": round(float(truth["over_holding"]), 6),
+                "regrips": int(truth["regrips"]),
                 **fields,
             }
         )
@@ -356,6 +368,12 @@ class EpisodeResult:
         return any(getattr(self, name) is not None for name in _LOAD_TRUTH_KEYS)
 
     @property
+    def release_complete_from_contact(self) -> float | None:
+        """Release completion (both robot pads below 2 N, the KTH giver's criterion) minus
+        first contact (s), if it came at or after it."""
+        return _delay(self.release_complete_time, self.first_contact_time)
+
+    @property
     def release_delay_from_contact(self) -> float | None:
         """Release time minus first-contact time (s), if the release came at or after it."""
         return _delay(self.release_time, self.first_contact_time)
@@ -410,7 +428,10 @@ class EpisodeResult:
 
 
 #: Field names that are absent from a HandOver-v0 record.
-_LOAD_TRUTH_KEYS = frozenset({*LOAD_TRUTH_FIELDS, "sensor_overload"})
+#: The grip side of the episode record (written since the one episode record; left out of a
+#: record while None, so older records read and write as they were).
+GRIP_FIELDS: tuple[str, ...] = ("release_complete_time", "over_holding")
+_LOAD_TRUTH_KEYS = frozenset({*LOAD_TRUTH_FIELDS, *GRIP_FIELDS, "sensor_overload", "regrips"})
 
 
 def _delay(later: float | None, earlier: float | None) -> float | None:
@@ -544,6 +565,9 @@ LOAD_TRUTH_SCORES: tuple[str, ...] = (
     "rest_delay",
     "travel_after_collision",
     "sensor_overload",
+    "release_complete_from_contact",
+    "over_holding",
+    "regripped",
 )
 _EMPTY_STATS = DelayStats(0, math.nan, math.nan, math.nan, math.nan)
 _EMPTY_RATE = Rate.of(())
@@ -577,6 +601,9 @@ class Summary:
     rest_delay: DelayStats = _EMPTY_STATS
     travel_after_collision: DelayStats = _EMPTY_STATS
     sensor_overload: Rate = _EMPTY_RATE
+    release_complete_from_contact: DelayStats = _EMPTY_STATS
+    over_holding: DelayStats = _EMPTY_STATS
+    regripped: Rate = _EMPTY_RATE
 
     def to_dict(self) -> dict[str, Any]:
         """Return a JSON-ready nested dict (``nan`` becomes ``None``).
@@ -625,7 +652,11 @@ def summarise(results: Sequence[EpisodeResult]) -> Summary:
       ``released_below_half_share``: episodes with a release and a measured share;
     - ``rest_delay`` (arm at rest minus first obstacle hit, s) and ``travel_after_collision``
       (m): episodes with an obstacle hit in which the arm came to rest;
-    - ``sensor_overload``: all episodes that report it.
+    - ``sensor_overload``: all episodes that report it;
+    - ``release_complete_from_contact``: episodes whose release completed (both robot pads
+      below 2 N) at or after the first contact; ``over_holding`` (N·s of the robot's grip
+      while the partner carried 90 % of the weight): released episodes; ``regripped``:
+      episodes that report regrips.
     """
     grasped = [r for r in results if r.secure_grasp_time is not None]
     collided = [r for r in results if r.collided]
@@ -649,6 +680,13 @@ def summarise(results: Sequence[EpisodeResult]) -> Summary:
             "sensor_overload": Rate.of(
                 r.sensor_overload for r in results if r.sensor_overload is not None
             ),
+            "release_complete_from_contact": DelayStats.of(
+                r.release_complete_from_contact for r in results
+            ),
+            "over_holding": DelayStats.of(
+                r.over_holding for r in results if r.release_time is not None
+            ),
+            "regripped": Rate.of(r.regrips > 0 for r in results if r.regrips is not None),
         }
     return Summary(
         n=len(results),

@@ -259,6 +259,49 @@ def wrist_truth_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def grip_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
+    """Markdown table of the grip's side of a release: when it completed (both robot pads
+    below 2 N, the criterion the KTH giver is measured by) counted from first contact, the
+    robot's over-holding, the regrips. Empty string when no row has them."""
+    if not any(row["summary"].get("release_complete_from_contact") for row in rows):
+        return ""
+    header = [
+        "policy",
+        "release completion from first contact median / mean / p95 (s)",
+        "over-holding median / mean / p95 (N·s)",
+        "regripped %",
+    ]
+    cells = []
+    for row in rows:
+        s = row["summary"]
+        complete = s.get("release_complete_from_contact")
+        if complete is None:
+            cells.append([_row_name(row), DASH, DASH, DASH])
+            continue
+        over = s["over_holding"]
+        over_text = (
+            DASH
+            if not over["n"]
+            else f"{over['median']:.3f} / {over['mean']:.3f} / {over['p95']:.3f}"
+        )
+        cells.append([_row_name(row), _stats(complete), over_text, _pct(s["regripped"])])
+    try:
+        human = f"{human_release_delay()['release_delay_from_contact']:.3f} s"
+    except (OSError, ValueError):
+        human = "n/a (data not found)"
+    return "\n".join(
+        [
+            "The grip (release completion: both robot pads below 2 N; over-holding: the robot's "
+            "grip force integrated while the partner carries 90 % of the weight):",
+            "",
+            markdown_table(header, cells),
+            "",
+            f"Reference, from first contact: the KTH-RPL human giver's grip was below 2 N after "
+            f"{human}.",
+        ]
+    )
+
+
 def leaderboard_markdown(rows: Sequence[Mapping[str, Any]], title: str = "") -> str:
     """Markdown table of :func:`leaderboard` rows, headed by what the hand-over literature
     looks at: success, dropped objects (the safety measure), premature releases (before a
@@ -296,9 +339,9 @@ def leaderboard_markdown(rows: Sequence[Mapping[str, Any]], title: str = "") -> 
     ]
     lines = [f"### {title}", ""] if title else []
     lines += [markdown_table(header, cells), "", reference_line()]
-    wrist = wrist_truth_markdown(rows)
-    if wrist:
-        lines += ["", wrist]
+    for table in (wrist_truth_markdown(rows), grip_markdown(rows)):
+        if table:
+            lines += ["", table]
     return "\n".join(lines)
 
 

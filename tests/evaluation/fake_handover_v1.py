@@ -83,6 +83,7 @@ class FakeHandOverV1Env(FakeHandOverEnv):
             arm_at_rest_time=rest,
             travel_after_collision=travel,
             release_end_time=info["release_end_time"],
+            release_complete_time=info["release_end_time"],
         )
         return info
 

@@ -17,7 +17,11 @@ sys.path.insert(0, str(HERE))
 sys.path.insert(0, str(HERE.parent / "policies"))
 
 from handover_gym.evaluation import report  # noqa: E402
-from handover_gym.evaluation.metrics import LOAD_TRUTH_FIELDS, EpisodeResult  # noqa: E402
+from handover_gym.evaluation.metrics import (  # noqa: E402
+    GRIP_FIELDS,
+    LOAD_TRUTH_FIELDS,
+    EpisodeResult,
+)
 from handover_gym.evaluation.runner import run_episode  # noqa: E402
 from handover_gym.policies import make_policy  # noqa: E402
 
@@ -35,7 +39,7 @@ def play(env_id: str, policy: str, behaviour: str, obstacle: str = "none", **kw:
 
 def legacy(result: EpisodeResult) -> EpisodeResult:
     """``result`` as a results file written before the load truth existed stores it."""
-    old = (*LOAD_TRUTH_FIELDS, "sensor_overload")
+    old = (*LOAD_TRUTH_FIELDS, *GRIP_FIELDS, "sensor_overload", "regrips")
     return EpisodeResult.from_dict({k: v for k, v in result.to_dict().items() if k not in old})
 
 
