@@ -359,6 +359,7 @@ class HandOverScene:
         self._state_spec = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
         self._state0 = np.empty((1, mujoco.mj_stateSize(m, self._state_spec)))
         self._warmstart0 = np.empty((1, m.nv))
+        self._warnings = self.data.warning.number  # a view of the data's warning counts
 
     # ------------------------------------------------------------------ object variants
     @staticmethod
@@ -660,12 +661,12 @@ class HandOverScene:
         sensordata into ``out`` (1, n, nsensordata)."""
         m, d = self.model, self.data
         if stop - start == 1:  # one step: cheaper than the rollout's setup
-            d.ctrl[:] = control[0, start, : m.nu]
-            mujoco.mj_step(m, d)
-            out[0, start] = d.sensordata
+            self._step_loop(control, out, start, stop)
             return
         mujoco.mj_getState(m, d, self._state0[0], self._state_spec)
         self._warmstart0[0] = d.qacc_warmstart
+        warnings = self._warnings
+        counted = warnings.copy()  # the rollout starts its own count from zero
         self._rollout.rollout_.rollout(
             self._models,
             self._datas,
@@ -678,6 +679,26 @@ class HandOverScene:
             out[:, start:stop],
             None,
         )
+        if warnings.any():
+            # A warning (a diverging step that reset the data, a full contact buffer, ...)
+            # stops the rollout there; the loop steps on: the stretch again, as the loop.
+            mujoco.mj_setState(m, d, self._state0[0], self._state_spec)
+            d.qacc_warmstart[:] = self._warmstart0[0]
+            d.qfrc_applied[:] = control[0, start, m.nu :]
+            warnings[:] = counted
+            self._step_loop(control, out, start, stop)
+        else:
+            warnings[:] = counted
+
+    def _step_loop(self, control: FloatArray, out: FloatArray, start: int, stop: int) -> None:
+        """The plain loop: ``mj_step`` per row with its controls (the applied forces as the
+        data holds them), the warnings counted on."""
+        m, d = self.model, self.data
+        ctrl, sensordata, nu = d.ctrl, d.sensordata, m.nu
+        for i in range(start, stop):
+            ctrl[:] = control[0, i, :nu]
+            mujoco.mj_step(m, d)
+            out[0, i] = sensordata
 
     def wrist_stream(self, sensordata: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The exact sensor wrench (n, 6), the sensor origin (n, 3, world, m) and the sensor

@@ -419,6 +419,39 @@ def test_scene_run_through_the_rollout_equals_the_step_loop(free: bool) -> None:
             assert same(getattr(d, name), getattr(plain, name)), name
 
 
+@pytest.mark.parametrize("huge", [False, True])
+def test_scene_run_counts_warnings_and_steps_on_like_the_loop(huge: bool) -> None:
+    """MuJoCo's rollout starts its warning counts from zero and stops at a warning; the
+    scene keeps the counts the data had and steps a stretch with a warning as the loop does
+    (here a diverging step that resets the data, then steps on from there)."""
+    scene = HandOverScene()
+    m, d = scene.model, scene.data
+    mujoco.mj_forward(m, d)
+    d.qfrc_applied[2] = 1e300 if huge else 0.0
+    d.warning.number[1] = 3  # counted before (a full contact buffer, say)
+    plain = mujoco.MjData(m)
+    mujoco.mj_copyData(plain, m, d)
+    n = 20
+    arm = np.tile(d.qpos[scene.arm_qadr], (n, 1))
+    hand = np.tile(d.xpos[scene.hand_body], (n, 1))
+    fingers = np.zeros(n)
+    got = scene.run(arm, 0.05, hand, fingers)
+    want = np.empty_like(got)
+    for i in range(n):
+        plain.ctrl[scene.arm_act] = arm[i]
+        plain.ctrl[scene.gripper_act] = 0.05
+        plain.ctrl[scene.hand_act] = hand[i] - PARTNER_ORIGIN
+        plain.ctrl[scene.partner_finger_act] = fingers[i]
+        mujoco.mj_step(m, plain)
+        want[i] = plain.sensordata
+    assert same(got, want)
+    assert same(d.warning.number, plain.warning.number)
+    assert d.time == plain.time
+    assert bool(d.warning.number[mujoco.mjtWarning.mjWARN_BADQACC]) is huge
+    if not huge:
+        assert d.warning.number[1] == 3  # kept (a diverging step's reset clears it)
+
+
 def test_scene_process_with_a_measured_wrench_keeps_every_other_field() -> None:
     scene = HandOverScene()
     mujoco.mj_forward(scene.model, scene.data)
