@@ -33,7 +33,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 
@@ -44,6 +44,9 @@ from handover_gym.evaluation.suites import (
     Suite,
     load_suite,
 )
+
+if TYPE_CHECKING:
+    from handover_gym.evaluation.runner import EpisodeResult, PolicySpec
 
 #: The default line-up: every scripted policy, the bundled learned one, the oracle.
 DEFAULT_POLICIES: tuple[str, ...] = (
@@ -205,36 +208,71 @@ def _error(message: str) -> int:
     return 2
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark; return the exit code (2 on bad input, with nothing overwritten)."""
-    args = _parser().parse_args(argv)
-    from handover_gym.evaluation import report
-    from handover_gym.evaluation.runner import (
-        PolicySpec,
-        ResultsMismatch,
-        check_results_file,
-        import_ray,
-        run_suite,
-    )
+class _Refused(Exception):
+    """Bad input found before anything runs: ``main`` prints it and exits with 2."""
+
+
+#: One suite to play and each policy label's results file for it.
+_Run = tuple[Suite, dict[str, Path]]
+
+
+def _load_suites(args: argparse.Namespace) -> tuple[Suite, Suite | None]:
+    """Check the flags that exclude or need each other; load the main and held-out suites."""
+    from handover_gym.evaluation.runner import import_ray
 
     if args.quick and args.suite:
-        return _error("--quick and --suite exclude each other")
+        raise _Refused("--quick and --suite exclude each other")
     if args.workers < 1:
-        return _error(f"--workers must be >= 1, got {args.workers}")
+        raise _Refused(f"--workers must be >= 1, got {args.workers}")
     if args.address is not None and args.backend != "ray":
-        return _error("--address needs --backend ray")
+        raise _Refused("--address needs --backend ray")
     if args.backend == "ray":
         try:
             import_ray()
         except ImportError as err:
-            return _error(str(err))
+            raise _Refused(str(err)) from err
     try:
         suite = load_suite(QUICK_SUITE if args.quick else (args.suite or DEFAULT_SUITE))
         heldout = load_suite(args.heldout) if args.heldout else None
     except ValueError as err:
-        return _error(str(err))
+        raise _Refused(str(err)) from err
     if heldout is not None and heldout.name == suite.name:
-        return _error(f"--heldout {heldout.name!r} is the main suite itself")
+        raise _Refused(f"--heldout {heldout.name!r} is the main suite itself")
+    return suite, heldout
+
+
+def _check_policy(
+    spec: PolicySpec, suite: Suite, grip: bool, truth_keys: frozenset[str] | None
+) -> frozenset[str] | None:
+    """Build ``spec`` (unknown names, bad arguments, mismatched zips fail here) and refuse it
+    if it commands a grip the suite's env does not, or reads truth the env does not report.
+
+    Returns the env's truth keys once they were needed (``truth_keys`` if given), else None.
+    """
+    built = spec.build()
+    if getattr(built, "commands_grip", False) and not grip:
+        raise ValueError(
+            f"policy {str(spec)!r} commands the grip: play it on a version whose action "
+            f"does (HandOver-v2), not {suite.env_id}"
+        )
+    needs = set(getattr(built, "required_truth", ()))
+    if needs:
+        if truth_keys is None:
+            truth_keys = env_truth_keys(suite)
+        missing = sorted(needs - truth_keys)
+        if missing:
+            what = " and ".join(f"info['truth'][{k!r}]" for k in missing)
+            raise ValueError(
+                f"policy {str(spec)!r} reads {what}, which {suite.env_id} does not "
+                "report (the load share is reported by HandOver-v1 and later)"
+            )
+    return truth_keys
+
+
+def _policy_specs(args: argparse.Namespace, suite: Suite) -> list[PolicySpec]:
+    """The ``--policies`` (or the default line-up for the suite's env), each checked."""
+    from handover_gym.evaluation.runner import PolicySpec
+
     truth_keys: frozenset[str] | None = None
     try:
         grip = commands_grip(suite)
@@ -245,29 +283,23 @@ def main(argv: list[str] | None = None) -> int:
             names = _split_specs(args.policies)
         specs = [PolicySpec.parse(s) for s in names]
         for spec in specs:
-            # unknown names, bad arguments, mismatched zips: fail before running
-            built = spec.build()
-            if getattr(built, "commands_grip", False) and not grip:
-                raise ValueError(
-                    f"policy {str(spec)!r} commands the grip: play it on a version whose action "
-                    f"does (HandOver-v2), not {suite.env_id}"
-                )
-            needs = set(getattr(built, "required_truth", ()))
-            if needs:
-                if truth_keys is None:
-                    truth_keys = env_truth_keys(suite)
-                missing = sorted(needs - truth_keys)
-                if missing:
-                    what = " and ".join(f"info['truth'][{k!r}]" for k in missing)
-                    raise ValueError(
-                        f"policy {str(spec)!r} reads {what}, which {suite.env_id} does not "
-                        "report (the load share is reported by HandOver-v1 and later)"
-                    )
+            truth_keys = _check_policy(spec, suite, grip, truth_keys)
     except (ValueError, FileNotFoundError) as err:
-        return _error(str(err))
+        raise _Refused(str(err)) from err
     labels = [spec.label for spec in specs]
     if len(set(labels)) != len(labels):
-        return _error(f"the same policy is listed twice: {labels}")
+        raise _Refused(f"the same policy is listed twice: {labels}")
+    return specs
+
+
+def _plan(
+    args: argparse.Namespace, suite: Suite, heldout: Suite | None, specs: list[PolicySpec]
+) -> list[_Run]:
+    """The results file of each policy on the main suite (then the held-out one), each
+    inside ``--out`` and, if it exists, a results file of this suite and policy to resume.
+    """
+    from handover_gym.evaluation.runner import ResultsMismatch, check_results_file
+
     out_dir = Path(args.out) / suite.name
     paths = {spec.label: out_dir / f"{spec.label}.jsonl" for spec in specs}
     plan = [(suite, paths)]
@@ -278,50 +310,63 @@ def main(argv: list[str] | None = None) -> int:
     for _, run_paths in plan:  # suite names and labels are plain names: a second guard
         for file in run_paths.values():
             if not file.resolve().is_relative_to(root):
-                return _error(f"results file {str(file)!r} would be outside --out {args.out!r}")
+                raise _Refused(f"results file {str(file)!r} would be outside --out {args.out!r}")
     try:
         for run_suite_, run_paths in plan:
             for spec in specs:
                 check_results_file(run_paths[spec.label], run_suite_, spec)
     except (ResultsMismatch, ValueError) as err:
-        return _error(str(err))
+        raise _Refused(str(err)) from err
+    return plan
 
+
+def _play(
+    args: argparse.Namespace, plan: list[_Run], specs: list[PolicySpec]
+) -> dict[str, dict[str, Any]]:
+    """Play every policy on every suite of the plan; return each run's timings (keyed by the
+    policy label, ``<suite>/<label>`` for the held-out suite)."""
+    from handover_gym.evaluation.runner import run_suite
+
+    main_suite = plan[0][0]
     timings: dict[str, dict[str, Any]] = {}
-    start = time.perf_counter()
-    try:
-        for run_suite_, run_paths in plan:
-            for spec in specs:
-                summary = run_suite(
-                    run_suite_,
-                    spec,
-                    run_paths[spec.label],
-                    workers=args.workers,
-                    progress=not args.no_progress,
-                    backend=args.backend,
-                    address=args.address,
-                )
-                key = spec.label if run_suite_ is suite else f"{run_suite_.name}/{spec.label}"
-                timings[key] = {
-                    "played": summary.n_played,
-                    "resumed": summary.n_resumed,
-                    "wall_time": round(summary.wall_time, 3),
-                    "episodes_per_second": round(summary.episodes_per_second, 3),
-                }
-    except KeyboardInterrupt:
-        print(
-            "\ninterrupted: results so far are kept; run the same command to resume.",
-            file=sys.stderr,
-        )
-        return 130
-    total = time.perf_counter() - start
+    for run_suite_, run_paths in plan:
+        for spec in specs:
+            summary = run_suite(
+                run_suite_,
+                spec,
+                run_paths[spec.label],
+                workers=args.workers,
+                progress=not args.no_progress,
+                backend=args.backend,
+                address=args.address,
+            )
+            key = spec.label if run_suite_ is main_suite else f"{run_suite_.name}/{spec.label}"
+            timings[key] = {
+                "played": summary.n_played,
+                "resumed": summary.n_resumed,
+                "wall_time": round(summary.wall_time, 3),
+                "episodes_per_second": round(summary.episodes_per_second, 3),
+            }
+    return timings
 
+
+def _write_leaderboards(
+    plan: list[_Run], specs: list[PolicySpec], out_dir: Path
+) -> tuple[Path, list[dict[str, Any]], dict[str, list[EpisodeResult]]]:
+    """Write the main leaderboard into ``out_dir`` (with the generalisation table when a
+    held-out suite was played, whose own leaderboard goes beside its results files); return
+    the main board's markdown path, rows and runs."""
+    from handover_gym.evaluation import report
+
+    suite, paths = plan[0]
     runs = report.load_runs(list(paths.values()))
     rows = report.leaderboard(runs)
     title = f"{suite.name} (version {suite.version}, {len(suite)} episodes)"
     generalisation = None
     held_title = ""
-    if heldout is not None:
-        held_runs = report.load_runs(list(plan[1][1].values()))
+    if len(plan) > 1:
+        heldout, held_paths = plan[1]
+        held_runs = report.load_runs(list(held_paths.values()))
         generalisation = report.generalisation_rows(held_runs, report.episode_conditions(heldout))
         held_title = (
             f"Generalisation: {heldout.name} (version {heldout.version}, {len(heldout)} episodes)"
@@ -329,35 +374,42 @@ def main(argv: list[str] | None = None) -> int:
         # the held-out suite's own leaderboard, beside its results files
         report.write_leaderboard(
             report.leaderboard(held_runs),
-            plan[1][1][specs[0].label].parent,
+            held_paths[specs[0].label].parent,
             held_title.removeprefix("Generalisation: "),
             held_runs,
             generalisation,
             held_title,
         )
     md = report.write_leaderboard(rows, out_dir, title, runs, generalisation, held_title)
-    (out_dir / "timings.json").write_text(
-        json.dumps(
-            {
-                "workers": args.workers,
-                "backend": args.backend,
-                "total_wall_time": total,
-                "runs": timings,
-            },
-            indent=2,
-        )
-    )
-    if not args.no_plots:
-        plots = report.write_plots(runs, out_dir / "plots")
-        best = next((r["policy"] for r in rows if not r.get("reference")), None)
-        if best is not None and args.event_views > 0:
-            spec = next(s for s in specs if s.label == best)
-            chosen = [r for r in runs[best] if r.secure_grasp_time is not None]
-            chosen += [r for r in runs[best] if r.collided]
-            for r in chosen[: args.event_views]:
-                path = out_dir / "plots" / f"event_{best}_{r.episode_index}.png"
-                plots.append(report.replay_event_view(suite, r.episode_index, str(spec), path))
-    print(md.read_text())
+    return md, rows, runs
+
+
+def _write_plots(
+    args: argparse.Namespace,
+    suite: Suite,
+    specs: list[PolicySpec],
+    rows: list[dict[str, Any]],
+    runs: dict[str, list[EpisodeResult]],
+    out_dir: Path,
+) -> None:
+    """The leaderboard's plots and the event views of the best non-reference policy."""
+    from handover_gym.evaluation import report
+
+    plots = report.write_plots(runs, out_dir / "plots")
+    best = next((r["policy"] for r in rows if not r.get("reference")), None)
+    if best is not None and args.event_views > 0:
+        spec = next(s for s in specs if s.label == best)
+        chosen = [r for r in runs[best] if r.secure_grasp_time is not None]
+        chosen += [r for r in runs[best] if r.collided]
+        for r in chosen[: args.event_views]:
+            path = out_dir / "plots" / f"event_{best}_{r.episode_index}.png"
+            plots.append(report.replay_event_view(suite, r.episode_index, str(spec), path))
+
+
+def _print_verdict(rows: list[dict[str, Any]]) -> None:
+    """The targets line of the best policy that has targets, if any."""
+    from handover_gym.evaluation import report
+
     check = report.target_check(rows)
     if check:
         met = ", ".join(
@@ -365,6 +417,40 @@ def main(argv: list[str] | None = None) -> int:
             for k, ok in check["met"].items()
         )
         print(f"targets of the best policy that has them ({check['policy']}): {met}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; return the exit code (2 on bad input, with nothing overwritten)."""
+    args = _parser().parse_args(argv)
+    try:
+        suite, heldout = _load_suites(args)
+        specs = _policy_specs(args, suite)
+        plan = _plan(args, suite, heldout, specs)
+    except _Refused as err:
+        return _error(str(err))
+    out_dir = Path(args.out) / suite.name
+    start = time.perf_counter()
+    try:
+        timings = _play(args, plan, specs)
+    except KeyboardInterrupt:
+        print(
+            "\ninterrupted: results so far are kept; run the same command to resume.",
+            file=sys.stderr,
+        )
+        return 130
+    total = time.perf_counter() - start
+    md, rows, runs = _write_leaderboards(plan, specs, out_dir)
+    timings_json = {
+        "workers": args.workers,
+        "backend": args.backend,
+        "total_wall_time": total,
+        "runs": timings,
+    }
+    (out_dir / "timings.json").write_text(json.dumps(timings_json, indent=2))
+    if not args.no_plots:
+        _write_plots(args, suite, specs, rows, runs, out_dir)
+    print(md.read_text())
+    _print_verdict(rows)
     played = sum(t["played"] for t in timings.values())
     print(
         f"{played} episodes played in {total:.1f} s ({played / total if total else 0:.2f} "
