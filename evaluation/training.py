@@ -366,11 +366,8 @@ def check_train_arguments(
     return arch
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="handover-gym train-policy",
-        description="Train a release policy for HandOver-v1 with stable-baselines3.",
-    )
+def _add_training_options(p: argparse.ArgumentParser) -> None:
+    """The algorithm, the envs, the detector, the network, the gates, the hyper-parameters."""
     p.add_argument("--algo", choices=sorted(DEFAULTS), default="ppo")
     p.add_argument("--timesteps", type=int, default=60_000, help="total env steps")
     p.add_argument(
@@ -420,6 +417,10 @@ def _parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a hyper-parameter (JSON value), repeatable",
     )
+
+
+def _add_output_options(p: argparse.ArgumentParser) -> None:
+    """Where the zip, the checkpoints and the logs go; the card's evaluation suite."""
     p.add_argument(
         "--out",
         default="runs/policies/release.zip",
@@ -438,6 +439,10 @@ def _parser() -> argparse.ArgumentParser:
         "--eval-suite", default="quick", help="suite for the card's evaluation score ('' skips)"
     )
     p.add_argument("--no-progress", action="store_true")
+
+
+def _add_sweep_options(p: argparse.ArgumentParser) -> None:
+    """A sweep file of trials instead of one training, and the Ray cluster to run it on."""
     p.add_argument(
         "--sweep",
         default=None,
@@ -452,6 +457,16 @@ def _parser() -> argparse.ArgumentParser:
         help="with --sweep: address of an existing Ray cluster ('auto', 'ray://head:10001'); "
         "default: a local Ray started for the sweep",
     )
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="handover-gym train-policy",
+        description="Train a release policy for HandOver-v1 with stable-baselines3.",
+    )
+    _add_training_options(p)
+    _add_output_options(p)
+    _add_sweep_options(p)
     return p
 
 
@@ -578,6 +593,111 @@ def check_sweep_trials(sweep: Any) -> None:
             raise ValueError(f"sweep trial {index} {sweep.points[index]}: {err}") from None
 
 
+def _vec_env(
+    env_id: str,
+    kwargs: dict[str, Any],
+    n_envs: int,
+    seed: int,
+    envs: int,
+    stop_gate: float | None,
+    release_gate: float | None,
+) -> Any:
+    """The seeded vectorised envs: ``n_envs`` in this process, or one per worker subprocess
+    when ``envs > 1``, each wrapped in the action gates when a gate is set."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    subproc = envs > 1
+    gated = stop_gate is not None or release_gate is not None
+    return make_vec_env(
+        # in workers, a picklable module-level factory (same env as SB3 makes from the id)
+        cast(Any, functools.partial(make_env, env_id)) if subproc else env_id,
+        n_envs=n_envs,
+        seed=seed,  # env i: action space seeded seed + i, reset(seed=seed + i) first
+        env_kwargs=kwargs,
+        vec_env_cls=SubprocVecEnv if subproc else DummyVecEnv,
+        vec_env_kwargs={"start_method": SUBPROC_START_METHOD} if subproc else None,
+        wrapper_class=cast(Any, ActionGates) if gated else None,
+        wrapper_kwargs={"gate": stop_gate, "release_gate": release_gate} if gated else None,
+    )
+
+
+def _callbacks(
+    timesteps: int,
+    progress: bool,
+    checkpoint_freq: int,
+    checkpoint_dir: str | Path | None,
+    n_envs: int,
+    out_path: Path,
+) -> BaseCallback:
+    """The progress bar and, when ``checkpoint_freq > 0``, the periodic checkpoints (under
+    ``runs/checkpoints/<stem>`` unless ``checkpoint_dir`` is given)."""
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+
+    callbacks: list[BaseCallback] = [TqdmCallback(timesteps, enabled=progress)]
+    if checkpoint_freq > 0:
+        callbacks.append(
+            CheckpointCallback(
+                save_freq=max(1, checkpoint_freq // n_envs),
+                save_path=str(
+                    checkpoint_dir
+                    if checkpoint_dir is not None
+                    else Path("runs") / "checkpoints" / out_path.stem
+                ),
+                name_prefix=out_path.stem,
+            )
+        )
+    return CallbackList(callbacks)
+
+
+def _card(
+    model: BaseAlgorithm,
+    out_path: Path,
+    arch: list[int],
+    activation: str,
+    params: dict[str, Any],
+    kwargs: dict[str, Any],
+    n_envs: int,
+    training_time: float,
+    a: dict[str, Any],
+) -> dict[str, Any]:
+    """The policy card of the zip saved at ``out_path`` (its network read back from the zip's
+    weights); ``a`` holds :func:`train`'s arguments as called (the card records some as
+    given), the others what :func:`_prepare` made of them and how long training took."""
+    subproc = a["envs"] > 1
+    weights = read_zip_member(
+        read_regular_file(out_path, MAX_ZIP_BYTES, "policy file"),
+        WEIGHTS_MEMBER,
+        out_path,
+        MAX_WEIGHTS_BYTES,
+    )
+    return {
+        **network_fields(
+            a["algo"],
+            arch,
+            activation,
+            weights,
+            spaces=(model.observation_space, model.action_space),
+        ),
+        "stop_gate": a["stop_gate"],
+        "release_gate": a["release_gate"],
+        "hyperparameters": params,
+        "env_id": a["env_id"],
+        "env_kwargs": {k: v for k, v in kwargs.items() if k != "detector"},
+        "detector": a["detector"],
+        "seed": a["seed"],
+        "n_envs": n_envs,
+        "vec_env": "SubprocVecEnv" if subproc else "DummyVecEnv",
+        "start_method": SUBPROC_START_METHOD if subproc else None,
+        "total_timesteps": a["timesteps"],
+        "training_time_s": round(training_time, 2),
+        "steps_per_second": round(a["timesteps"] / training_time, 1),
+        "versions": package_versions(),
+        "command": ["handover-gym", "train-policy", *(a["command"] or [])],
+        "evaluation": None,
+    }
+
+
 def train(
     algo: str = "ppo",
     timesteps: int = 60_000,
@@ -607,46 +727,16 @@ def train(
     :data:`SUBPROC_START_METHOD`); ``n_envs`` must then be None or N. Either way env ``i`` is
     seeded ``seed + i`` at its first reset and carries the same Monitor and action-gate wrappers.
     """
+    given = dict(locals())  # the arguments as called, before any other local is bound
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    # everything is checked before anything is built or written
-    n_envs, kwargs, params, arch = _prepare(
-        algo=algo,
-        timesteps=timesteps,
-        n_envs=n_envs,
-        envs=envs,
-        seed=seed,
-        detector=detector,
-        env_kwargs=env_kwargs,
-        net_arch=net_arch,
-        stop_gate=stop_gate,
-        release_gate=release_gate,
-        hyperparameters=hyperparameters,
-        out=out,
-        checkpoint_freq=checkpoint_freq,
-        eval_suite=eval_suite,
-        env_id=env_id,
-    )
+    # everything is checked before anything is built or written (as check_sweep_trials does)
+    n_envs, kwargs, params, arch = _prepare(**{k: v for k, v in given.items() if k != "command"})
     torch.set_num_threads(1)
     out_path = Path(out)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     activation = DEFAULT_ACTIVATION[algo]  # SB3's MlpPolicy default, written down in the card
-    subproc = envs > 1
-    gated = stop_gate is not None or release_gate is not None
-    vec = make_vec_env(
-        # in workers, a picklable module-level factory (same env as SB3 makes from the id)
-        cast(Any, functools.partial(make_env, env_id)) if subproc else env_id,
-        n_envs=n_envs,
-        seed=seed,  # env i: action space seeded seed + i, reset(seed=seed + i) first
-        env_kwargs=kwargs,
-        vec_env_cls=SubprocVecEnv if subproc else DummyVecEnv,
-        vec_env_kwargs={"start_method": SUBPROC_START_METHOD} if subproc else None,
-        wrapper_class=cast(Any, ActionGates) if gated else None,
-        wrapper_kwargs={"gate": stop_gate, "release_gate": release_gate} if gated else None,
-    )
+    vec = _vec_env(env_id, kwargs, n_envs, seed, envs, stop_gate, release_gate)
     try:  # the env workers stop also when training fails
         model = ALGO_CLASSES[algo](
             "MlpPolicy",
@@ -658,52 +748,16 @@ def train(
             policy_kwargs={"net_arch": arch, "activation_fn": activation_class(activation)},
             **params,
         )
-        callbacks: list[BaseCallback] = [TqdmCallback(timesteps, enabled=progress)]
-        if checkpoint_freq > 0:
-            callbacks.append(
-                CheckpointCallback(
-                    save_freq=max(1, checkpoint_freq // n_envs),
-                    save_path=str(
-                        checkpoint_dir
-                        if checkpoint_dir is not None
-                        else Path("runs") / "checkpoints" / out_path.stem
-                    ),
-                    name_prefix=out_path.stem,
-                )
-            )
+        callback = _callbacks(
+            timesteps, progress, checkpoint_freq, checkpoint_dir, n_envs, out_path
+        )
         start = time.perf_counter()
-        model.learn(total_timesteps=timesteps, callback=CallbackList(callbacks))
+        model.learn(total_timesteps=timesteps, callback=callback)
         training_time = time.perf_counter() - start
     finally:
         vec.close()
     model.save(str(out_path))
-    weights = read_zip_member(
-        read_regular_file(out_path, MAX_ZIP_BYTES, "policy file"),
-        WEIGHTS_MEMBER,
-        out_path,
-        MAX_WEIGHTS_BYTES,
-    )
-    card: dict[str, Any] = {
-        **network_fields(
-            algo, arch, activation, weights, spaces=(model.observation_space, model.action_space)
-        ),
-        "stop_gate": stop_gate,
-        "release_gate": release_gate,
-        "hyperparameters": params,
-        "env_id": env_id,
-        "env_kwargs": {k: v for k, v in kwargs.items() if k != "detector"},
-        "detector": detector,
-        "seed": seed,
-        "n_envs": n_envs,
-        "vec_env": "SubprocVecEnv" if subproc else "DummyVecEnv",
-        "start_method": SUBPROC_START_METHOD if subproc else None,
-        "total_timesteps": timesteps,
-        "training_time_s": round(training_time, 2),
-        "steps_per_second": round(timesteps / training_time, 1),
-        "versions": package_versions(),
-        "command": ["handover-gym", "train-policy", *(command or [])],
-        "evaluation": None,
-    }
+    card = _card(model, out_path, arch, activation, params, kwargs, n_envs, training_time, given)
     _write_card(out_path, card)
     LearnedPolicy.load(out_path)  # the file loads the way users load it (no unpickling)
     if eval_suite:
