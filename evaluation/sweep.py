@@ -256,6 +256,106 @@ class Sweep:
         return kwargs
 
 
+def _check_keys(doc: Any) -> None:
+    """``doc`` is an object with only known keys, every required one, and our format."""
+    if not isinstance(doc, dict):
+        raise ValueError(f"a sweep file holds a JSON object, got {type(doc).__name__}")
+    unknown = sorted(set(doc) - set(_REQUIRED) - set(_OPTIONAL))
+    if unknown:
+        raise ValueError(
+            f"unknown key(s) {', '.join(map(repr, unknown))}; known: "
+            f"{', '.join((*_REQUIRED, *_OPTIONAL))}"
+        )
+    missing = [k for k in _REQUIRED if k not in doc]
+    if missing:
+        raise ValueError(f"missing key(s) {', '.join(map(repr, missing))}")
+    if doc["format"] != FORMAT:
+        raise ValueError(f"format must be {FORMAT!r}, got {doc['format']!r}")
+
+
+def _check_eval_suite(doc: dict[str, Any]) -> str:
+    """The ``eval_suite`` (default ``quick``); a ``.json`` path made absolute."""
+    suite = doc.get("eval_suite", "quick")
+    if not isinstance(suite, str) or not suite:
+        raise ValueError(f"eval_suite must be a suite name or .json path, got {suite!r}")
+    if suite.endswith(".json"):  # the trials may run in another working folder
+        suite = str(Path(suite).resolve())
+    return suite
+
+
+def _check_train_kwargs(doc: dict[str, Any]) -> dict[str, Any]:
+    """The ``train`` arguments the file sets for every trial (env, detector, envs, gates)."""
+    train_kwargs: dict[str, Any] = {}
+    for key in ("env_id", "detector"):
+        if key in doc:
+            value = doc[key]
+            if not (isinstance(value, str) and value) and not (key == "detector" and value is None):
+                raise ValueError(f"{key} must be a non-empty string, got {value!r}")
+            train_kwargs[key] = value
+    if "env_kwargs" in doc:
+        if not isinstance(doc["env_kwargs"], dict):
+            raise ValueError(f"env_kwargs must be a JSON object, got {doc['env_kwargs']!r}")
+        train_kwargs["env_kwargs"] = dict(doc["env_kwargs"])
+    if "n_envs" in doc:
+        train_kwargs["n_envs"] = _check_int(doc["n_envs"], "n_envs", 1)
+    if "stop_gate" in doc:
+        gate = doc["stop_gate"]
+        if gate is not None and not (_is_number(gate) and gate >= 0):
+            raise ValueError(f"stop_gate must be null or a finite force >= 0 N, got {gate!r}")
+        train_kwargs["stop_gate"] = gate
+    if "release_gate" in doc:
+        share = doc["release_gate"]
+        if share is not None and not (_is_number(share) and 0 < share <= 1):
+            raise ValueError(f"release_gate must be null or a share in (0, 1], got {share!r}")
+        train_kwargs["release_gate"] = share
+    return train_kwargs
+
+
+def _check_fixed_hyperparameters(
+    doc: dict[str, Any], algo: str, names: frozenset[str], algo_defaults: Mapping[str, Any]
+) -> dict[str, Any]:
+    """The algorithm's defaults with the file's ``hyperparameters`` over them, each checked."""
+    fixed = doc.get("hyperparameters", {})
+    if not isinstance(fixed, dict):
+        raise ValueError(f"hyperparameters must be a JSON object, got {fixed!r}")
+    hyper = dict(algo_defaults)
+    for key, value in fixed.items():
+        hyper[key] = _check_hyperparameter(
+            algo, key, value, names, algo_defaults, "hyperparameters"
+        )
+    return hyper
+
+
+def _check_grid(
+    grid: Any, algo: str, names: frozenset[str], algo_defaults: Mapping[str, Any]
+) -> dict[str, list[Any]]:
+    """The grid: each key a non-empty list of distinct, checked values; at most
+    :data:`MAX_TRIALS` points."""
+    if not isinstance(grid, dict) or not grid:
+        raise ValueError(f"grid must be a non-empty JSON object of lists, got {grid!r}")
+    checked: dict[str, list[Any]] = {}
+    for key, values in grid.items():
+        what = f"grid[{key!r}]"
+        if not isinstance(values, list) or not values:
+            raise ValueError(f"{what} must be a non-empty list of values, got {values!r}")
+        if key == "seed":
+            values = [_check_int(v, what, 0) for v in values]
+        elif key == "net_arch":
+            values = [_check_net_arch(v, what) for v in values]
+        else:
+            values = [
+                _check_hyperparameter(algo, key, v, names, algo_defaults, what) for v in values
+            ]
+        encoded = [json.dumps(v) for v in values]
+        if len(set(encoded)) != len(encoded):
+            raise ValueError(f"{what} repeats a value: {values!r}")
+        checked[key] = values
+    n_trials = math.prod(len(v) for v in checked.values())
+    if n_trials > MAX_TRIALS:
+        raise ValueError(f"grid has {n_trials} points, above the limit of {MAX_TRIALS} trials")
+    return checked
+
+
 def parse_sweep(
     doc: Any,
     algorithms: Mapping[str, type],
@@ -285,19 +385,7 @@ def parse_sweep(
     ValueError
         Naming the key and the bad value.
     """
-    if not isinstance(doc, dict):
-        raise ValueError(f"a sweep file holds a JSON object, got {type(doc).__name__}")
-    unknown = sorted(set(doc) - set(_REQUIRED) - set(_OPTIONAL))
-    if unknown:
-        raise ValueError(
-            f"unknown key(s) {', '.join(map(repr, unknown))}; known: "
-            f"{', '.join((*_REQUIRED, *_OPTIONAL))}"
-        )
-    missing = [k for k in _REQUIRED if k not in doc]
-    if missing:
-        raise ValueError(f"missing key(s) {', '.join(map(repr, missing))}")
-    if doc["format"] != FORMAT:
-        raise ValueError(f"format must be {FORMAT!r}, got {doc['format']!r}")
+    _check_keys(doc)
     algo = doc["algo"]
     if not isinstance(algo, str) or algo not in algorithms or algo not in defaults:
         raise ValueError(f"algo must be one of {', '.join(sorted(algorithms))}, got {algo!r}")
@@ -307,70 +395,15 @@ def parse_sweep(
     if not isinstance(sweep_name, str) or not _NAME.match(sweep_name):
         raise ValueError(f"name must be 1-100 letters, digits, '.', '_' or '-', got {sweep_name!r}")
     timesteps = _check_int(doc["timesteps"], "timesteps", 1)
-    suite = doc.get("eval_suite", "quick")
-    if not isinstance(suite, str) or not suite:
-        raise ValueError(f"eval_suite must be a suite name or .json path, got {suite!r}")
-    if suite.endswith(".json"):  # the trials may run in another working folder
-        suite = str(Path(suite).resolve())
-    train_kwargs: dict[str, Any] = {}
-    for key in ("env_id", "detector"):
-        if key in doc:
-            value = doc[key]
-            if not (isinstance(value, str) and value) and not (key == "detector" and value is None):
-                raise ValueError(f"{key} must be a non-empty string, got {value!r}")
-            train_kwargs[key] = value
-    if "env_kwargs" in doc:
-        if not isinstance(doc["env_kwargs"], dict):
-            raise ValueError(f"env_kwargs must be a JSON object, got {doc['env_kwargs']!r}")
-        train_kwargs["env_kwargs"] = dict(doc["env_kwargs"])
-    if "n_envs" in doc:
-        train_kwargs["n_envs"] = _check_int(doc["n_envs"], "n_envs", 1)
-    if "stop_gate" in doc:
-        gate = doc["stop_gate"]
-        if gate is not None and not (_is_number(gate) and gate >= 0):
-            raise ValueError(f"stop_gate must be null or a finite force >= 0 N, got {gate!r}")
-        train_kwargs["stop_gate"] = gate
-    if "release_gate" in doc:
-        share = doc["release_gate"]
-        if share is not None and not (_is_number(share) and 0 < share <= 1):
-            raise ValueError(f"release_gate must be null or a share in (0, 1], got {share!r}")
-        train_kwargs["release_gate"] = share
+    suite = _check_eval_suite(doc)
+    train_kwargs = _check_train_kwargs(doc)
     seed = _check_int(doc.get("seed", 0), "seed", 0)
     net_arch = _check_net_arch(doc["net_arch"], "net_arch") if "net_arch" in doc else None
     max_concurrent = doc.get("max_concurrent")
     if max_concurrent is not None:
         max_concurrent = _check_int(max_concurrent, "max_concurrent", 1)
-    fixed = doc.get("hyperparameters", {})
-    if not isinstance(fixed, dict):
-        raise ValueError(f"hyperparameters must be a JSON object, got {fixed!r}")
-    hyper = dict(algo_defaults)
-    for key, value in fixed.items():
-        hyper[key] = _check_hyperparameter(
-            algo, key, value, names, algo_defaults, "hyperparameters"
-        )
-    grid = doc["grid"]
-    if not isinstance(grid, dict) or not grid:
-        raise ValueError(f"grid must be a non-empty JSON object of lists, got {grid!r}")
-    checked: dict[str, list[Any]] = {}
-    for key, values in grid.items():
-        what = f"grid[{key!r}]"
-        if not isinstance(values, list) or not values:
-            raise ValueError(f"{what} must be a non-empty list of values, got {values!r}")
-        if key == "seed":
-            values = [_check_int(v, what, 0) for v in values]
-        elif key == "net_arch":
-            values = [_check_net_arch(v, what) for v in values]
-        else:
-            values = [
-                _check_hyperparameter(algo, key, v, names, algo_defaults, what) for v in values
-            ]
-        encoded = [json.dumps(v) for v in values]
-        if len(set(encoded)) != len(encoded):
-            raise ValueError(f"{what} repeats a value: {values!r}")
-        checked[key] = values
-    n_trials = math.prod(len(v) for v in checked.values())
-    if n_trials > MAX_TRIALS:
-        raise ValueError(f"grid has {n_trials} points, above the limit of {MAX_TRIALS} trials")
+    hyper = _check_fixed_hyperparameters(doc, algo, names, algo_defaults)
+    checked = _check_grid(doc["grid"], algo, names, algo_defaults)
     points = [
         dict(zip(checked, combo, strict=True)) for combo in itertools.product(*checked.values())
     ]
@@ -582,6 +615,53 @@ def _run_trial(config: dict[str, Any], sweep: Sweep, out: str, train_fn: TrainFn
     )
 
 
+def _tuner(tune: Any, sweep: Sweep, folder: Path, train_fn: TrainFn, verbose: int) -> Any:
+    """A Tune grid search over the sweep's points, one CPU and one :func:`_run_trial` each,
+    its trials named ``trial_NNNN``, its state under ``folder / "ray"``."""
+    trainable = tune.with_resources(
+        tune.with_parameters(_run_trial, sweep=sweep, out=str(folder), train_fn=train_fn),
+        {"cpu": 1},
+    )
+    return tune.Tuner(
+        trainable,
+        param_space={"index": tune.grid_search(list(range(len(sweep.points))))},
+        tune_config=tune.TuneConfig(
+            max_concurrent_trials=sweep.max_concurrent,
+            trial_name_creator=lambda t: f"trial_{int(t.config['index']):04d}",
+            trial_dirname_creator=lambda t: f"trial_{int(t.config['index']):04d}",
+        ),
+        run_config=tune.RunConfig(
+            name=sweep.name, storage_path=str(folder / "ray"), verbose=verbose
+        ),
+    )
+
+
+def _trial_rows(grid: Any, sweep: Sweep) -> list[TrialRow]:
+    """One row per result of Tune's grid, in its order; a failed or silent trial's row holds
+    its error."""
+    rows = []
+    for result in grid:
+        index = int(result.config["index"])
+        trial = f"trial_{index:04d}"
+        m = result.metrics or {}
+        if result.error is not None or "success" not in m:
+            error = str(result.error or "the trial reported nothing")
+            rows.append(TrialRow(trial, sweep.points[index], None, None, None, None, None, error))
+            continue
+        rows.append(
+            TrialRow(
+                trial,
+                sweep.points[index],
+                m["success"],
+                m["false_positive_release"],
+                m["median_release_delay"],
+                m["training_time_s"],
+                m["zip"],
+            )
+        )
+    return rows
+
+
 def run_sweep(
     sweep: Sweep,
     out: str | os.PathLike[str],
@@ -629,45 +709,7 @@ def run_sweep(
     os.environ[_CHDIR_VAR] = "0" if chdir is None else chdir
     started = _start_ray(ray, cpus, address)
     try:
-        trainable = tune.with_resources(
-            tune.with_parameters(_run_trial, sweep=sweep, out=str(folder), train_fn=train_fn),
-            {"cpu": 1},
-        )
-        tuner = tune.Tuner(
-            trainable,
-            param_space={"index": tune.grid_search(list(range(len(sweep.points))))},
-            tune_config=tune.TuneConfig(
-                max_concurrent_trials=sweep.max_concurrent,
-                trial_name_creator=lambda t: f"trial_{int(t.config['index']):04d}",
-                trial_dirname_creator=lambda t: f"trial_{int(t.config['index']):04d}",
-            ),
-            run_config=tune.RunConfig(
-                name=sweep.name, storage_path=str(folder / "ray"), verbose=verbose
-            ),
-        )
-        grid = tuner.fit()
-        rows = []
-        for result in grid:
-            index = int(result.config["index"])
-            trial = f"trial_{index:04d}"
-            m = result.metrics or {}
-            if result.error is not None or "success" not in m:
-                error = str(result.error or "the trial reported nothing")
-                rows.append(
-                    TrialRow(trial, sweep.points[index], None, None, None, None, None, error)
-                )
-                continue
-            rows.append(
-                TrialRow(
-                    trial,
-                    sweep.points[index],
-                    m["success"],
-                    m["false_positive_release"],
-                    m["median_release_delay"],
-                    m["training_time_s"],
-                    m["zip"],
-                )
-            )
+        rows = _trial_rows(_tuner(tune, sweep, folder, train_fn, verbose).fit(), sweep)
     finally:
         if started:
             ray.shutdown()
