@@ -52,6 +52,54 @@ PAPER_SETTINGS: dict[str, Any] = {
 }
 
 
+def _feature_union(
+    n_channels: int,
+    wavelet: str,
+    maxlevel: int,
+    n_energy: int | str,
+    subband_level: int,
+    use_energy: bool,
+    use_subband: bool,
+    use_level: bool,
+) -> FeatureUnion:
+    """The three feature branches ``energy`` (WPT energies + Fisher selection), ``subband``
+    and ``level``, in that order; a disabled one is ``"drop"``."""
+
+    def wpt(**groups: bool) -> WPTFeatures:
+        return WPTFeatures(
+            n_channels=n_channels,
+            wavelet=wavelet,
+            maxlevel=maxlevel,
+            subband_level=subband_level,
+            **groups,
+        )
+
+    energy: Any = (
+        Pipeline(
+            [
+                ("wpt", wpt(use_energy=True, use_subband=False)),
+                ("fisher", FisherSelector(k=n_energy)),
+            ]
+        )
+        if use_energy
+        else "drop"
+    )
+    subband: Any = wpt(use_energy=False, use_subband=True) if use_subband else "drop"
+    level: Any = wpt(use_energy=False, use_subband=False, use_level=True) if use_level else "drop"
+    return FeatureUnion([("energy", energy), ("subband", subband), ("level", level)])
+
+
+def _scaler(scale: str | None) -> Any:
+    """The ``scale`` step: a scaler, or ``"passthrough"`` for None (the paper's)."""
+    if scale == "standard":
+        return StandardScaler()
+    if scale == "minmax":
+        return MinMaxScaler()
+    if scale is None:
+        return "passthrough"
+    raise ValueError(f"scale must be 'standard', 'minmax' or None, got {scale!r}")
+
+
 def make_paper_detector(
     *,
     n_channels: int = 2,
@@ -117,71 +165,12 @@ def make_paper_detector(
     """
     if not (use_energy or use_subband or use_level):
         raise ValueError("at least one of use_energy, use_subband and use_level must be True")
-    energy: Any = (
-        Pipeline(
-            [
-                (
-                    "wpt",
-                    WPTFeatures(
-                        n_channels=n_channels,
-                        wavelet=wavelet,
-                        maxlevel=maxlevel,
-                        subband_level=subband_level,
-                        use_energy=True,
-                        use_subband=False,
-                    ),
-                ),
-                ("fisher", FisherSelector(k=n_energy)),
-            ]
-        )
-        if use_energy
-        else "drop"
+    features = _feature_union(
+        n_channels, wavelet, maxlevel, n_energy, subband_level, use_energy, use_subband, use_level
     )
-    subband: Any = (
-        WPTFeatures(
-            n_channels=n_channels,
-            wavelet=wavelet,
-            maxlevel=maxlevel,
-            subband_level=subband_level,
-            use_energy=False,
-            use_subband=True,
-        )
-        if use_subband
-        else "drop"
-    )
-    level: Any = (
-        WPTFeatures(
-            n_channels=n_channels,
-            wavelet=wavelet,
-            maxlevel=maxlevel,
-            subband_level=subband_level,
-            use_energy=False,
-            use_subband=False,
-            use_level=True,
-        )
-        if use_level
-        else "drop"
-    )
-    scaler: Any
-    if scale == "standard":
-        scaler = StandardScaler()
-    elif scale == "minmax":
-        scaler = MinMaxScaler()
-    elif scale is None:
-        scaler = "passthrough"
-    else:
-        raise ValueError(f"scale must be 'standard', 'minmax' or None, got {scale!r}")
+    scaler = _scaler(scale)
     clf = RVMClassifier(kernel="rbf", gamma=gamma) if classifier is None else classifier
-    pipe = Pipeline(
-        [
-            (
-                "features",
-                FeatureUnion([("energy", energy), ("subband", subband), ("level", level)]),
-            ),
-            ("scale", scaler),
-            ("clf", clf),
-        ]
-    )
+    pipe = Pipeline([("features", features), ("scale", scaler), ("clf", clf)])
     if params:
         pipe.set_params(**params)
     return pipe
