@@ -1,0 +1,99 @@
+"""No function of the package, the studies or the benchmarks is longer than about
+:data:`MAX_LINES` lines (``def`` to its last line, docstring included), except the numerical
+kernels (:data:`KERNELS`, ``docs/design.md``'s style notes) and the functions still waiting to
+be split (:data:`TO_SPLIT`). Both lists name functions that are over the limit today: an entry
+whose function was split, renamed or removed fails too, so the lists only shrink."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+FOLDERS = ("envs", "trajectories", "detectors", "policies", "evaluation", "studies", "benchmarks")
+MAX_LINES = 80
+
+#: Numerical kernels, exempt: one loop over arrays that reads as its paper's algorithm, with
+#: its state in locals; split, the state would travel through every helper's arguments.
+KERNELS = frozenset(
+    {
+        "detectors/rvm.py::_binary_rvm_steps",
+        "detectors/rvm.py::fit_binary_rvms",
+        "detectors/wavelet_plan.py::DetectorPlan._build_plan",
+    }
+)
+#: To split: over the limit today, each owned by the engineer working on its module.
+TO_SPLIT = frozenset(
+    {
+        "envs/handover_scene.py::HandOverScene.__init__",
+        "envs/handover.py::HandOverEnv.__init__",
+        "envs/handover.py::HandOverEnv.reset",
+        "envs/handover.py::HandOverEnv.step",
+        "envs/scenario.py::_sample_v0",
+        "evaluation/runner.py::run_episode",
+        "benchmarks/bench_detector.py::compare_fits",
+        "benchmarks/bench_detector.py::main",
+        "detectors/haptic/icub.py::parse_grasps",
+        "detectors/report.py::markdown",
+        "detectors/spec.py::DetectorSpec.validate",
+        "detectors/spec.py::spec_from_pipeline",
+        "evaluation/detector_inloop.py::markdown",
+        "evaluation/minari_export.py::export_minari",
+        "evaluation/minari_export.py::record_info",
+        "studies/release_frontier.py::plot",
+    }
+)
+
+
+def _lengths(path: Path) -> dict[str, int]:
+    """Every function of ``path`` by qualified name (``Class.method``, ``outer.inner``): its
+    length in lines."""
+    out: dict[str, int] = {}
+
+    def visit(node: ast.AST, prefix: str) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+                name = f"{prefix}{child.name}"
+                if not isinstance(child, ast.ClassDef):
+                    assert child.end_lineno is not None
+                    out[name] = child.end_lineno - child.lineno + 1
+                visit(child, f"{name}.")
+            else:
+                visit(child, prefix)
+
+    visit(ast.parse(path.read_text(encoding="utf-8")), "")
+    return out
+
+
+def _all_lengths() -> dict[str, int]:
+    found: dict[str, int] = {}
+    for folder in FOLDERS:
+        for path in sorted((ROOT / folder).rglob("*.py")):
+            rel = path.relative_to(ROOT).as_posix()
+            found.update({f"{rel}::{name}": n for name, n in _lengths(path).items()})
+    return found
+
+
+LENGTHS = _all_lengths()
+
+
+def test_the_folders_are_read() -> None:
+    assert {key.split("/")[0] for key in LENGTHS} == set(FOLDERS)
+
+
+def test_no_function_is_over_the_limit() -> None:
+    long = {k: n for k, n in LENGTHS.items() if n > MAX_LINES and k not in KERNELS | TO_SPLIT}
+    assert not long, (
+        f"functions over {MAX_LINES} lines (split them into helpers that each do one thing): "
+        + ", ".join(f"{k} ({n})" for k, n in sorted(long.items()))
+    )
+
+
+@pytest.mark.parametrize("key", sorted(KERNELS | TO_SPLIT))
+def test_every_exemption_is_still_needed(key: str) -> None:
+    assert key in LENGTHS, f"{key} no longer exists: take it off the list"
+    assert LENGTHS[key] > MAX_LINES, (
+        f"{key} is {LENGTHS[key]} lines now, within the limit: take it off the list"
+    )
