@@ -221,6 +221,12 @@ class DetectorSpec:
         Sizes are checked first, so a hostile spec (a huge window, a deep level) is refused
         before anything is allocated for it.
         """
+        self._validate_window()
+        self._validate_features()
+        self._validate_model()
+
+    def _validate_window(self) -> None:
+        """The window, the levels, the wavelet, the signals, the kernel."""
         if not (2 <= self.n_samples <= MAX_N_SAMPLES):
             raise ValueError(f"n_samples must be in [2, {MAX_N_SAMPLES}], got {self.n_samples!r}")
         if not (
@@ -263,6 +269,9 @@ class DetectorSpec:
             raise ValueError(f"gamma must be a number in (0, {MAX_GAMMA:g}], got {self.gamma!r}")
         if self.n_level:
             level_interior(self.n_samples, self.wavelet, self.level_subband_level)
+
+    def _validate_features(self) -> None:
+        """The selected energies and the scaler: one entry per feature."""
         if (
             self.maxlevel < 0
             or self.subband_level < 0
@@ -285,6 +294,10 @@ class DetectorSpec:
                 raise ValueError(f"{name} has shape {arr.shape}, expected ({nf},)")
         if np.any(self.scaler_scale == 0):
             raise ValueError("scaler_scale contains zeros")
+
+    def _validate_model(self) -> None:
+        """The relevance vectors, classes and weights: shapes, finite, within bounds."""
+        nf = self.n_features
         rv, coef, b = self.relevance_vectors, self.coef, self.intercept
         if rv.ndim != 2 or rv.shape[1] != nf:
             raise ValueError(f"relevance_vectors has shape {rv.shape}, expected (n, {nf})")
@@ -331,6 +344,76 @@ def _affine(step: Any, n_features: int) -> tuple[_Float, _Float]:
     raise ValueError(f"unsupported scaling step {step!r}; use StandardScaler, MinMaxScaler or none")
 
 
+def _pipeline_steps(pipeline: Any) -> tuple[dict[str, Any], Any, RVMClassifier]:
+    """The feature union's branches by name, the scaler and the fitted RVM of a
+    :func:`make_paper_detector` pipeline, its steps and branches checked by name."""
+    if not isinstance(pipeline, Pipeline) or [n for n, _ in pipeline.steps] != [
+        "features",
+        "scale",
+        "clf",
+    ]:
+        raise ValueError("expected a pipeline made by make_paper_detector (features, scale, clf)")
+    union, scaler, clf = (s for _, s in pipeline.steps)
+    if not isinstance(clf, RVMClassifier) or not hasattr(clf, "coef_"):
+        raise ValueError("the pipeline's classifier must be a fitted RVMClassifier")
+    if not isinstance(union, FeatureUnion):
+        raise ValueError("the features step must be a FeatureUnion")
+    parts = dict(union.transformer_list)
+    if [n for n, _ in union.transformer_list] not in (
+        ["energy", "subband"],
+        ["energy", "subband", "level"],
+    ):
+        raise ValueError("the feature union must list 'energy', 'subband' (then 'level')")
+    return parts, scaler, clf
+
+
+def _energy_branch(energy: Any) -> tuple[int, NDArray[np.intp], WPTFeatures | None]:
+    """The energy branch's deepest level, selected energy indices and WPT step (0, none and
+    None when dropped)."""
+    if energy == "drop":
+        return 0, np.zeros(0, dtype=np.intp), None
+    wpt, fisher = energy.named_steps["wpt"], energy.named_steps["fisher"]
+    if not isinstance(wpt, WPTFeatures) or not isinstance(fisher, FisherSelector):
+        raise ValueError("the energy branch must be WPTFeatures + FisherSelector")
+    if wpt.use_subband or not wpt.use_energy:
+        raise ValueError("the energy branch's WPTFeatures must output energies only")
+    return wpt.maxlevel_, np.asarray(fisher.get_support(indices=True), dtype=np.intp), wpt
+
+
+def _subband_branch(subband: Any, ref: WPTFeatures | None) -> tuple[int, WPTFeatures | None]:
+    """The subband branch's level (0 when dropped) and the WPT step the next branch is
+    checked against; ``ref`` is the energy branch's."""
+    if subband == "drop":
+        return 0, ref
+    if not isinstance(subband, WPTFeatures) or subband.use_energy or not subband.use_subband:
+        raise ValueError("the subband branch must be WPTFeatures(use_energy=False)")
+    subband_level = subband.subband_level_
+    if ref is not None and (ref.wavelet != subband.wavelet or ref.n_samples_ != subband.n_samples_):
+        raise ValueError("energy and subband branches disagree on wavelet or window")
+    return subband_level, subband
+
+
+def _level_branch(level: Any, ref: WPTFeatures | None) -> tuple[int, int, WPTFeatures | None]:
+    """The level branch's features per channel and level (0, 0 when dropped) and the last
+    WPT step; ``ref`` is the previous branches' (checked to agree with this one)."""
+    if level == "drop":
+        return 0, 0, ref
+    if (
+        not isinstance(level, WPTFeatures)
+        or level.use_energy
+        or level.use_subband
+        or not level.use_level
+    ):
+        raise ValueError("the level branch must be WPTFeatures(use_level=True) only")
+    if ref is not None and (
+        ref.wavelet != level.wavelet
+        or ref.n_samples_ != level.n_samples_
+        or ref.n_channels != level.n_channels
+    ):
+        raise ValueError("the level branch disagrees with the others on wavelet or window")
+    return level.n_level_features_ // int(level.n_channels), level.subband_level_, level
+
+
 def spec_from_pipeline(
     pipeline: Pipeline, signals: str = "FT", sample_rate_hz: float = 1000.0
 ) -> DetectorSpec:
@@ -363,62 +446,11 @@ def spec_from_pipeline(
     >>> spec.n_features, spec.classes, spec.coef.flags.writeable
     (77, ('collision', 'grasp', 'noise'), False)
     """
-    if not isinstance(pipeline, Pipeline) or [n for n, _ in pipeline.steps] != [
-        "features",
-        "scale",
-        "clf",
-    ]:
-        raise ValueError("expected a pipeline made by make_paper_detector (features, scale, clf)")
-    union, scaler, clf = (s for _, s in pipeline.steps)
-    if not isinstance(clf, RVMClassifier) or not hasattr(clf, "coef_"):
-        raise ValueError("the pipeline's classifier must be a fitted RVMClassifier")
-    if not isinstance(union, FeatureUnion):
-        raise ValueError("the features step must be a FeatureUnion")
-    parts = dict(union.transformer_list)
-    if [n for n, _ in union.transformer_list] not in (
-        ["energy", "subband"],
-        ["energy", "subband", "level"],
-    ):
-        raise ValueError("the feature union must list 'energy', 'subband' (then 'level')")
+    parts, scaler, clf = _pipeline_steps(pipeline)
     energy, subband, level = parts["energy"], parts["subband"], parts.get("level", "drop")
-    maxlevel, subband_level = 0, 0
-    indices = np.zeros(0, dtype=np.intp)
-    ref: WPTFeatures | None = None
-    if energy != "drop":
-        wpt, fisher = energy.named_steps["wpt"], energy.named_steps["fisher"]
-        if not isinstance(wpt, WPTFeatures) or not isinstance(fisher, FisherSelector):
-            raise ValueError("the energy branch must be WPTFeatures + FisherSelector")
-        if wpt.use_subband or not wpt.use_energy:
-            raise ValueError("the energy branch's WPTFeatures must output energies only")
-        maxlevel, ref = wpt.maxlevel_, wpt
-        indices = np.asarray(fisher.get_support(indices=True), dtype=np.intp)
-    if subband != "drop":
-        if not isinstance(subband, WPTFeatures) or subband.use_energy or not subband.use_subband:
-            raise ValueError("the subband branch must be WPTFeatures(use_energy=False)")
-        subband_level = subband.subband_level_
-        if ref is not None and (
-            ref.wavelet != subband.wavelet or ref.n_samples_ != subband.n_samples_
-        ):
-            raise ValueError("energy and subband branches disagree on wavelet or window")
-        ref = subband
-    n_level, level_level = 0, 0
-    if level != "drop":
-        if (
-            not isinstance(level, WPTFeatures)
-            or level.use_energy
-            or level.use_subband
-            or not level.use_level
-        ):
-            raise ValueError("the level branch must be WPTFeatures(use_level=True) only")
-        if ref is not None and (
-            ref.wavelet != level.wavelet
-            or ref.n_samples_ != level.n_samples_
-            or ref.n_channels != level.n_channels
-        ):
-            raise ValueError("the level branch disagrees with the others on wavelet or window")
-        n_level = level.n_level_features_ // int(level.n_channels)
-        level_level = level.subband_level_
-        ref = level
+    maxlevel, indices, ref = _energy_branch(energy)
+    subband_level, ref = _subband_branch(subband, ref)
+    n_level, level_level, ref = _level_branch(level, ref)
     if ref is None:
         raise ValueError("the feature union has no branch left (all 'drop')")
     n_features = int(clf.n_features_in_)

@@ -37,8 +37,6 @@ TO_SPLIT = frozenset(
         "benchmarks/bench_detector.py::main",
         "detectors/haptic/icub.py::parse_grasps",
         "detectors/report.py::markdown",
-        "detectors/spec.py::DetectorSpec.validate",
-        "detectors/spec.py::spec_from_pipeline",
         "evaluation/detector_inloop.py::markdown",
         "evaluation/minari_export.py::export_minari",
         "evaluation/minari_export.py::record_info",
