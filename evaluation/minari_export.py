@@ -155,35 +155,9 @@ def record_info(info: Mapping[str, Any], period_samples: int) -> dict[str, Any]:
     ValueError
         ``info`` lacks a recorded entry, or its wrench window has another shape.
     """
-    missing = [k for k in INFO_FIELDS if k not in info]
-    truth = info.get("truth")
-    if not isinstance(truth, Mapping):
-        missing.append("truth")
-    else:
-        needed = (*TRUTH_SCALARS, "load_transfer_times", "collision_times", "collision_objects")
-        missing += [f"truth.{k}" for k in needed if k not in truth]
-    if missing:
-        raise ValueError(f"info lacks {missing}: export-minari records HandOver-v1's info contract")
-    assert isinstance(truth, Mapping)
-    ft = np.asarray(info["ft"], dtype=np.float64)
-    ft_time = np.asarray(info["ft_time"], dtype=np.float64)
-    if ft.shape == (0, 6) and ft_time.shape == (0,):
-        ft = np.full((period_samples, 6), np.nan)
-        ft_time = np.full(period_samples, np.nan)
-    if ft.shape != (period_samples, 6) or ft_time.shape != (period_samples,):
-        raise ValueError(
-            f"info['ft'] has shape {ft.shape} and info['ft_time'] {ft_time.shape}; expected "
-            f"({period_samples}, 6) and ({period_samples},) at every step"
-        )
-    times = [float(t) for t in truth["collision_times"]]
-    objects = [str(o) for o in truth["collision_objects"]]
-    obstacle = obstacle_hits(times, objects)
-    bump = [t for t, o in zip(times, objects, strict=True) if o == PARTNER]
-    load_times = np.asarray(truth["load_transfer_times"], dtype=np.float64)
-    if load_times.shape != (3,):
-        raise ValueError(
-            f"info['truth']['load_transfer_times'] must hold 3 times, got {load_times.shape}"
-        )
+    truth = _check_info_keys(info)
+    ft, ft_time = _ft_window(info, period_samples)
+    collisions = _fixed_size_truth(truth)
     outcome = str(info["outcome"] or "")
     if outcome and outcome not in OUTCOMES:
         raise ValueError(f"info['outcome'] {outcome!r} is not one of {OUTCOMES}")
@@ -198,13 +172,57 @@ def record_info(info: Mapping[str, Any], period_samples: int) -> dict[str, Any]:
         "stop_time": float(info["stop_time"]),
         "retract_time": float(info["retract_time"]),
         "outcome": OUTCOMES.index(outcome) if outcome else RUNNING,
-        "truth": {
-            **{k: float(truth[k]) for k in TRUTH_SCALARS},
-            "load_transfer_times": load_times,
-            "first_obstacle_hit_time": min(obstacle, default=float("inf")),
-            "first_bump_time": min(bump, default=float("inf")),
-            "n_collisions": len(times),
-        },
+        "truth": {**{k: float(truth[k]) for k in TRUTH_SCALARS}, **collisions},
+    }
+
+
+def _check_info_keys(info: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``info["truth"]``, once ``info`` is found to hold every entry :func:`record_info` reads."""
+    missing = [k for k in INFO_FIELDS if k not in info]
+    truth = info.get("truth")
+    if not isinstance(truth, Mapping):
+        missing.append("truth")
+    else:
+        needed = (*TRUTH_SCALARS, "load_transfer_times", "collision_times", "collision_objects")
+        missing += [f"truth.{k}" for k in needed if k not in truth]
+    if missing:
+        raise ValueError(f"info lacks {missing}: export-minari records HandOver-v1's info contract")
+    assert isinstance(truth, Mapping)
+    return truth
+
+
+def _ft_window(info: Mapping[str, Any], period_samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """The step's wrench window and its times, NaN rows for a reset without samples."""
+    ft = np.asarray(info["ft"], dtype=np.float64)
+    ft_time = np.asarray(info["ft_time"], dtype=np.float64)
+    if ft.shape == (0, 6) and ft_time.shape == (0,):
+        ft = np.full((period_samples, 6), np.nan)
+        ft_time = np.full(period_samples, np.nan)
+    if ft.shape != (period_samples, 6) or ft_time.shape != (period_samples,):
+        raise ValueError(
+            f"info['ft'] has shape {ft.shape} and info['ft_time'] {ft_time.shape}; expected "
+            f"({period_samples}, 6) and ({period_samples},) at every step"
+        )
+    return ft, ft_time
+
+
+def _fixed_size_truth(truth: Mapping[str, Any]) -> dict[str, Any]:
+    """The recorded ``truth`` apart from its scalars: the load-transfer times and the
+    collisions at a fixed size (first obstacle hit, first bump, count)."""
+    times = [float(t) for t in truth["collision_times"]]
+    objects = [str(o) for o in truth["collision_objects"]]
+    obstacle = obstacle_hits(times, objects)
+    bump = [t for t, o in zip(times, objects, strict=True) if o == PARTNER]
+    load_times = np.asarray(truth["load_transfer_times"], dtype=np.float64)
+    if load_times.shape != (3,):
+        raise ValueError(
+            f"info['truth']['load_transfer_times'] must hold 3 times, got {load_times.shape}"
+        )
+    return {
+        "load_transfer_times": load_times,
+        "first_obstacle_hit_time": min(obstacle, default=float("inf")),
+        "first_bump_time": min(bump, default=float("inf")),
+        "n_collisions": len(times),
     }
 
 
@@ -464,28 +482,14 @@ def export_minari(
         left half-written by an error is removed.
     """
     minari = _import_minari()
-    from minari.data_collector import EpisodeBuffer
-
-    if not isinstance(dataset_id, str) or not _DATASET_ID.fullmatch(dataset_id):
-        raise ValueError(
-            f"--out: {dataset_id!r} is not a Minari dataset id: (namespace/)name-vVERSION, "
-            "e.g. handover/quick-oracle-v0"
-        )
-    if limit is not None and (isinstance(limit, bool) or limit < 1):
-        raise ValueError(f"--limit must be a positive int, got {limit!r}")
+    _check_export_arguments(dataset_id, limit)
     plan = plan_export(source, policy)
     episodes = plan.episodes[:limit] if limit is not None else plan.episodes
     if not episodes:
         raise ValueError(f"RESULTS_OR_SUITE: {plan.source} holds no episodes")
-    versions = fileio.package_versions(REQUIREMENT_PACKAGES)
-    requirements = [f"{k}=={v}" for k, v in versions.items() if v is not None]
+    requirements = _requirements()
     if description is None:
-        description = (
-            f"{len(episodes)} episodes of {plan.source} on {plan.env_id} played by policy "
-            f"{plan.spec}; infos: {', '.join(INFO_FIELDS)} (outcome: {RUNNING} while "
-            f"running, else the index in {list(OUTCOMES)}) and truth: "
-            f"{', '.join(TRUTH_FIELDS)}; written by handover_gym.evaluation.minari_export"
-        )
+        description = _default_description(plan, len(episodes))
     envs = EnvCache(plan.env_id)
     with datasets_root(datasets_path) as root:
         target = root / dataset_id
@@ -493,38 +497,92 @@ def export_minari(
             raise ValueError(f"--out: dataset {dataset_id!r} already exists in {root}")
         env = envs.get(episodes[0].build_kwargs)
         try:
-            with warnings.catch_warnings():
-                warnings.filterwarnings("ignore", message=_METADATA_NAGS, category=UserWarning)
-                dataset = minari.create_dataset_from_buffers(
-                    dataset_id,
-                    [],
-                    env=env,
-                    eval_env=env.spec,
-                    algorithm_name=str(plan.spec),
-                    author=author,
-                    author_email=author_email,
-                    code_permalink=code_permalink,
-                    description=description,
-                    requirements=requirements,
-                )
-            bar = tqdm(
-                episodes,
-                desc=f"{dataset_id} | {plan.spec.label}",
-                unit="ep",
-                disable=not progress,
-                dynamic_ncols=True,
+            dataset = _new_dataset(
+                minari,
+                dataset_id,
+                env,
+                plan,
+                author=author,
+                author_email=author_email,
+                code_permalink=code_permalink,
+                description=description,
+                requirements=requirements,
             )
-            with bar:
-                for number, ep in enumerate(bar):
-                    data = play_episode(env, plan.policy, ep.seed, ep.options)
-                    buffer = EpisodeBuffer(id=number, seed=ep.seed, options=ep.options, **data)
-                    dataset.update_dataset_from_buffer([buffer])
+            _record_episodes(dataset, dataset_id, env, plan, episodes, progress)
         except BaseException:
             shutil.rmtree(target, ignore_errors=True)
             raise
         finally:
             envs.close()
     return dataset
+
+
+def _check_export_arguments(dataset_id: Any, limit: Any) -> None:
+    """A Minari dataset id and a positive ``limit`` (or None)."""
+    if not isinstance(dataset_id, str) or not _DATASET_ID.fullmatch(dataset_id):
+        raise ValueError(
+            f"--out: {dataset_id!r} is not a Minari dataset id: (namespace/)name-vVERSION, "
+            "e.g. handover/quick-oracle-v0"
+        )
+    if limit is not None and (isinstance(limit, bool) or limit < 1):
+        raise ValueError(f"--limit must be a positive int, got {limit!r}")
+
+
+def _requirements() -> list[str]:
+    """The dataset's ``requirements``: ``name==version`` of each installed
+    :data:`REQUIREMENT_PACKAGES`."""
+    versions = fileio.package_versions(REQUIREMENT_PACKAGES)
+    return [f"{k}=={v}" for k, v in versions.items() if v is not None]
+
+
+def _new_dataset(minari: Any, dataset_id: str, env: Any, plan: ExportPlan, **metadata: Any) -> Any:
+    """An empty Minari dataset of ``env`` played by the plan's policy, with ``metadata``
+    (author, description, requirements ...; Minari's nags about missing ones silenced)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=_METADATA_NAGS, category=UserWarning)
+        return minari.create_dataset_from_buffers(
+            dataset_id,
+            [],
+            env=env,
+            eval_env=env.spec,
+            algorithm_name=str(plan.spec),
+            **metadata,
+        )
+
+
+def _default_description(plan: ExportPlan, n_episodes: int) -> str:
+    """The dataset's description when none is given: source, policy and the info layout."""
+    return (
+        f"{n_episodes} episodes of {plan.source} on {plan.env_id} played by policy "
+        f"{plan.spec}; infos: {', '.join(INFO_FIELDS)} (outcome: {RUNNING} while "
+        f"running, else the index in {list(OUTCOMES)}) and truth: "
+        f"{', '.join(TRUTH_FIELDS)}; written by handover_gym.evaluation.minari_export"
+    )
+
+
+def _record_episodes(
+    dataset: Any,
+    dataset_id: str,
+    env: Any,
+    plan: ExportPlan,
+    episodes: Sequence[PlannedEpisode],
+    progress: bool,
+) -> None:
+    """Play each planned episode with the plan's policy and add it to ``dataset``."""
+    from minari.data_collector import EpisodeBuffer
+
+    bar = tqdm(
+        episodes,
+        desc=f"{dataset_id} | {plan.spec.label}",
+        unit="ep",
+        disable=not progress,
+        dynamic_ncols=True,
+    )
+    with bar:
+        for number, ep in enumerate(bar):
+            data = play_episode(env, plan.policy, ep.seed, ep.options)
+            buffer = EpisodeBuffer(id=number, seed=ep.seed, options=ep.options, **data)
+            dataset.update_dataset_from_buffer([buffer])
 
 
 # -- command line ---------------------------------------------------------------------------

@@ -38,8 +38,6 @@ TO_SPLIT = frozenset(
         "detectors/haptic/icub.py::parse_grasps",
         "detectors/report.py::markdown",
         "evaluation/detector_inloop.py::markdown",
-        "evaluation/minari_export.py::export_minari",
-        "evaluation/minari_export.py::record_info",
         "studies/release_frontier.py::plot",
     }
 )
