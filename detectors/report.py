@@ -240,6 +240,18 @@ def write_figures(res: dict[str, Any], out: Path) -> None:
 def markdown(res: dict[str, Any], command: str | None = None) -> str:
     """The report's Markdown text (tables beside the paper's figures) for :func:`run_study`'s
     results; ``command`` is the one that made it (default: the generic form)."""
+    lines = [
+        *_intro_lines(res, command),
+        *_table1_lines(res),
+        *_table2_lines(res),
+        *_confusion_lines(res),
+        *_figure_lines(res),
+    ]
+    return "\n".join(lines)
+
+
+def _intro_lines(res: dict[str, Any], command: str | None) -> list[str]:
+    """The title, the data and the command and env digest that made the report."""
     d = res["dataset"]
     made_by = (
         f"Made by `{command}`"
@@ -247,9 +259,7 @@ def markdown(res: dict[str, Any], command: str | None = None) -> str:
         else "Made by `handover-gym detector-report --out DIR` (add `--source synthetic` or "
         "`--dataset PATH` for other data)"
     )
-    t1, t2 = res["table1"], res["table2"]
-    p1, p2 = PAPER["table1_error_pct"], PAPER["table2"]
-    lines = [
+    return [
         "# WPT-RVM detector study (LAAS hand-over paper) on simulated data",
         "",
         f"Data: {d['source']} windows, seed {d['seed']}; {d['n_train']} training "
@@ -261,6 +271,13 @@ def markdown(res: dict[str, Any], command: str | None = None) -> str:
         f"{made_by}; the env code that recorded the windows has digest "
         f"`{dataset_env_code_digest(d) or '-'}` (see `results.json` for the package versions).",
         "",
+    ]
+
+
+def _table1_lines(res: dict[str, Any]) -> list[str]:
+    """Table 1: the error of each feature set beside the paper's."""
+    t1, p1 = res["table1"], PAPER["table1_error_pct"]
+    return [
         "## Table 1: error by feature set",
         "",
         markdown_table(
@@ -277,9 +294,12 @@ def markdown(res: dict[str, Any], command: str | None = None) -> str:
             ],
         ),
         "",
-        "## Table 2: classifiers on the 77 features",
-        "",
     ]
+
+
+def _table2_lines(res: dict[str, Any]) -> list[str]:
+    """Table 2: each classifier's vectors and accuracy beside the paper's, and its fit time."""
+    t2, p2 = res["table2"], PAPER["table2"]
     rows = []
     for k, v in t2.items():
         pv = p2.get(k, {})
@@ -294,9 +314,17 @@ def markdown(res: dict[str, Any], command: str | None = None) -> str:
             ]
         )
     header = ["classifier", "vectors (ours)", "accuracy (ours)", "vectors (paper)"]
-    lines.append(markdown_table([*header, "accuracy (paper)", "fit (s)"], rows))
+    return [
+        "## Table 2: classifiers on the 77 features",
+        "",
+        markdown_table([*header, "accuracy (paper)", "fit (s)"], rows),
+    ]
+
+
+def _confusion_lines(res: dict[str, Any]) -> list[str]:
+    """The E + S RVM's confusion matrix on the test windows."""
     cm = res["confusion"]
-    lines += [
+    return [
         "",
         "## Confusion matrix (E + S RVM, test)",
         "",
@@ -310,6 +338,12 @@ def markdown(res: dict[str, Any], command: str | None = None) -> str:
         "",
         "![confusion](confusion.png)",
         "",
+    ]
+
+
+def _figure_lines(res: dict[str, Any]) -> list[str]:
+    """The Fisher and subband-level sections (cf. the paper's Figs. 13 and 14), the reading."""
+    return [
         "## Fisher separability (cf. Fig. 13)",
         "",
         "Kept energies: " + ", ".join(res["fisher"]["selected"]) + ".",
@@ -338,4 +372,3 @@ def markdown(res: dict[str, Any], command: str | None = None) -> str:
         "than either alone) and the RVM's sparsity relative to the SVM.",
         "",
     ]
-    return "\n".join(lines)

@@ -410,6 +410,25 @@ def markdown(
         the trigger table only (the bundled file with the policy's defaults).
     """
     lines = [
+        *_inloop_intro(meta),
+        _decision_table(table, chosen),
+        *_trigger_lines(table, chosen, meta),
+    ]
+    if chosen is not None:
+        lines += [
+            "",
+            f"Bundled `wpt-rvm`: **{chosen}** (`detector_inloop.choose`: most trigger targets "
+            "met, then fewer false-positive releases, then the shorter median delay, then the "
+            "higher per-decision macro recall; on the held-out recordings and trigger seeds, "
+            "never on a suite).",
+        ]
+    lines += ["", f"Made by `{meta['command']}`.", ""]
+    return "\n".join(lines)
+
+
+def _inloop_intro(meta: Mapping[str, Any]) -> list[str]:
+    """The recordings and their labels, up to the per-decision table's heading."""
+    return [
         "## In the loop: HandOver-v1",
         "",
         f"Recordings: {meta['n_train_episodes']} training and {meta['n_test_episodes']} "
@@ -426,6 +445,10 @@ def markdown(
         "### Per-decision scores on the held-out episodes",
         "",
     ]
+
+
+def _decision_table(table: Mapping[str, Mapping[str, Any]], chosen: str | None) -> str:
+    """Each detector's per-decision precision and recall on the held-out episodes."""
     header = ["detector", "windows acc. %", "decisions", "grasp P / R %", "collision P / R %"]
     rows = []
     for name, row in table.items():
@@ -443,9 +466,16 @@ def markdown(
                 sec(row["fit_seconds"], 2),
             ]
         )
-    lines.append(markdown_table([*header, "noise P / R %", "vectors", "fit (s)"], rows))
+    return markdown_table([*header, "noise P / R %", "vectors", "fit (s)"], rows)
+
+
+def _trigger_lines(
+    table: Mapping[str, Mapping[str, Any]], chosen: str | None, meta: Mapping[str, Any]
+) -> list[str]:
+    """The detector-trigger policy with each detector (and the extra rows) against the
+    targets."""
     first, last = meta["trigger_seeds"]
-    lines += [
+    lines = [
         "",
         "### The detector-trigger policy with each detector",
         "",
@@ -474,13 +504,4 @@ def markdown(
         for name, t in trigger_rows
     ]
     lines.append(markdown_table(header, rows))
-    if chosen is not None:
-        lines += [
-            "",
-            f"Bundled `wpt-rvm`: **{chosen}** (`detector_inloop.choose`: most trigger targets "
-            "met, then fewer false-positive releases, then the shorter median delay, then the "
-            "higher per-decision macro recall; on the held-out recordings and trigger seeds, "
-            "never on a suite).",
-        ]
-    lines += ["", f"Made by `{meta['command']}`.", ""]
-    return "\n".join(lines)
+    return lines

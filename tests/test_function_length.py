@@ -36,8 +36,6 @@ TO_SPLIT = frozenset(
         "benchmarks/bench_detector.py::compare_fits",
         "benchmarks/bench_detector.py::main",
         "detectors/haptic/icub.py::parse_grasps",
-        "detectors/report.py::markdown",
-        "evaluation/detector_inloop.py::markdown",
         "studies/release_frontier.py::plot",
     }
 )
