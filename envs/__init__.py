@@ -10,6 +10,8 @@ Importing this package registers the environments::
 
 from __future__ import annotations
 
+import warnings
+
 from gymnasium.envs.registration import register, registry
 
 from handover_gym.envs.spaces import MAX_EPISODE_STEPS
@@ -35,6 +37,13 @@ _HANDOVER_VERSIONS = {
 _ENTRY_POINTS = {
     "handover_gym/Squeeze-v0": ("handover_gym.envs.squeeze.squeeze_v0:SqueezeEnv", 200),
 }
+
+# Gymnasium warns on every make of an id whose later version exists. HandOver-v0 and v1 stay
+# registered on purpose (v1 is the default of every suite and command; v2 changes the action,
+# it does not supersede v1), so the notice for these two ids is silenced, nothing else.
+warnings.filterwarnings(
+    "ignore", message=r".*handover_gym/HandOver-v[01] is out of date", category=DeprecationWarning
+)
 
 for _env_id, _version in _HANDOVER_VERSIONS.items():
     if _env_id not in registry:
