@@ -110,39 +110,16 @@ def parse_grasps(text: str, source: str = "<string>") -> list[Grasp]:
     grasps: list[Grasp] = []
     current: list[list[float]] = []
     start_line = 0
-
-    def finish(end_line: int) -> None:
-        if not current and start_line:
-            raise ValueError(f"{source}: line {start_line}: grasp without any time slice")
-        if len(current) % len(SLICE_WIDTHS):
-            raise ValueError(
-                f"{source}: line {end_line}: time slice cut short "
-                f"({len(current) % len(SLICE_WIDTHS)} of {len(SLICE_WIDTHS)} lines)"
-            )
-        if not current:
-            return
-        n = len(current) // len(SLICE_WIDTHS)
-        rows = current
-        enc = np.array([rows[7 * i] for i in range(n)])
-        tmax = np.array([rows[7 * i + 1] for i in range(n)])
-        cells = np.array([[rows[7 * i + 2 + f] for f in range(5)] for i in range(n)])
-        grasps.append(Grasp(enc, tmax, cells, f"{source}:{start_line}"))
-
     last = 0
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
         if not line:
             continue
         last = number
-        try:
-            values = [float(v) for v in line.split()]
-        except ValueError:
-            raise ValueError(
-                f"{source}: line {number}: not a list of numbers: {line[:40]!r}"
-            ) from None
+        values = _numbers(line, number, source)
         if len(values) == 1 and values[0] == GRASP_MARKER:
             if start_line:
-                finish(number - 1)
+                grasps += _finish_grasp(current, start_line, number - 1, source)
             current = []
             start_line = number
             continue
@@ -157,10 +134,39 @@ def parse_grasps(text: str, source: str = "<string>") -> list[Grasp]:
             )
         current.append(values)
     if start_line:
-        finish(last)
+        grasps += _finish_grasp(current, start_line, last, source)
     if not grasps:
         raise ValueError(f"{source}: line 1: no grasp (no -10000 marker)")
     return grasps
+
+
+def _numbers(line: str, number: int, source: str) -> list[float]:
+    """The values of one non-blank line (``number`` and ``source`` name it in the error)."""
+    try:
+        return [float(v) for v in line.split()]
+    except ValueError:
+        raise ValueError(f"{source}: line {number}: not a list of numbers: {line[:40]!r}") from None
+
+
+def _finish_grasp(
+    rows: list[list[float]], start_line: int, end_line: int, source: str
+) -> list[Grasp]:
+    """The grasp whose marker is on ``start_line`` (``[]`` without one), from its lines up to
+    ``end_line``: whole time slices of :data:`SLICE_WIDTHS` lines each, at least one."""
+    if not rows and start_line:
+        raise ValueError(f"{source}: line {start_line}: grasp without any time slice")
+    if len(rows) % len(SLICE_WIDTHS):
+        raise ValueError(
+            f"{source}: line {end_line}: time slice cut short "
+            f"({len(rows) % len(SLICE_WIDTHS)} of {len(SLICE_WIDTHS)} lines)"
+        )
+    if not rows:
+        return []
+    n = len(rows) // len(SLICE_WIDTHS)
+    enc = np.array([rows[7 * i] for i in range(n)])
+    tmax = np.array([rows[7 * i + 1] for i in range(n)])
+    cells = np.array([[rows[7 * i + 2 + f] for f in range(5)] for i in range(n)])
+    return [Grasp(enc, tmax, cells, f"{source}:{start_line}")]
 
 
 def load_grasp_file(path: str | Path) -> list[Grasp]:
