@@ -376,31 +376,22 @@ def markdown(payload: Mapping[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot(payload: Mapping[str, Any], path: str | Path) -> Path:
-    """The frontier: false-positive releases (%, with 95 % Wilson intervals) against the
-    median release delay from first contact (s); the oracle's shares joined by a line, other
-    policies as labelled markers, the benchmark's targets as a shaded box (false-positive and delay
-    bounds of the detector-trigger policy) and the learned policy's delay bound dotted. Rows
-    without a measured delay (no release) cannot be drawn and are named under the axes."""
-    from matplotlib.patches import Rectangle
+def _draw_row(ax: Any, row: Mapping[str, Any], fmt: str, **style: Any) -> bool:
+    """One row's marker with its interval; False (nothing drawn) without a measured delay."""
+    fp, delay = row["false_positive_release"], row["release_delay_from_contact"]
+    if fp["rate"] is None or delay is None:
+        return False
+    y = 100 * fp["rate"]
+    err = [[y - 100 * fp["low"]], [100 * fp["high"] - y]]
+    ax.errorbar([delay], [y], yerr=err, fmt=fmt, capsize=3, **style)
+    return True
 
-    from handover_gym.evaluation.report import _figure
 
-    fig = _figure(7.5, 5.0)
-    ax = fig.subplots()
-    rows = payload["rows"]
-
-    def draw(row: Mapping[str, Any], fmt: str, **style: Any) -> bool:
-        fp, delay = row["false_positive_release"], row["release_delay_from_contact"]
-        if fp["rate"] is None or delay is None:
-            return False
-        y = 100 * fp["rate"]
-        err = [[y - 100 * fp["low"]], [100 * fp["high"] - y]]
-        ax.errorbar([delay], [y], yerr=err, fmt=fmt, capsize=3, **style)
-        return True
-
+def _draw_oracle(ax: Any, rows: Sequence[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
+    """The oracle's rows by share, joined by a line and labelled with their share; returns
+    the rows drawn."""
     oracle = sorted((r for r in rows if r["share"] is not None), key=lambda r: r["share"])
-    drawn = [r for r in oracle if draw(r, "o", color="C0")]
+    drawn = [r for r in oracle if _draw_row(ax, r, "o", color="C0")]
     if drawn:
         ax.plot(
             [r["release_delay_from_contact"] for r in drawn],
@@ -417,11 +408,13 @@ def plot(payload: Mapping[str, Any], path: str | Path) -> Path:
                 textcoords="offset points",
                 fontsize=8,
             )
-    others = [r for r in rows if r["share"] is None]
-    for i, row in enumerate(others):
-        if draw(row, "sD^v<>p*"[i % 8], ms=8, color=f"C{(i + 1) % 10}", label=row["policy"]):
-            drawn.append(row)
-    bounds = payload["targets"]
+    return drawn
+
+
+def _draw_targets(ax: Any, bounds: Mapping[str, Any]) -> None:
+    """The detector-trigger's target box and the learned policy's delay bound, when given."""
+    from matplotlib.patches import Rectangle
+
     trigger = bounds.get("detector-trigger")
     if trigger is not None:
         width = trigger["release_delay_from_contact"]
@@ -448,6 +441,28 @@ def plot(payload: Mapping[str, Any], path: str | Path) -> Path:
             ls=":",
             label=f"learned target delay {learned['release_delay_from_contact']:.2f} s",
         )
+
+
+def plot(payload: Mapping[str, Any], path: str | Path) -> Path:
+    """The frontier: false-positive releases (%, with 95 % Wilson intervals) against the
+    median release delay from first contact (s); the oracle's shares joined by a line, other
+    policies as labelled markers, the benchmark's targets as a shaded box (false-positive and delay
+    bounds of the detector-trigger policy) and the learned policy's delay bound dotted. Rows
+    without a measured delay (no release) cannot be drawn and are named under the axes."""
+    from handover_gym.evaluation.report import _figure
+
+    fig = _figure(7.5, 5.0)
+    ax = fig.subplots()
+    rows = payload["rows"]
+
+    drawn = _draw_oracle(ax, rows)
+    others = [r for r in rows if r["share"] is None]
+    for i, row in enumerate(others):
+        if _draw_row(
+            ax, row, "sD^v<>p*"[i % 8], ms=8, color=f"C{(i + 1) % 10}", label=row["policy"]
+        ):
+            drawn.append(row)
+    _draw_targets(ax, payload["targets"])
     missing = [r["policy"] for r in rows if r not in drawn]
     ax.set_xlim(left=0.0)
     ax.set_ylim(bottom=0.0)

@@ -35,7 +35,6 @@ TO_SPLIT = frozenset(
         "evaluation/runner.py::run_episode",
         "benchmarks/bench_detector.py::compare_fits",
         "benchmarks/bench_detector.py::main",
-        "studies/release_frontier.py::plot",
     }
 )
 
