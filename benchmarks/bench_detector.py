@@ -126,24 +126,17 @@ def _verdict(ok: bool) -> str:
     return "met" if ok else "NOT met"
 
 
-def compare_fits(
-    Z: np.ndarray,
-    y: np.ndarray,
-    Z_test: np.ndarray,
-    y_test: np.ndarray,
-    quick: bool,
-) -> dict[str, Any]:
-    """Our RVM and (if installed) ``fastrvm.RVC`` on the same features and RBF width,
-    interleaved; prints a table and returns the figures.
+#: One timed fit: (model, wall-clock s, CPU s).
+_Fit = tuple[Any, float, float]
 
-    Times are medians of the fits of a row, wall clock and CPU time of this process; the
-    ratios use CPU time (on a shared machine the wall clock also counts the waits for a core;
-    both are single-threaded here). "Same accuracy": ours at most one test window less
-    accurate than the fastrvm row it is compared with.
-    """
-    n_ours = 3 if quick else 5
+
+def _interleaved_fits(
+    Z: np.ndarray, y: np.ndarray, n_ours: int
+) -> tuple[Any, list[_Fit], dict[str, list[_Fit]]]:
+    """``n_ours`` fits of ours with each fastrvm setting fitted once in between; returns the
+    fastrvm module (None if not installed), our fits and fastrvm's by row name."""
     ours_runs = []
-    fast_runs: dict[str, list[tuple[Any, float, float]]] = {}
+    fast_runs: dict[str, list[_Fit]] = {}
     try:
         import fastrvm
     except ImportError:
@@ -160,54 +153,60 @@ def compare_fits(
         fast_runs[name] = [
             _timed_fit(lambda kw=kw, g=g: fastrvm.RVC(kernel="rbf", gamma=g, **kw), Z, y)
         ]
-    ours = ours_runs[0][0]
-    rows: dict[str, dict[str, Any]] = {}
+    return fastrvm, ours_runs, fast_runs
 
-    def row(name: str, runs: list[tuple[Any, float, float]], n_rv: int) -> None:
-        model = runs[0][0]
-        rows[name] = {
-            "fit_s": statistics.median(r[1] for r in runs),
-            "fit_cpu_s": statistics.median(r[2] for r in runs),
-            "n_fits": len(runs),
-            "test_accuracy": float(model.score(Z_test, y_test)),
-            "relevance_vectors": n_rv,
-            "right": model.predict(Z_test) == y_test,
-        }
 
-    row("ours (RVMClassifier)", ours_runs, len(ours.relevance_vectors_))
-    for name, runs in fast_runs.items():
-        row(name, runs, len(runs[0][0].relevance_))
-    base = rows["ours (RVMClassifier)"]
+def _fit_row(runs: list[_Fit], n_rv: int, Z_test: np.ndarray, y_test: np.ndarray) -> dict:
+    """A row of the fit table: median times of ``runs``, the first fit's test accuracy and
+    its right / wrong test windows (``right``, dropped before the row is returned)."""
+    model = runs[0][0]
+    return {
+        "fit_s": statistics.median(r[1] for r in runs),
+        "fit_cpu_s": statistics.median(r[2] for r in runs),
+        "n_fits": len(runs),
+        "test_accuracy": float(model.score(Z_test, y_test)),
+        "relevance_vectors": n_rv,
+        "right": model.predict(Z_test) == y_test,
+    }
+
+
+def _as_accurate(a: float, b: float, one_window: float) -> bool:
+    """Accuracy ``a`` at most one test window below ``b``."""
+    return a >= b - one_window - 1e-9
+
+
+def _wider_gamma_row(
+    ours: Any, Z: np.ndarray, y: np.ndarray, Z_test: np.ndarray, y_test: np.ndarray, target: float
+) -> tuple[str, dict] | None:
+    """Ours at the first RBF width (0.5-2 x) as accurate as ``target`` (within one test
+    window; chosen on the test windows: this is a speed comparison), 3 fits timed."""
     one_window = 1.0 / len(y_test)
+    for scale in (0.5, 0.7, 1.4, 2.0):
+        runs = [_timed_fit(lambda s=scale: RVMClassifier(gamma=ours.gamma_ * s), Z, y)]
+        if _as_accurate(runs[0][0].score(Z_test, y_test), target, one_window):
+            runs += [
+                _timed_fit(lambda s=scale: RVMClassifier(gamma=ours.gamma_ * s), Z, y)
+                for _ in range(2)
+            ]
+            name = f"ours, gamma x {scale}"
+            return name, _fit_row(runs, len(runs[0][0].relevance_vectors_), Z_test, y_test)
+        print(f"(ours at gamma x {scale}: {100 * runs[0][0].score(Z_test, y_test):.2f} %)")
+    return None
 
-    def as_accurate(a: float, b: float) -> bool:
-        """Accuracy ``a`` at most one test window below ``b``."""
-        return a >= b - one_window - 1e-9
 
-    fast_default = rows.get("fastrvm.RVC()")
-    if fast_default is not None and not as_accurate(
-        base["test_accuracy"], fast_default["test_accuracy"]
-    ):
-        # fastrvm's defaults are more accurate: look for an RBF width of ours (0.5-2 x) that is
-        # as accurate on the same test windows (chosen on them: this is a speed comparison)
-        for scale in (0.5, 0.7, 1.4, 2.0):
-            runs = [_timed_fit(lambda s=scale: RVMClassifier(gamma=ours.gamma_ * s), Z, y)]
-            if as_accurate(runs[0][0].score(Z_test, y_test), fast_default["test_accuracy"]):
-                runs += [
-                    _timed_fit(lambda s=scale: RVMClassifier(gamma=ours.gamma_ * s), Z, y)
-                    for _ in range(2)
-                ]
-                row(f"ours, gamma x {scale}", runs, len(runs[0][0].relevance_vectors_))
-                break
-            print(f"(ours at gamma x {scale}: {100 * runs[0][0].score(Z_test, y_test):.2f} %)")
-
-    print(f"\nRVM fits, {Z.shape[0]} x {Z.shape[1]} features, 3 classes, gamma {ours.gamma_:.4g}")
+def _print_fit_table(
+    rows: dict[str, dict[str, Any]], Z: np.ndarray, gamma: float, fastrvm: Any, n_test: int
+) -> None:
+    """Each row against ours (CPU-time ratio, accuracy difference, McNemar p: added to the
+    rows), printed as a table."""
+    base = rows["ours (RVMClassifier)"]
+    print(f"\nRVM fits, {Z.shape[0]} x {Z.shape[1]} features, 3 classes, gamma {gamma:.4g}")
     if fastrvm is not None:
         import importlib.metadata as md
 
         print(
             f"(fastrvm {md.version('fastrvm')}; x ours = CPU time / ours; accuracy difference "
-            f"and exact McNemar p vs ours on the {len(y_test)} paired test windows)"
+            f"and exact McNemar p vs ours on the {n_test} paired test windows)"
         )
     print(
         f"{'':34s} {'fits':>4s} {'wall (s)':>8s} {'CPU (s)':>8s} {'x ours':>7s} "
@@ -223,9 +222,13 @@ def compare_fits(
             f"{100 * r['accuracy_difference']:+7.2f}% {r['mcnemar_p']:6.3f} "
             f"{r['relevance_vectors']:5d}"
         )
-    for r in rows.values():
-        del r["right"]
-    # each fastrvm setting against the fastest row of ours at least as accurate (one window)
+
+
+def _same_accuracy_comparisons(
+    rows: dict[str, dict[str, Any]], one_window: float
+) -> list[dict[str, Any]]:
+    """Each fastrvm setting against the fastest row of ours at least as accurate (within one
+    test window)."""
     comparisons = []
     for name, r in rows.items():
         if not name.startswith("fastrvm"):
@@ -233,7 +236,8 @@ def compare_fits(
         mine = [
             (k, v)
             for k, v in rows.items()
-            if not k.startswith("fastrvm") and as_accurate(v["test_accuracy"], r["test_accuracy"])
+            if not k.startswith("fastrvm")
+            and _as_accurate(v["test_accuracy"], r["test_accuracy"], one_window)
         ]
         if mine:
             k, v = min(mine, key=lambda kv: kv[1]["fit_cpu_s"])
@@ -246,11 +250,48 @@ def compare_fits(
                     "accuracy_difference": v["test_accuracy"] - r["test_accuracy"],
                 }
             )
+    return comparisons
+
+
+def compare_fits(
+    Z: np.ndarray,
+    y: np.ndarray,
+    Z_test: np.ndarray,
+    y_test: np.ndarray,
+    quick: bool,
+) -> dict[str, Any]:
+    """Our RVM and (if installed) ``fastrvm.RVC`` on the same features and RBF width,
+    interleaved; prints a table and returns the figures.
+
+    Times are medians of the fits of a row, wall clock and CPU time of this process; the
+    ratios use CPU time (on a shared machine the wall clock also counts the waits for a core;
+    both are single-threaded here). "Same accuracy": ours at most one test window less
+    accurate than the fastrvm row it is compared with.
+    """
+    fastrvm, ours_runs, fast_runs = _interleaved_fits(Z, y, 3 if quick else 5)
+    ours = ours_runs[0][0]
+    rows: dict[str, dict[str, Any]] = {}
+    rows["ours (RVMClassifier)"] = _fit_row(ours_runs, len(ours.relevance_vectors_), Z_test, y_test)
+    for name, runs in fast_runs.items():
+        rows[name] = _fit_row(runs, len(runs[0][0].relevance_), Z_test, y_test)
+    base = rows["ours (RVMClassifier)"]
+    one_window = 1.0 / len(y_test)
+    fast_default = rows.get("fastrvm.RVC()")
+    if fast_default is not None and not _as_accurate(
+        base["test_accuracy"], fast_default["test_accuracy"], one_window
+    ):
+        # fastrvm's defaults are more accurate: look for an RBF width of ours that is as accurate
+        wider = _wider_gamma_row(ours, Z, y, Z_test, y_test, fast_default["test_accuracy"])
+        if wider is not None:
+            rows[wider[0]] = wider[1]
+    _print_fit_table(rows, Z, ours.gamma_, fastrvm, len(y_test))
+    for r in rows.values():
+        del r["right"]
     return {
         "gamma": ours.gamma_,
         "iterations": [int(v) for v in ours.n_iter_],
         "rows": rows,
-        "same_accuracy_comparisons": comparisons,
+        "same_accuracy_comparisons": _same_accuracy_comparisons(rows, one_window),
     }
 
 
@@ -267,11 +308,115 @@ def bundled_card(path: Path = MODEL_CARD) -> dict[str, Any]:
     }
 
 
-def main(argv: list[str] | None = None) -> dict[str, Any]:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
     parser.add_argument("--json", help="also write the results to this JSON file")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def _test_stream(reps: int) -> np.ndarray:
+    """A seeded wrench stream long enough for 60 filling periods and ``reps`` timed ones."""
+    rng = np.random.default_rng(0)
+    stream = rng.normal(scale=0.2, size=(20 * (reps + 60), 6))
+    stream[:, 2] += np.sin(np.arange(len(stream)) / 300.0)
+    return stream
+
+
+def _time_pushes(det: Any, stream: np.ndarray, reps: int, check: bool) -> tuple[float, float]:
+    """One streaming decision = one push of a 20-sample period (hop 20 at 50 Hz): the window
+    filled by 60 periods, then ``reps`` pushes timed (``check``: each makes one decision)."""
+    for i in range(60):  # fill the window
+        det.push(stream[20 * i : 20 * (i + 1)], 0.02 * i, 0.001)
+    k = iter(range(60, 60 + reps))
+
+    def one_push() -> None:
+        i = next(k)
+        out = det.push(stream[20 * i : 20 * (i + 1)], 0.02 * i, 0.001)
+        if check:
+            assert len(out) == 1
+
+    return _median_us(one_push, reps)
+
+
+def _print_decisions(results: dict[str, Any], raw: dict[str, float]) -> None:
+    """The machine and the decision costs, streaming against the straightforward way."""
+    mach = results["machine"]
+    stream_us, stream_cpu_us = raw["stream_us"], raw["stream_cpu_us"]
+    naive_us, naive_cpu_us = raw["naive_us"], raw["naive_cpu_us"]
+    print(f"\nmachine: {mach['cpu']}, nproc {mach['nproc']}, load average {mach['load_avg_1min']}")
+    print(f"features: {results['n_features']}, relevance vectors: {results['n_relevance_vectors']}")
+    print(
+        f"streaming decision (push of 20 samples): {stream_us:8.1f} µs median wall, "
+        f"{stream_cpu_us:.1f} µs mean CPU"
+    )
+    print(
+        f"pywt.WaveletPacket + sklearn predict   : {naive_us:8.1f} µs median wall, "
+        f"{naive_cpu_us:.1f} µs mean CPU"
+    )
+    nb = results["bundled_relevance_vectors"]
+    print(f"bundled 'wpt-rvm' ({nb} RVs) decision    : {raw['bundled_us']:8.1f} µs")
+    print(f"speed-up (CPU time)                    : {raw['speedup']:8.1f} x")
+    print(f"same probabilities                     : max |diff| = {raw['diff']:.2e}")
+
+
+def _fastrvm_target(fits: dict[str, Any]) -> tuple[str, bool]:
+    """The "RVM fit >= 5 x fastrvm, same accuracy" target's value and verdict."""
+    comps = fits["same_accuracy_comparisons"]
+    # the least favourable same-accuracy comparison counts (fastrvm's defaults are its most
+    # accurate setting here; fit_intercept=True is the model class ours fits)
+    best = min(comps, key=lambda c: c["speedup_cpu"]) if comps else None
+    fast_default = fits["rows"].get("fastrvm.RVC()")
+    default_note = (
+        f"; fastrvm defaults: {fast_default['vs_ours_cpu']:.2f} x, accuracy "
+        f"{-100 * fast_default['accuracy_difference']:+.2f} % (p {fast_default['mcnemar_p']:.2f})"
+        if fast_default
+        else ""
+    )
+    value = (
+        f"{best['speedup_cpu']:.2f} x CPU ({best['speedup_wall']:.2f} x wall), "
+        f"{best['ours']} vs {best['fastrvm']}, accuracy "
+        f"{100 * best['accuracy_difference']:+.2f} %{default_note}"
+        if best
+        else "no comparison (fastrvm missing or no setting of ours as accurate)"
+    )
+    return value, bool(best and best["speedup_cpu"] >= 5.0)
+
+
+def _targets(
+    raw: dict[str, float], fits: dict[str, Any], card: dict[str, Any]
+) -> list[tuple[str, str, bool]]:
+    """Each target (README's speed section): its name, the measured value, whether met."""
+    stream_us, speedup = raw["stream_us"], raw["speedup"]
+    ours = fits["rows"]["ours (RVMClassifier)"]
+    return [
+        ("streaming decision <= 60 µs (median wall)", f"{stream_us:.1f} µs", stream_us <= 60.0),
+        (
+            "streaming >= 40 x pywt + sklearn (CPU)",
+            f"{speedup:.1f} x ({raw['naive_us'] / stream_us:.1f} x median wall)",
+            speedup >= 40.0,
+        ),
+        (
+            "RVM fit <= 1 s (paper-size set, CPU time)",
+            f"{ours['fit_cpu_s']:.3f} s CPU ({ours['fit_s']:.3f} s wall)",
+            ours["fit_cpu_s"] <= 1.0,
+        ),
+        ("RVM fit >= 5 x fastrvm, same accuracy", *_fastrvm_target(fits)),
+        (
+            "bundled model <= 15 relevance vectors",
+            f"{card['n_relevance_vectors']} ({card['card']})",
+            card["n_relevance_vectors"] <= 15,
+        ),
+        (
+            "bundled model >= 97 % held-out accuracy",
+            f"{100 * card['test_accuracy']:.2f} %",
+            card["test_accuracy"] >= 0.97,
+        ),
+    ]
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    args = _parser().parse_args(argv)
     reps = 300 if args.quick else 2000
     mach = machine()
 
@@ -283,32 +428,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     det = StreamingDetector.from_pipeline(pipe)
     n_rv = len(pipe.named_steps["clf"].relevance_vectors_)
 
-    # -- one streaming decision = one push of a 20-sample period (hop 20 at 50 Hz)
-    rng = np.random.default_rng(0)
-    stream = rng.normal(scale=0.2, size=(20 * (reps + 60), 6))
-    stream[:, 2] += np.sin(np.arange(len(stream)) / 300.0)
-    for i in range(60):  # fill the window
-        det.push(stream[20 * i : 20 * (i + 1)], 0.02 * i, 0.001)
-    k = iter(range(60, 60 + reps))
-
-    def one_push() -> None:
-        i = next(k)
-        out = det.push(stream[20 * i : 20 * (i + 1)], 0.02 * i, 0.001)
-        assert len(out) == 1
-
-    stream_us, stream_cpu_us = _median_us(one_push, reps)
-
+    stream = _test_stream(reps)
+    stream_us, stream_cpu_us = _time_pushes(det, stream, reps, check=True)
     # -- the same with the bundled model
     bundled = load_detector("wpt-rvm")
-    for i in range(60):
-        bundled.push(stream[20 * i : 20 * (i + 1)], 0.02 * i, 0.001)
-    kb = iter(range(60, 60 + reps))
-
-    def one_push_bundled() -> None:
-        i = next(kb)
-        bundled.push(stream[20 * i : 20 * (i + 1)], 0.02 * i, 0.001)
-
-    bundled_us, _ = _median_us(one_push_bundled, reps)
+    bundled_us, _ = _time_pushes(bundled, stream, reps, check=False)
 
     # -- the straightforward way, on the window the detector just used
     sig = force_torque_signals(stream[20 * (60 + reps) - 1024 : 20 * (60 + reps)])
@@ -343,66 +467,17 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "fits": fits,
         "bundled_card": card,
     }
-    print(f"\nmachine: {mach['cpu']}, nproc {mach['nproc']}, load average {mach['load_avg_1min']}")
-    print(f"features: {results['n_features']}, relevance vectors: {n_rv}")
-    print(
-        f"streaming decision (push of 20 samples): {stream_us:8.1f} µs median wall, "
-        f"{stream_cpu_us:.1f} µs mean CPU"
-    )
-    print(
-        f"pywt.WaveletPacket + sklearn predict   : {naive_us:8.1f} µs median wall, "
-        f"{naive_cpu_us:.1f} µs mean CPU"
-    )
-    nb = results["bundled_relevance_vectors"]
-    print(f"bundled 'wpt-rvm' ({nb} RVs) decision    : {bundled_us:8.1f} µs")
-    print(f"speed-up (CPU time)                    : {speedup:8.1f} x")
-    print(f"same probabilities                     : max |diff| = {diff:.2e}")
-
-    comps = fits["same_accuracy_comparisons"]
-    # the least favourable same-accuracy comparison counts (fastrvm's defaults are its most
-    # accurate setting here; fit_intercept=True is the model class ours fits)
-    best = min(comps, key=lambda c: c["speedup_cpu"]) if comps else None
-    fast_default = fits["rows"].get("fastrvm.RVC()")
-    default_note = (
-        f"; fastrvm defaults: {fast_default['vs_ours_cpu']:.2f} x, accuracy "
-        f"{-100 * fast_default['accuracy_difference']:+.2f} % (p {fast_default['mcnemar_p']:.2f})"
-        if fast_default
-        else ""
-    )
-    targets = [
-        ("streaming decision <= 60 µs (median wall)", f"{stream_us:.1f} µs", stream_us <= 60.0),
-        (
-            "streaming >= 40 x pywt + sklearn (CPU)",
-            f"{speedup:.1f} x ({naive_us / stream_us:.1f} x median wall)",
-            speedup >= 40.0,
-        ),
-        (
-            "RVM fit <= 1 s (paper-size set, CPU time)",
-            f"{ours['fit_cpu_s']:.3f} s CPU ({ours['fit_s']:.3f} s wall)",
-            ours["fit_cpu_s"] <= 1.0,
-        ),
-        (
-            "RVM fit >= 5 x fastrvm, same accuracy",
-            (
-                f"{best['speedup_cpu']:.2f} x CPU ({best['speedup_wall']:.2f} x wall), "
-                f"{best['ours']} vs {best['fastrvm']}, accuracy "
-                f"{100 * best['accuracy_difference']:+.2f} %{default_note}"
-                if best
-                else "no comparison (fastrvm missing or no setting of ours as accurate)"
-            ),
-            bool(best and best["speedup_cpu"] >= 5.0),
-        ),
-        (
-            "bundled model <= 15 relevance vectors",
-            f"{card['n_relevance_vectors']} ({card['card']})",
-            card["n_relevance_vectors"] <= 15,
-        ),
-        (
-            "bundled model >= 97 % held-out accuracy",
-            f"{100 * card['test_accuracy']:.2f} %",
-            card["test_accuracy"] >= 0.97,
-        ),
-    ]
+    raw = {
+        "stream_us": stream_us,
+        "stream_cpu_us": stream_cpu_us,
+        "naive_us": naive_us,
+        "naive_cpu_us": naive_cpu_us,
+        "bundled_us": bundled_us,
+        "speedup": speedup,
+        "diff": diff,
+    }
+    _print_decisions(results, raw)
+    targets = _targets(raw, fits, card)
     print("\ntargets:")
     for name, value, ok in targets:
         print(f"  {name:42s} {_verdict(ok):8s} {value}")

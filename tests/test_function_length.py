@@ -33,8 +33,6 @@ TO_SPLIT = frozenset(
         "envs/handover.py::HandOverEnv.step",
         "envs/scenario.py::_sample_v0",
         "evaluation/runner.py::run_episode",
-        "benchmarks/bench_detector.py::compare_fits",
-        "benchmarks/bench_detector.py::main",
     }
 )
 
