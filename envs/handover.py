@@ -257,7 +257,10 @@ def own_detector(detector: object) -> Detector | None:
     if isinstance(detector, str | os.PathLike):
         from handover_gym.detectors import load_detector
 
-        own: Any = load_detector(detector)
+        try:
+            own: Any = load_detector(detector)
+        except (ValueError, OSError) as err:
+            raise ValueError(f"detector={str(detector)!r}: {err}") from err
     else:
         for attr in ("push", "reset", "probabilities", "classes_"):
             if not hasattr(detector, attr):

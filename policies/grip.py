@@ -8,10 +8,10 @@ and it tightens again when the object slips (Parastegari et al. 2018). Everythin
 in the observation: the wrist's held load, the payload it believes it carries, its own grip.
 
 >>> binary_as_grip(np.array([0, 1, 2, 3]), np.array([False, False, False, True]))
-array([[ 0,  9],
-       [ 0,  0],
-       [ 2,  9],
-       [ 3,  0]])
+array([[0, 9],
+       [0, 0],
+       [2, 9],
+       [3, 0]])
 """
 
 from __future__ import annotations
