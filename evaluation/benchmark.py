@@ -68,9 +68,17 @@ GRIP_DEFAULTS: tuple[str, ...] = ("graded-release",)
 HELDOUT_SUITE = "heldout-v1"
 
 
-def _value(value: float | None) -> str:
-    """A target's measured value as the verdict line prints it."""
-    return "n/a" if value is None else f"{value:.3g}"
+def _value(metric: str, value: float | None) -> str:
+    """A target's measured value as the verdict line prints it (rates in %, delays in s).
+
+    >>> _value("dropped", 0.0056), _value("release_delay_from_contact", 0.5), _value("x", None)
+    ('0.6 %', '0.500 s', 'n/a')
+    """
+    if value is None:
+        return "n/a"
+    if metric.endswith(("_from_contact", "_s")):
+        return f"{value:.3f} s"
+    return f"{100 * value:.1f} %"
 
 
 def env_truth_keys(suite: Suite) -> frozenset[str]:
@@ -413,7 +421,7 @@ def _print_verdict(rows: list[dict[str, Any]]) -> None:
     check = report.target_check(rows)
     if check:
         met = ", ".join(
-            f"{check['targets'][k]}: {_value(check['values'][k])} {'met' if ok else 'NOT met'}"
+            f"{check['targets'][k]}: {_value(k, check['values'][k])} {'met' if ok else 'NOT met'}"
             for k, ok in check["met"].items()
         )
         print(f"targets of the best policy that has them ({check['policy']}): {met}")
