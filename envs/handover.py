@@ -462,39 +462,14 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             obstacle_probability=obstacle_probability,
             noise_scale=noise_scale,
         )
-        if collision_reflex is not None and (
-            isinstance(collision_reflex, bool)
-            or not isinstance(collision_reflex, int | float)
-            or not math.isfinite(collision_reflex)
-            or collision_reflex <= 0
-        ):
-            raise ValueError(
-                f"collision_reflex must be None or a force > 0 (N), got {collision_reflex!r}"
-            )
-        self.collision_reflex = None if collision_reflex is None else float(collision_reflex)
-        if (
-            isinstance(frame_skip, bool)
-            or not isinstance(frame_skip, int | np.integer)
-            or not 1 <= frame_skip <= MAX_FRAME_SKIP
-        ):
-            raise ValueError(
-                f"frame_skip must be an int in [1, {MAX_FRAME_SKIP}] (physics steps of 1 ms per "
-                f"env step: at most the static window measured before an episode), got "
-                f"{frame_skip!r}"
-            )
-        frame_skip = int(frame_skip)
-        for name, value, high in (
-            ("collision_deadline", collision_deadline, 60.0),
-            ("outcome_weight", outcome_weight, MAX_WEIGHT),
-            ("delay_weight", delay_weight, MAX_WEIGHT),
-            ("force_weight", force_weight, MAX_WEIGHT),
-        ):
-            if (
-                isinstance(value, bool)
-                or not isinstance(value, int | float | np.integer | np.floating)
-                or not 0 <= value <= high
-            ):
-                raise ValueError(f"{name} must be a number in [0, {high:g}], got {value!r}")
+        self.collision_reflex = _checked_reflex(collision_reflex)
+        frame_skip = _checked_frame_skip(frame_skip)
+        _check_bounded(
+            collision_deadline=(collision_deadline, 60.0),
+            outcome_weight=(outcome_weight, MAX_WEIGHT),
+            delay_weight=(delay_weight, MAX_WEIGHT),
+            force_weight=(force_weight, MAX_WEIGHT),
+        )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode={render_mode!r} is not one of {self.metadata['render_modes']}"
@@ -509,34 +484,10 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
 
         version = self.version
         self.scene = HandOverScene(_scene_options(version))
-        # Render arguments are checked here, not at the first render.
-        model = self.scene.model
-        for name, size, limit in (
-            ("width", width, model.vis.global_.offwidth),
-            ("height", height, model.vis.global_.offheight),
-        ):
-            if isinstance(size, bool) or not isinstance(size, int | np.integer):
-                raise TypeError(f"{name} must be an int (px), got {type(size).__name__}")
-            if not 1 <= size <= limit:
-                raise ValueError(
-                    f"{name} must be in [1, {limit}] px (the scene's offscreen buffer), "
-                    f"got {size!r}"
-                )
-        cameras = [model.camera(i).name for i in range(model.ncam)]
-        if not isinstance(camera, str) or camera not in cameras:
-            raise ValueError(f"camera must be one of {cameras}, got {camera!r}")
+        _check_render(self.scene.model, width, height, camera)  # here, not at the first render
         self.dt_physics = float(self.scene.model.opt.timestep)
         self.control_dt = self.dt_physics * frame_skip
-        self.generator = JointTrajectoryGenerator(
-            7,
-            max_velocity=[max_velocity] * 7,
-            max_acceleration=[max_acceleration] * 7,
-            max_jerk=[max_jerk] * 7,
-            dt=self.dt_physics,
-            q_min=self.scene.arm_range[:, 0],
-            q_max=self.scene.arm_range[:, 1],
-            **_brake_kwargs(version.brake_limits),
-        )
+        self.generator = self._arm_generator(version, max_velocity, max_acceleration, max_jerk)
         self.wrist = None if version.sensor is None else EstimatedWrist(version.sensor)
         self.ik = DampedLeastSquaresIK(
             self.scene.model, "pinch", ARM_JOINTS, damping=1e-2, max_iterations=2
@@ -544,14 +495,35 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         self.detector = own_detector(detector)
         self._contacts = ContactIndex.from_names(CONTACT_NAMES)
 
-        self._grip = version.gripper is not None
-        space = grip_action_space() if self._grip else action_space()
-        self.action_space = cast("gym.spaces.Space[np.int64]", space)
-        self.observation_space = observation_space(self._grip)
-        self._obs_low, self._obs_high = saturation_bounds(self._grip)
-        self._obs_size = int(self._obs_low.shape[0])
+        self._set_spaces(version.gripper is not None)
         self._renderer: mujoco.Renderer | None = None
         self.scenario: Scenario | None = None
+
+    def _arm_generator(
+        self, version: HandOverVersion, velocity: float, acceleration: float, jerk: float
+    ) -> JointTrajectoryGenerator:
+        """Ruckig for the 7 joints at the physics rate: the tracking limits (rad/s, rad/s²,
+        rad/s³) and, for a stop, the version's arm's braking limits."""
+        return JointTrajectoryGenerator(
+            7,
+            max_velocity=[velocity] * 7,
+            max_acceleration=[acceleration] * 7,
+            max_jerk=[jerk] * 7,
+            dt=self.dt_physics,
+            q_min=self.scene.arm_range[:, 0],
+            q_max=self.scene.arm_range[:, 1],
+            **_brake_kwargs(version.brake_limits),
+        )
+
+    def _set_spaces(self, grip: bool) -> None:
+        """The action and observation spaces of the version (``grip``: it commands the grip)
+        and the observation's saturation bounds."""
+        self._grip = grip
+        space = grip_action_space() if grip else action_space()
+        self.action_space = cast("gym.spaces.Space[np.int64]", space)
+        self.observation_space = observation_space(grip)
+        self._obs_low, self._obs_high = saturation_bounds(grip)
+        self._obs_size = int(self._obs_low.shape[0])
 
     @staticmethod
     def scenario_distribution(
@@ -579,27 +551,11 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        if seed is not None and (
-            not isinstance(seed, int | np.integer) or isinstance(seed, bool | np.bool_)
-        ):
-            raise TypeError(f"seed must be None or an int >= 0, got {type(seed).__name__}")
-        if seed is not None and seed < 0:
-            raise ValueError(f"seed must be None or an int >= 0, got {seed!r}")
-        seed = None if seed is None else int(seed)
+        seed = _checked_seed(seed)
         if options is not None and not isinstance(options, Mapping):
             raise TypeError(f"options must be None or a dict, got {type(options).__name__}")
         super().reset(seed=seed)
-        options = dict(options or {})
-        scenario = options.pop("scenario", None)
-        if options:
-            raise ValueError(f"unknown reset options {sorted(options)}; known: ['scenario']")
-        if scenario is None:
-            scenario = draw_scenario(self.np_random, self.distribution)
-        elif isinstance(scenario, dict):
-            scenario = Scenario.from_dict(scenario)
-        elif not isinstance(scenario, Scenario):
-            raise TypeError(f"scenario must be a Scenario or dict, got {type(scenario).__name__}")
-        self.scenario = s = scenario
+        self.scenario = s = self._episode_scenario(options)
         scene = self.scene
 
         geometry = scene.prepare_episode(s)
@@ -610,17 +566,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         scene.update_payload()
         scene.compensate_payload_gravity()
         scene.settle(SETTLE_TIME)
-        hand_kp = float(scene.model.actuator_gainprm[scene.hand_act[2], 0])  # N/m
-        take_lift = s.take_fraction * s.weight / hand_kp
-        self.partner = PartnerController(
-            s,
-            geometry.hand_rest,
-            geometry.pregrasp,
-            geometry.grasp_offset,
-            geometry.bump_offset,
-            take_lift=take_lift,
-            lift_per_newton=1.0 / hand_kp,
-        )
+        self.partner = self._make_partner(s, geometry)
 
         q = np.array(HOME_Q)  # the servos' set-point (the measured pose sags a little)
         self.generator.reset(q)
@@ -676,6 +622,34 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         info.update(reward_outcome=0.0, reward_delay=0.0, reward_force=0.0)
         return obs, info
 
+    def _make_partner(self, s: Scenario, geometry: Any) -> PartnerController:
+        """The episode's partner, its hand servo's stiffness turning forces into lifts."""
+        hand_kp = float(self.scene.model.actuator_gainprm[self.scene.hand_act[2], 0])  # N/m
+        return PartnerController(
+            s,
+            geometry.hand_rest,
+            geometry.pregrasp,
+            geometry.grasp_offset,
+            geometry.bump_offset,
+            take_lift=s.take_fraction * s.weight / hand_kp,
+            lift_per_newton=1.0 / hand_kp,
+        )
+
+    def _episode_scenario(self, options: Mapping[str, Any] | None) -> Scenario:
+        """The episode's scenario: ``options["scenario"]`` (a Scenario or its dict) replayed,
+        or one drawn from ``self.np_random``; any other option is a ValueError."""
+        options = dict(options or {})
+        scenario = options.pop("scenario", None)
+        if options:
+            raise ValueError(f"unknown reset options {sorted(options)}; known: ['scenario']")
+        if scenario is None:
+            return draw_scenario(self.np_random, self.distribution)
+        if isinstance(scenario, dict):
+            return Scenario.from_dict(scenario)
+        if not isinstance(scenario, Scenario):
+            raise TypeError(f"scenario must be a Scenario or dict, got {type(scenario).__name__}")
+        return scenario
+
     # ------------------------------------------------------------------ step
     def step(
         self, action: Any
@@ -684,16 +658,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             raise RuntimeError("call reset() before step()")
         if self.judge.outcome is not None:
             raise RuntimeError("the episode has ended; call reset()")
-        if self._grip:
-            arm_command, level = _check_grip_action(action)
-            self._apply_grip(GRIP_LADDER_N[level], self._t)
-            action = Action.STOP if arm_command == ArmCommand.STOP else Action.CONTINUE
-            if arm_command == ArmCommand.RETRACT:
-                action = Action.RETRACT
-            elif arm_command == ArmCommand.PROBE:
-                self._start_probe(self._t)
-        else:
-            action = _check_action(action)
+        action = self._take_action(action)
         scene = self.scene
         t = self._t
         dt = self.dt_physics
@@ -716,14 +681,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             arm, gripper, hand, fingers, self.partner.grip_limits(times), gripper_force
         )
         self._check_stable()
-        noise = self._noise(n)
-        if self.wrist is None:
-            rec = scene.process(sensordata, noise)
-        else:  # measured wrench with the estimated compensation (no exact one computed)
-            exact, positions, axes = scene.wrist_stream(sensordata)
-            reading = self.wrist.process(exact, noise, positions, axes)
-            rec = scene.process(sensordata, noise, measured=(reading.raw, reading.wrench))
-            self._overload = reading.overload
+        rec = self._measure(sensordata, self._noise(n))
         self._steps += 1
         self._t = self._steps * n * dt  # from the step count: no drift over an episode
         w = rec.wrench
@@ -870,6 +828,30 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             delay = -self.delay_weight * self.frame_skip * self.dt_physics
         force = -self.force_weight * max(0.0, peak - FORCE_FREE)
         return {"reward_outcome": 0.0, "reward_delay": delay, "reward_force": force}
+
+    def _measure(self, sensordata: FloatArray, noise: FloatArray) -> PeriodRecord:
+        """The period's record: the exact wrench plus noise (no sensor model), or what the
+        wrist sensor model measures, compensated with the estimated payload and motion."""
+        scene = self.scene
+        if self.wrist is None:
+            return scene.process(sensordata, noise)
+        exact, positions, axes = scene.wrist_stream(sensordata)
+        reading = self.wrist.process(exact, noise, positions, axes)
+        self._overload = reading.overload
+        return scene.process(sensordata, noise, measured=(reading.raw, reading.wrench))
+
+    def _take_action(self, action: Any) -> Action:
+        """The arm's command of a checked action. A grip-commanding version's grip part is
+        applied here (and a probe started); its arm part maps onto :class:`Action`."""
+        if not self._grip:
+            return _check_action(action)
+        arm_command, level = _check_grip_action(action)
+        self._apply_grip(GRIP_LADDER_N[level], self._t)
+        if arm_command == ArmCommand.PROBE:
+            self._start_probe(self._t)
+        return {ArmCommand.STOP: Action.STOP, ArmCommand.RETRACT: Action.RETRACT}.get(
+            arm_command, Action.CONTINUE
+        )
 
     def _release(self, t: float) -> None:
         """Open the gripper: the robot no longer counts the object in its payload; a moving
@@ -1121,6 +1103,74 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
 
 def _rebuild(cls: type[HandOverEnv], kwargs: dict[str, Any]) -> HandOverEnv:
     return cls(**kwargs)
+
+
+def _checked_seed(seed: Any) -> int | None:
+    """A reset seed: None or an int >= 0 (NumPy integers too, not bools)."""
+    if seed is not None and (
+        not isinstance(seed, int | np.integer) or isinstance(seed, bool | np.bool_)
+    ):
+        raise TypeError(f"seed must be None or an int >= 0, got {type(seed).__name__}")
+    if seed is not None and seed < 0:
+        raise ValueError(f"seed must be None or an int >= 0, got {seed!r}")
+    return None if seed is None else int(seed)
+
+
+def _checked_reflex(collision_reflex: Any) -> float | None:
+    """The reflex threshold as a float (N), or None; anything else is a ValueError."""
+    if collision_reflex is not None and (
+        isinstance(collision_reflex, bool)
+        or not isinstance(collision_reflex, int | float)
+        or not math.isfinite(collision_reflex)
+        or collision_reflex <= 0
+    ):
+        raise ValueError(
+            f"collision_reflex must be None or a force > 0 (N), got {collision_reflex!r}"
+        )
+    return None if collision_reflex is None else float(collision_reflex)
+
+
+def _checked_frame_skip(frame_skip: Any) -> int:
+    """The control period in physics steps, an int in [1, :data:`MAX_FRAME_SKIP`]."""
+    if (
+        isinstance(frame_skip, bool)
+        or not isinstance(frame_skip, int | np.integer)
+        or not 1 <= frame_skip <= MAX_FRAME_SKIP
+    ):
+        raise ValueError(
+            f"frame_skip must be an int in [1, {MAX_FRAME_SKIP}] (physics steps of 1 ms per "
+            f"env step: at most the static window measured before an episode), got "
+            f"{frame_skip!r}"
+        )
+    return int(frame_skip)
+
+
+def _check_bounded(**values: tuple[Any, float]) -> None:
+    """Each ``name=(value, high)`` a number in ``[0, high]``, in the order given."""
+    for name, (value, high) in values.items():
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float | np.integer | np.floating)
+            or not 0 <= value <= high
+        ):
+            raise ValueError(f"{name} must be a number in [0, {high:g}], got {value!r}")
+
+
+def _check_render(model: mujoco.MjModel, width: Any, height: Any, camera: Any) -> None:
+    """The render size within the scene's offscreen buffer, a camera the scene has."""
+    for name, size, limit in (
+        ("width", width, model.vis.global_.offwidth),
+        ("height", height, model.vis.global_.offheight),
+    ):
+        if isinstance(size, bool) or not isinstance(size, int | np.integer):
+            raise TypeError(f"{name} must be an int (px), got {type(size).__name__}")
+        if not 1 <= size <= limit:
+            raise ValueError(
+                f"{name} must be in [1, {limit}] px (the scene's offscreen buffer), got {size!r}"
+            )
+    cameras = [model.camera(i).name for i in range(model.ncam)]
+    if not isinstance(camera, str) or camera not in cameras:
+        raise ValueError(f"camera must be one of {cameras}, got {camera!r}")
 
 
 #: MuJoCo's warnings of a diverging simulation.

@@ -28,9 +28,6 @@ KERNELS = frozenset(
 TO_SPLIT = frozenset(
     {
         "envs/handover_scene.py::HandOverScene.__init__",
-        "envs/handover.py::HandOverEnv.__init__",
-        "envs/handover.py::HandOverEnv.reset",
-        "envs/handover.py::HandOverEnv.step",
         "envs/scenario.py::_sample_v0",
         "evaluation/runner.py::run_episode",
     }
