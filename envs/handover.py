@@ -592,7 +592,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
                 self.version.gripper, self.dt_physics, self._grip_command
             )
         self._reflex_pending = False
-        self._unstable_seen = {k: int(scene.data.warning[k].number) for k in _UNSTABLE}
+        self._unstable_seen = scene.warning_counts[_UNSTABLE].copy()
         self._overload = False
         self._t = 0.0
         self._phase = "track"
@@ -782,13 +782,13 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
     def _check_stable(self) -> None:
         """An unstable simulation is an error, never an outcome: MuJoCo flags bad
         accelerations (and resets its state) when the physics diverges."""
-        warnings = self.scene.data.warning
-        for kind in _UNSTABLE:
-            if warnings[kind].number > self._unstable_seen.get(kind, 0):
-                raise SimulationUnstable(
-                    f"the simulation became unstable at t = {self._t:.3f} s "
-                    f"({mujoco.mjtWarning(kind).name}); scenario: {self.scenario}"
-                )
+        grown = self.scene.warning_counts[_UNSTABLE] > self._unstable_seen
+        if grown.any():
+            kind = _UNSTABLE[int(np.argmax(grown))]
+            raise SimulationUnstable(
+                f"the simulation became unstable at t = {self._t:.3f} s "
+                f"({mujoco.mjtWarning(kind).name}); scenario: {self.scenario}"
+            )
 
     def _commanded_grip(self, times: FloatArray) -> tuple[FloatArray, FloatArray]:
         """A force-controlled gripper's tendon set-points and force limits: the force as its
@@ -861,14 +861,8 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         if self._release_time is None:
             self._release_time = t
         self._last_release = t
-        fingers = self.scene.data.qpos[self.scene.finger_qadr]
-        self._gripper_from = float(fingers.mean())  # the tendon is the fingers' mean
         self._grip_command = 0.0
-        self.scene.object_held = False
-        self.scene.update_payload()
-        if self.wrist is not None:  # the robot switches to its calibrated gripper
-            self.wrist.set_payload(self.scene.payload)
-        self._payload_weight = self._believed_payload_mass() * GRAVITY
+        self._switch_payload(holding=False)
         if not gen.is_at_rest and self._phase != "retract":
             gen.brake()
             self._phase = "stop"
@@ -885,14 +879,20 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             self._released = False
             self._regrips += 1
             self._regrip_time = t
-            fingers = self.scene.data.qpos[self.scene.finger_qadr]
-            self._gripper_from = float(fingers.mean())
-            self.scene.object_held = True
-            self.scene.update_payload()
-            if self.wrist is not None:
-                self.wrist.set_payload(self.scene.payload)
-            self._payload_weight = self._believed_payload_mass() * GRAVITY
+            self._switch_payload(holding=True)
         self._grip_command = force
+
+    def _switch_payload(self, holding: bool) -> None:
+        """The fingers start moving from where they are (the tendon is the fingers' mean),
+        and the robot counts the object in its payload or not: its compensation switches
+        between the gripper with the object and the calibrated gripper alone."""
+        fingers = self.scene.data.qpos[self.scene.finger_qadr]
+        self._gripper_from = float(fingers.mean())
+        self.scene.object_held = holding
+        self.scene.update_payload()
+        if self.wrist is not None:
+            self.wrist.set_payload(self.scene.payload)
+        self._payload_weight = self._believed_payload_mass() * GRAVITY
 
     def _start_probe(self, t: float) -> None:
         """Start a probe (a small tug towards the robot and back) while presenting."""
@@ -1174,10 +1174,12 @@ def _check_render(model: mujoco.MjModel, width: Any, height: Any, camera: Any) -
 
 
 #: MuJoCo's warnings of a diverging simulation.
-_UNSTABLE = (
-    int(mujoco.mjtWarning.mjWARN_BADQACC),
-    int(mujoco.mjtWarning.mjWARN_BADQPOS),
-    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+_UNSTABLE = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    ]
 )
 
 

@@ -361,6 +361,11 @@ class HandOverScene:
         self._warmstart0 = np.empty((1, m.nv))
         self._warnings = self.data.warning.number  # a view of the data's warning counts
 
+    @property
+    def warning_counts(self) -> NDArray[np.int32]:
+        """MuJoCo's warning counts by ``mjtWarning`` (a view: it follows the data)."""
+        return self._warnings
+
     # ------------------------------------------------------------------ object variants
     @staticmethod
     def _object_variants(
