@@ -198,6 +198,26 @@ def _gripper_servo(spec: mujoco.MjSpec, options: SceneOptions) -> None:
         act.forcerange = [-2.0 * options.gripper_force, 2.0 * options.gripper_force]
 
 
+def _element_id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+    """The id of the named element of ``kind`` (an error naming it if the MJCF lacks it)."""
+    i = int(mujoco.mj_name2id(model, kind, name))
+    if i < 0:
+        raise KeyError(f"the hand-over MJCF has no {kind.name} named {name!r}")
+    return i
+
+
+def _scene_spec(options: SceneOptions) -> mujoco.MjSpec:
+    """The bundled MJCF with ``options``' changes, ready to compile."""
+    spec = mujoco.MjSpec.from_file(asset_path())
+    if options.free_obstacles:
+        _free_obstacles(spec, options)
+    if options.hand_timeconst is not None:
+        for name in ("palm", "partner_pad_left", "partner_pad_right"):
+            spec.geom(name).solref = [options.hand_timeconst, 1.0]
+    _gripper_servo(spec, options)
+    return spec
+
+
 class HandOverScene:
     """Model, data and named elements of the hand-over scene.
 
@@ -207,29 +227,26 @@ class HandOverScene:
 
     def __init__(self, options: SceneOptions | None = None) -> None:
         self.options = options = options or SceneOptions()
-        spec = mujoco.MjSpec.from_file(asset_path())
-        if options.free_obstacles:
-            _free_obstacles(spec, options)
-        if options.hand_timeconst is not None:
-            for name in ("palm", "partner_pad_left", "partner_pad_right"):
-                spec.geom(name).solref = [options.hand_timeconst, 1.0]
-        _gripper_servo(spec, options)
+        spec = _scene_spec(options)
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
-        m = self.model
         self._ring_props = self._object_variants(spec)
+        self._find_joints_and_actuators()
+        self._find_bodies_and_sites()
+        self._find_sensors()
+        self._period_columns()
+        self._period_buffers()
+
+    def _find_joints_and_actuators(self) -> None:
+        """Addresses of the arm's, the gripper's, the partner's and the object's joints and
+        actuators."""
+        m = self.model
 
         def jid(name: str) -> int:
-            return int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name))
+            return _element_id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
 
         def aid(name: str) -> int:
-            return int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, name))
-
-        def bid(name: str) -> int:
-            return int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name))
-
-        def gid(name: str) -> int:
-            return int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name))
+            return _element_id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
 
         self.arm_qadr = np.array([m.jnt_qposadr[jid(j)] for j in ARM_JOINTS])
         self.arm_dadr = np.array([m.jnt_dofadr[jid(j)] for j in ARM_JOINTS])
@@ -248,36 +265,53 @@ class HandOverScene:
             [m.jnt_qposadr[jid("partner_left")], m.jnt_qposadr[jid("partner_right")]]
         )
         self.partner_finger_act = np.array([aid("partner_left"), aid("partner_right")])
-        self.object_body = bid("bidule")
         self.object_qadr = int(m.jnt_qposadr[jid("bidule")])
         self.object_dadr = int(m.jnt_dofadr[jid("bidule")])
+        self.obstacle_qadr: dict[str, int] = {}
+        self.obstacle_dadr: dict[str, int] = {}
+        if self.options.free_obstacles:
+            for name in ("bottle", "box"):
+                self.obstacle_qadr[name] = int(m.jnt_qposadr[jid(name)])
+                self.obstacle_dadr[name] = int(m.jnt_dofadr[jid(name)])
+
+    def _find_bodies_and_sites(self) -> None:
+        """Ids of the bodies, geoms and sites the episode places, weighs or reads."""
+        m = self.model
+
+        def bid(name: str) -> int:
+            return _element_id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+
+        def gid(name: str) -> int:
+            return _element_id(m, mujoco.mjtObj.mjOBJ_GEOM, name)
+
+        def site(name: str) -> int:
+            return _element_id(m, mujoco.mjtObj.mjOBJ_SITE, name)
+
+        self.object_body = bid("bidule")
         self.gripper_bodies = np.array([bid("gripper"), bid("finger_left"), bid("finger_right")])
         self.hand_body = bid("partner_hand")
         self.bottle_body = bid("bottle")
         self.box_body = bid("box")
-        self.obstacle_qadr: dict[str, int] = {}
-        self.obstacle_dadr: dict[str, int] = {}
         self.stand_body: dict[str, int] = {}
-        if options.free_obstacles:
+        if self.options.free_obstacles:
             for name in ("bottle", "box"):
-                self.obstacle_qadr[name] = int(m.jnt_qposadr[jid(name)])
-                self.obstacle_dadr[name] = int(m.jnt_dofadr[jid(name)])
                 self.stand_body[name] = bid(f"{name}_stand")
         self.ring_geoms = (gid("ring1"), gid("ring2"))
         self.object_geoms = (gid("bidule_body"), gid("bidule_antenna"), *self.ring_geoms)
         self.ring_rgba = m.geom_rgba[list(self.ring_geoms)].copy()
-
-        def site(name: str) -> int:
-            return int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, name))
-
         self.wrist_site = site("wrist_ft")
         self.pinch_site = site("pinch")
         self.handle_site = site("handle")
         self.robot_grasp_site = site("robot_grasp")
         self.palm_site = site("palm")
 
+    def _find_sensors(self) -> None:
+        """Where each sensor's values sit in a sensordata row (the wrist's, the pads', the
+        contacts'), checked where the period's reads rely on adjacency."""
+        m = self.model
+
         def sensor(name: str) -> slice:
-            i = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name))
+            i = _element_id(m, mujoco.mjtObj.mjOBJ_SENSOR, name)
             adr = int(m.sensor_adr[i])
             return slice(adr, adr + int(m.sensor_dim[i]))
 
@@ -299,12 +333,6 @@ class HandOverScene:
             sensor("partner_pad_left").start + 2,
             sensor("partner_pad_right").start + 2,
         ]
-        self._partner_sign = np.array([-1.0, 1.0])  # left pad pushes -y, right pad +y
-        left, right = self.s_partner_pads
-        # the two columns as a strided slice (a view instead of a gather)
-        self._partner_cols: slice | list[int] = (
-            slice(left, right + 1, right - left) if right > left else self.s_partner_pads
-        )
         # contact sensors: "found" then the 3-D force; gathered in one fancy index per period
         self._contact_cols = np.array(
             [[sensor(name).start + 1 + k for k in range(3)] for name in CONTACT_NAMES]
@@ -316,6 +344,16 @@ class HandOverScene:
         self.s_wrist_pos = sensor("wrist_pos")
         self.s_pinch_pos = sensor("pinch_pos")
         self.nsensordata = int(m.nsensordata)
+
+    def _period_columns(self) -> None:
+        """The period's reads and writes as slices and strided views where the columns are
+        consecutive (cheaper than fancy indices)."""
+        self._partner_sign = np.array([-1.0, 1.0])  # left pad pushes -y, right pad +y
+        left, right = self.s_partner_pads
+        # the two columns as a strided slice (a view instead of a gather)
+        self._partner_cols: slice | list[int] = (
+            slice(left, right + 1, right - left) if right > left else self.s_partner_pads
+        )
         self._ctrl_cols = _ControlColumns(
             _columns(self.arm_act),
             self.gripper_act,
@@ -330,9 +368,13 @@ class HandOverScene:
         self._contact_block = base if np.array_equal(cols, expected) else None
         self._pad_cols = _columns(np.array(self.s_pads))
         self._arm_dofs = _columns(self.arm_dadr)
+
+    def _period_buffers(self) -> None:
+        """Views of the data's buffers, the payload's state and the rollout's buffers, made
+        once for the scene's life."""
+        m, d = self.model, self.data
         # views of the data's buffers (valid for the data's life): the wrist site's
         # orientation (3, 3) and position, and the applied joint forces
-        d = self.data
         self._wrist_views = (
             d.site_xmat[self.wrist_site].reshape(3, 3),
             d.site_xpos[self.wrist_site],
@@ -352,14 +394,14 @@ class HandOverScene:
         # loop): from the data's own state and warm start, with the controls and the applied
         # joint forces of every step given; the data ends as the loop would leave it.
         self._rollout = mujoco.rollout.Rollout(nthread=0)
-        self._models, self._datas = [m], [self.data]
+        self._models, self._datas = [m], [d]
         self._control_spec = int(
             mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
         )
         self._state_spec = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
         self._state0 = np.empty((1, mujoco.mj_stateSize(m, self._state_spec)))
         self._warmstart0 = np.empty((1, m.nv))
-        self._warnings = self.data.warning.number  # a view of the data's warning counts
+        self._warnings = d.warning.number  # a view of the data's warning counts
 
     @property
     def warning_counts(self) -> NDArray[np.int32]:

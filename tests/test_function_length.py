@@ -27,7 +27,6 @@ KERNELS = frozenset(
 #: To split: over the limit today, each owned by the engineer working on its module.
 TO_SPLIT = frozenset(
     {
-        "envs/handover_scene.py::HandOverScene.__init__",
         "envs/scenario.py::_sample_v0",
         "evaluation/runner.py::run_episode",
     }
