@@ -32,6 +32,9 @@ GRIPPER_OPEN = 0.0
 GRIPPER_CLOSED = 0.05
 #: Finger travel at which the pads touch the 50 mm wide object (m).
 GRIPPER_CONTACT = 0.022
+#: Travel of each partner finger at which its pad touches the 50 mm wide object (m): the pads'
+#: inner faces start 50 mm from the hand's centre line (``envs/assets/handover.xml``).
+PARTNER_PAD_CONTACT = 0.0245
 #: World position of the partner's shoulder frame (the hand's servos are relative to it).
 PARTNER_ORIGIN = np.array([1.35, 0.0, 1.25])
 #: Obstacle geometry (half sizes, m), as in the XML.
@@ -596,6 +599,30 @@ class HandOverScene:
     def partner_squeeze(self) -> FloatArray:
         """Current squeeze of the partner's two pads on the object (N, along the closing axis)."""
         return np.asarray(self.data.sensordata[self._partner_cols] * self._partner_sign)
+
+    def place_in_partner_hand(
+        self, hand: FloatArray, grasp_offset: FloatArray, finger_set: float, grip: float
+    ) -> None:
+        """Receive-v0: the object between the partner's pads, the robot's gripper open.
+
+        The partner's hand origin at ``hand`` (world, m) at rest, the object moved (its
+        orientation kept) so its handle is ``grasp_offset`` in front of the hand, the
+        partner's pads just touching it with their servo at ``finger_set`` (m) and force
+        limit ``grip`` (N per pad), the robot's fingers fully open; the robot's payload is its
+        gripper alone.
+        """
+        m, d = self.model, self.data
+        self.move_hand(hand)
+        adr = self.object_qadr
+        d.qpos[adr : adr + 3] += hand - np.asarray(grasp_offset) - self.site_pos(self.handle_site)
+        d.qvel[self.object_dadr : self.object_dadr + 6] = 0.0
+        d.qpos[self.partner_finger_qadr] = PARTNER_PAD_CONTACT
+        d.ctrl[self.partner_finger_act] = finger_set
+        m.actuator_forcerange[self.partner_finger_act] = (-grip, grip)
+        d.qpos[self.finger_qadr] = GRIPPER_OPEN
+        d.ctrl[self.gripper_act] = GRIPPER_OPEN
+        self.object_held = False
+        mujoco.mj_forward(m, d)
 
     def move_hand(self, hand: FloatArray) -> None:
         """Put the partner's hand origin at ``hand`` (world, m), at rest."""
