@@ -98,6 +98,7 @@ class PeriodRecord(NamedTuple):
     contacts: FloatArray  # (len(CONTACT_NAMES), n) contact force magnitudes, N
     partner_lift: FloatArray  # (n,) upward force of the partner's pads and palm on the object
     pinch_pos: FloatArray  # (n, 3) pinch point, world, m
+    partner_force: FloatArray  # (n, 3) net force of the partner's pads and palm, world, N
 
 
 @dataclass(frozen=True)
@@ -343,6 +344,13 @@ class HandOverScene:
         # z components of the partner's pad and palm forces on the object (world frame)
         self._lift_cols = np.array(
             [sensor(n).start + 3 for n in ("partner_pad_left", "partner_pad_right", "object_palm")]
+        )
+        # the partner's pad and palm forces on the object (world frame), (3 sensors, 3 axes)
+        self._partner_force_cols = np.array(
+            [
+                [sensor(n).start + 1 + k for k in range(3)]
+                for n in ("partner_pad_left", "partner_pad_right", "object_palm")
+            ]
         )
         self.s_wrist_pos = sensor("wrist_pos")
         self.s_pinch_pos = sensor("pinch_pos")
@@ -820,4 +828,5 @@ class HandOverScene:
             contacts=contacts,
             partner_lift=sensordata[:, self._lift_cols].sum(axis=1),
             pinch_pos=sensordata[:, self.s_pinch_pos],
+            partner_force=sensordata[:, self._partner_force_cols].sum(axis=1),
         )
