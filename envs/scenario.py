@@ -598,39 +598,12 @@ def perturb_scenario(
 
 
 def _sample_v0(rng: np.random.Generator, dist: ScenarioDistribution) -> Scenario:
-    behaviour = str(rng.choice(dist.behaviours))
-    speed = str(rng.choice(dist.speeds))
-    rings = int(rng.choice(dist.rings))
-    orientation = str(rng.choice(dist.orientations))
-
-    # Obstacle: "none" when allowed alone; otherwise with obstacle_probability.
-    real = [o for o in dist.obstacles if o != "none"]
-    if real and ("none" not in dist.obstacles or rng.random() < dist.obstacle_probability):
-        obstacle = str(rng.choice(real))
-    else:
-        obstacle = "none"
-    if obstacle == "table" and orientation == "horizontal":
-        others = [o for o in dist.orientations if o != "horizontal"]
-        if others:
-            orientation = str(rng.choice(others))
-        else:
-            obstacle = str(rng.choice([o for o in real if o != "table"] or ["none"]))
-    weight = object_mass(rings) * GRAVITY
-
-    # Grip: what the partner's pads can hold by friction, a share of the weight.
-    if behaviour == "weak_grasp":
-        capacity = weight * rng.uniform(*WEAK_GRIP_SHARE)
-    else:
-        capacity = weight * rng.uniform(*FIRM_GRIP_SHARE)
-    grasp_force = float(min(capacity / grip_capacity(1.0), 45.0))
-
-    # Tug strength: enough to carry the object (1.3-2x its weight, at least 12 N) but, for a
-    # firm grasp, below 80 % of the grip, so a firm grip does not slip when the robot holds on.
-    pull_force = float(max(12.0, weight * rng.uniform(1.3, 2.0)))
-    if behaviour != "weak_grasp":
-        pull_force = min(pull_force, 0.8 * grip_capacity(grasp_force))
+    """HandOver-v0's draw: the categories, the partner's forces, its reach and pull, the
+    exchange point, the sensor noise, then its timing (this order: every draw of a seed
+    keeps its place in the generator's stream)."""
+    behaviour, speed, rings, orientation, obstacle = _draw_categories(rng, dist)
+    grasp_force, pull_force = _draw_forces(rng, behaviour, object_mass(rings) * GRAVITY)
     reach = REACH_DURATIONS[speed] * float(rng.uniform(0.85, 1.15))
-    pace = partner_pace(reach)
     pull_dir = np.array([1.0, rng.uniform(-0.3, 0.3), rng.uniform(-0.1, 0.4)])
     miss = np.zeros(3)
     if behaviour == "miss":
@@ -643,8 +616,76 @@ def _sample_v0(rng: np.random.Generator, dist: ScenarioDistribution) -> Scenario
         float(rng.uniform(-0.12, 0.12)),
         float(rng.uniform(-0.15, 0.0)),
     )
-    noise_scale = dist.noise_scale
-    noise = SensorNoise(
+    noise = _draw_noise(rng, dist.noise_scale)
+    timing = _draw_timing(rng, partner_pace(reach))
+    return Scenario(
+        behaviour=behaviour,
+        speed=speed,
+        reach_duration=float(reach),
+        reach_start=timing["reach_start"],
+        meeting_offset=meeting,
+        rings=rings,
+        orientation=orientation,
+        grasp_force=grasp_force,
+        close_duration=timing["close_duration"],
+        reaction_time=timing["reaction_time"],
+        take_fraction=timing["take_fraction"],
+        take_duration=timing["take_duration"],
+        pull_delay=timing["pull_delay"],
+        pull_direction=tuple(float(v) for v in pull_dir),  # type: ignore[arg-type]
+        pull_force=pull_force,
+        patience=timing["patience"],
+        miss_offset=tuple(float(v) for v in miss),  # type: ignore[arg-type]
+        bump_depth=timing["bump_depth"],
+        obstacle=obstacle,
+        obstacle_fraction=timing["obstacle_fraction"],
+        noise=noise,
+    )
+
+
+def _draw_categories(
+    rng: np.random.Generator, dist: ScenarioDistribution
+) -> tuple[str, str, int, str, str]:
+    """Behaviour, speed, rings, orientation and obstacle: the obstacle "none" when allowed
+    alone, otherwise with ``obstacle_probability``; a table obstacle never meets a horizontal
+    object (another orientation, or another obstacle if there is none)."""
+    behaviour = str(rng.choice(dist.behaviours))
+    speed = str(rng.choice(dist.speeds))
+    rings = int(rng.choice(dist.rings))
+    orientation = str(rng.choice(dist.orientations))
+    real = [o for o in dist.obstacles if o != "none"]
+    if real and ("none" not in dist.obstacles or rng.random() < dist.obstacle_probability):
+        obstacle = str(rng.choice(real))
+    else:
+        obstacle = "none"
+    if obstacle == "table" and orientation == "horizontal":
+        others = [o for o in dist.orientations if o != "horizontal"]
+        if others:
+            orientation = str(rng.choice(others))
+        else:
+            obstacle = str(rng.choice([o for o in real if o != "table"] or ["none"]))
+    return behaviour, speed, rings, orientation, obstacle
+
+
+def _draw_forces(rng: np.random.Generator, behaviour: str, weight: float) -> tuple[float, float]:
+    """The partner's pad force and tug strength (N) for an object of ``weight`` (N)."""
+    # Grip: what the partner's pads can hold by friction, a share of the weight.
+    if behaviour == "weak_grasp":
+        capacity = weight * rng.uniform(*WEAK_GRIP_SHARE)
+    else:
+        capacity = weight * rng.uniform(*FIRM_GRIP_SHARE)
+    grasp_force = float(min(capacity / grip_capacity(1.0), 45.0))
+    # Tug strength: enough to carry the object (1.3-2x its weight, at least 12 N) but, for a
+    # firm grasp, below 80 % of the grip, so a firm grip does not slip when the robot holds on.
+    pull_force = float(max(12.0, weight * rng.uniform(1.3, 2.0)))
+    if behaviour != "weak_grasp":
+        pull_force = min(pull_force, 0.8 * grip_capacity(grasp_force))
+    return grasp_force, pull_force
+
+
+def _draw_noise(rng: np.random.Generator, noise_scale: float) -> SensorNoise:
+    """The wrist sensor's white noise, bias and drift, scaled by ``noise_scale``."""
+    return SensorNoise(
         force_std=float(noise_scale * rng.uniform(0.05, 0.2)),
         torque_std=float(noise_scale * rng.uniform(0.002, 0.01)),
         bias=tuple(
@@ -655,26 +696,19 @@ def _sample_v0(rng: np.random.Generator, dist: ScenarioDistribution) -> Scenario
         ),
         seed=int(rng.integers(0, 2**31 - 1)),
     )
-    return Scenario(
-        behaviour=behaviour,
-        speed=speed,
-        reach_duration=float(reach),
-        reach_start=float(rng.uniform(0.2, 0.6)),
-        meeting_offset=meeting,
-        rings=rings,
-        orientation=orientation,
-        grasp_force=grasp_force,
-        close_duration=float(0.25 * pace * rng.uniform(0.8, 1.2)),
-        reaction_time=float(rng.uniform(0.08, 0.25) * pace),
-        take_fraction=float(rng.uniform(1.05, 1.5)),
-        take_duration=float(rng.uniform(0.12, 0.25) * pace),
-        pull_delay=float(rng.uniform(0.3, 0.7) * pace),
-        pull_direction=tuple(float(v) for v in pull_dir),  # type: ignore[arg-type]
-        pull_force=pull_force,
-        patience=float(rng.uniform(2.0, 3.0)),
-        miss_offset=tuple(float(v) for v in miss),  # type: ignore[arg-type]
-        bump_depth=float(rng.uniform(0.01, 0.03)),
-        obstacle=obstacle,
-        obstacle_fraction=float(rng.uniform(0.45, 0.65)),
-        noise=noise,
-    )
+
+
+def _draw_timing(rng: np.random.Generator, pace: float) -> dict[str, float]:
+    """The partner's timing (s, scaled by its ``pace``), patience and the bump's depth and
+    the obstacle's place, drawn in the order of :class:`Scenario`'s fields."""
+    return {
+        "reach_start": float(rng.uniform(0.2, 0.6)),
+        "close_duration": float(0.25 * pace * rng.uniform(0.8, 1.2)),
+        "reaction_time": float(rng.uniform(0.08, 0.25) * pace),
+        "take_fraction": float(rng.uniform(1.05, 1.5)),
+        "take_duration": float(rng.uniform(0.12, 0.25) * pace),
+        "pull_delay": float(rng.uniform(0.3, 0.7) * pace),
+        "patience": float(rng.uniform(2.0, 3.0)),
+        "bump_depth": float(rng.uniform(0.01, 0.03)),
+        "obstacle_fraction": float(rng.uniform(0.45, 0.65)),
+    }

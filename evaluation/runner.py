@@ -321,27 +321,13 @@ def run_episode(
     del env_kwargs  # recorded by the caller
     start = time.perf_counter()
     steps = play_steps(env, policy, seed, options)
-    info = next(steps).info
-    scenario = _scenario_dict(info.get("scenario"))
-    det_times: list[float] = []
-    det_probs: list[Any] = []
-    total_reward, length, overload, truncated = 0.0, 0, False, False
-    for step in steps:
-        info, truncated = step.info, step.truncated
-        length += 1
-        total_reward += step.reward
-        overload = overload or bool(info["sensor_overload"])
-        detector = info["detector"]
-        det_times.extend(detector["times"])
-        det_probs.extend(detector["probabilities"])
-        if trace is not None:
-            trace.step_time.append(float(info["time"]))
-            trace.action.append(step.action)  # every step after the reset has one
-            trace.ft.append(np.asarray(info["ft"], dtype=float))
-            trace.ft_time.append(np.asarray(info["ft_time"], dtype=float))
+    reset_info = next(steps).info
+    scenario = _scenario_dict(reset_info.get("scenario"))
+    played = _play_out(steps, reset_info, trace)
+    info = played.info
     truth = dict(info["truth"])
-    outcome = final_outcome(env, info, truncated)
-    times_c, probs_c = compact_decisions(det_times, det_probs)
+    outcome = final_outcome(env, info, played.truncated)
+    times_c, probs_c = compact_decisions(played.detector_times, played.detector_probabilities)
     if trace is not None:
         trace.detector_times = list(times_c)
         trace.detector_probabilities = [list(p) for p in probs_c]
@@ -358,12 +344,48 @@ def run_episode(
         retract_time=info["retract_time"],
         detector_times=times_c,
         detector_probabilities=probs_c,
-        length=length,
+        length=played.length,
         duration=float(info["time"]),
-        total_reward=round(total_reward, 6),
+        total_reward=round(played.total_reward, 6),
         wall_time=round(time.perf_counter() - start, 6),
-        sensor_overload=overload,
+        sensor_overload=played.overload,
     )
+
+
+class _Played(NamedTuple):
+    """What the steps after the reset add up to: the last step's ``info``, whether it was
+    truncated, the step count, the summed reward, any sensor overload and every detector
+    decision (times and probabilities, uncompacted)."""
+
+    info: Mapping[str, Any]
+    truncated: bool
+    length: int
+    total_reward: float
+    overload: bool
+    detector_times: list[float]
+    detector_probabilities: list[Any]
+
+
+def _play_out(steps: Iterator[Step], info: Mapping[str, Any], trace: Trace | None) -> _Played:
+    """Play ``steps`` (after the reset's, whose ``info`` is given) to the end, adding up what
+    the record keeps and filling ``trace`` with every step's time, action and force samples."""
+    det_times: list[float] = []
+    det_probs: list[Any] = []
+    total_reward, length, overload, truncated = 0.0, 0, False, False
+    for step in steps:
+        info, truncated = step.info, step.truncated
+        length += 1
+        total_reward += step.reward
+        overload = overload or bool(info["sensor_overload"])
+        detector = info["detector"]
+        det_times.extend(detector["times"])
+        det_probs.extend(detector["probabilities"])
+        if trace is not None:
+            trace.step_time.append(float(info["time"]))
+            trace.action.append(step.action)  # every step after the reset has one
+            trace.ft.append(np.asarray(info["ft"], dtype=float))
+            trace.ft_time.append(np.asarray(info["ft_time"], dtype=float))
+    return _Played(info, truncated, length, total_reward, overload, det_times, det_probs)
 
 
 # -- results files --------------------------------------------------------------------------

@@ -1,8 +1,8 @@
 """No function of the package, the studies or the benchmarks is longer than about
 :data:`MAX_LINES` lines (``def`` to its last line, docstring included), except the numerical
-kernels (:data:`KERNELS`, ``docs/design.md``'s style notes) and the functions still waiting to
-be split (:data:`TO_SPLIT`). Both lists name functions that are over the limit today: an entry
-whose function was split, renamed or removed fails too, so the lists only shrink."""
+kernels (:data:`KERNELS`, ``docs/design.md``'s style notes). The list names functions that are
+over the limit today: an entry whose function was split, renamed or removed fails too, so the
+list only shrinks."""
 
 from __future__ import annotations
 
@@ -22,13 +22,6 @@ KERNELS = frozenset(
         "detectors/rvm.py::_binary_rvm_steps",
         "detectors/rvm.py::fit_binary_rvms",
         "detectors/wavelet_plan.py::DetectorPlan._build_plan",
-    }
-)
-#: To split: over the limit today, each owned by the engineer working on its module.
-TO_SPLIT = frozenset(
-    {
-        "envs/scenario.py::_sample_v0",
-        "evaluation/runner.py::run_episode",
     }
 )
 
@@ -70,14 +63,14 @@ def test_the_folders_are_read() -> None:
 
 
 def test_no_function_is_over_the_limit() -> None:
-    long = {k: n for k, n in LENGTHS.items() if n > MAX_LINES and k not in KERNELS | TO_SPLIT}
+    long = {k: n for k, n in LENGTHS.items() if n > MAX_LINES and k not in KERNELS}
     assert not long, (
         f"functions over {MAX_LINES} lines (split them into helpers that each do one thing): "
         + ", ".join(f"{k} ({n})" for k, n in sorted(long.items()))
     )
 
 
-@pytest.mark.parametrize("key", sorted(KERNELS | TO_SPLIT))
+@pytest.mark.parametrize("key", sorted(KERNELS))
 def test_every_exemption_is_still_needed(key: str) -> None:
     assert key in LENGTHS, f"{key} no longer exists: take it off the list"
     assert LENGTHS[key] > MAX_LINES, (
