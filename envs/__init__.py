@@ -14,6 +14,7 @@ import warnings
 
 from gymnasium.envs.registration import register, registry
 
+from handover_gym.envs.receive_spaces import RECEIVE_MAX_EPISODE_STEPS
 from handover_gym.envs.spaces import MAX_EPISODE_STEPS
 
 #: The hand-over env ids: they share the contract of :mod:`handover_gym.envs.spaces`, and
@@ -25,8 +26,10 @@ HANDOVER_ENVS: tuple[str, ...] = (
 )
 #: The env every suite and command plays unless told otherwise (``docs/design.md``, Versions).
 DEFAULT_ENV_ID = "handover_gym/HandOver-v1"
+#: The human-to-robot env (the robot takes the object from a giver, ``envs/receive.py``).
+RECEIVE_ENV_ID = "handover_gym/Receive-v0"
 #: Every environment id this package registers, for tests that parametrise over them.
-ALL_ENVS: tuple[str, ...] = (*HANDOVER_ENVS, "handover_gym/Squeeze-v0")
+ALL_ENVS: tuple[str, ...] = (*HANDOVER_ENVS, RECEIVE_ENV_ID, "handover_gym/Squeeze-v0")
 
 #: Each hand-over id is the one env class with a version's configuration, by name.
 _HANDOVER_VERSIONS = {
@@ -36,6 +39,7 @@ _HANDOVER_VERSIONS = {
 }
 _ENTRY_POINTS = {
     "handover_gym/Squeeze-v0": ("handover_gym.envs.squeeze.squeeze_v0:SqueezeEnv", 200),
+    RECEIVE_ENV_ID: ("handover_gym.envs.receive:ReceiveEnv", RECEIVE_MAX_EPISODE_STEPS),
 }
 
 # Gymnasium warns on every make of an id whose later version exists. HandOver-v0 and v1 stay
