@@ -430,6 +430,12 @@ def _print_verdict(rows: list[dict[str, Any]]) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; return the exit code (2 on bad input, with nothing overwritten)."""
     args = _parser().parse_args(argv)
+    from handover_gym.evaluation.receive import is_receive_suite
+
+    if is_receive_suite(args.suite):  # the other direction: its own runner and leaderboard
+        from handover_gym.evaluation import receive
+
+        return receive.main(list(sys.argv[1:] if argv is None else argv))
     try:
         suite, heldout = _load_suites(args)
         specs = _policy_specs(args, suite)

@@ -67,6 +67,13 @@ SEED_RANGES: dict[str, SeedRange] = dict(
         ),
         _block("heldout", 800_000, 900_000, "the heldout-v1 suite (held-out conditions)"),
         _block(
+            "receive-standard",
+            30_000_000,
+            30_100_000,
+            "the standard-receive-v0 suite (Receive-v0: the robot takes the object)",
+        ),
+        _block("receive-heldout", 30_100_000, 30_200_000, "the heldout-receive-v0 suite"),
+        _block(
             "sensitivity",
             900_000,
             1_000_000,

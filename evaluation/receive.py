@@ -1,0 +1,290 @@
+"""Scores of Receive-v0 episodes: the suites, the runner, the metrics and the leaderboard.
+
+Beside HandOver's (``evaluation/runner.py``, ``metrics.py``, ``report.py``), which stay as
+they are: a Receive episode's record is :class:`ReceiveResult`, copied from the last step's
+``info["truth"]`` (the judge's :class:`~handover_gym.envs.receive_judge.ReceiveTruth`);
+nothing is recomputed here but the differences of its times. Scores: handover-sim's statuses
+(success, hand contact, drop, timeout) with Wilson intervals, the tug-of-war (peak and
+duration of the robot's pull while the giver grips), the time from the giver's release to the
+robot's retraction, and the robot's grip rise against the KTH taker's (10-90 % time, peak over
+weight, :func:`~handover_gym.envs.calibration.measure_kth`).
+
+``handover-gym benchmark --suite standard-receive-v0`` runs :func:`main`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+import handover_gym.envs  # noqa: F401 (registers the ids)
+from handover_gym.detectors.fileio import atomic_write
+from handover_gym.detectors.tables import markdown_table, pct, sec
+from handover_gym.envs import RECEIVE_ENV_ID
+from handover_gym.envs.calibration import PULL_FORCE_N, measure_kth
+from handover_gym.envs.receive_spaces import (
+    RECEIVE_MAX_EPISODE_STEPS,
+    finite_or_none,
+    is_receive_success,
+)
+from handover_gym.evaluation.metrics import wilson_interval
+from handover_gym.policies.receive import RECEIVE_POLICIES
+
+#: The bundled Receive suites (``evaluation/suites/<name>.json``).
+RECEIVE_SUITES: tuple[str, ...] = ("standard-receive-v0", "heldout-receive-v0")
+#: The file format of a Receive suite.
+SUITE_FORMAT = "handover-gym/receive-suite"
+
+
+@dataclass(frozen=True)
+class ReceiveResult:
+    """One Receive episode's record (times in s since reset, None: did not happen)."""
+
+    seed: int
+    giver: str
+    speed: str
+    obstacle: str
+    outcome: str
+    success: bool
+    steps: int
+    tug_peak: float
+    tug_duration: float
+    giver_release_time: float | None
+    retract_time: float | None
+    grip_rise: float | None  # the robot's grip 10 -> 90 % of its peak, s
+    grip_peak_ratio: float | None  # its peak grip per pad over the object's weight
+    hand_contact_time: float | None
+
+    @property
+    def release_to_retract(self) -> float | None:
+        """The robot's retraction minus the giver's release (s; negative: it pulled first)."""
+        if self.giver_release_time is None or self.retract_time is None:
+            return None
+        return self.retract_time - self.giver_release_time
+
+
+def load_receive_suite(name_or_path: str | Path) -> dict[str, Any]:
+    """A Receive suite by bundled name or path; a malformed one is a ValueError naming it."""
+    text = str(name_or_path)
+    if text in RECEIVE_SUITES:
+        path = Path(str(resources.files("handover_gym.evaluation.suites").joinpath(text + ".json")))
+    else:
+        path = Path(text)
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise ValueError(f"Receive suite {text!r}: {err}") from err
+    if not isinstance(data, dict) or data.get("format") != SUITE_FORMAT:
+        raise ValueError(f"Receive suite {text!r}: format must be {SUITE_FORMAT!r}")
+    for i, ep in enumerate(data.get("episodes", [])):
+        if not isinstance(ep, dict) or not isinstance(ep.get("seed"), int) or ep["seed"] < 0:
+            raise ValueError(f"Receive suite {text!r}: episode {i} needs a seed >= 0")
+    return data
+
+
+def is_receive_suite(name_or_path: str | None) -> bool:
+    """Whether ``--suite`` names a Receive suite (bundled, or a file of that format)."""
+    if name_or_path is None:
+        return False
+    if name_or_path in RECEIVE_SUITES:
+        return True
+    try:
+        return json.loads(Path(name_or_path).read_text()).get("format") == SUITE_FORMAT
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def play_episode(env: Any, policy: Any, seed: int) -> ReceiveResult:
+    """Play one seeded episode with ``policy``; the record from the last ``info``."""
+    obs, info = env.reset(seed=seed)
+    policy.reset()
+    observe = getattr(policy, "observe_info", None)
+    if observe is not None:
+        observe(info)
+    scenario = env.unwrapped.scenario
+    steps, terminated, truncated = 0, False, False
+    while not (terminated or truncated):
+        action, _ = policy.predict(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        steps += 1
+        if observe is not None:
+            observe(info)
+    outcome = info["outcome"] or env.unwrapped.outcome_at_time_limit()
+    truth = info["truth"]
+    onset = finite_or_none(truth["grip_onset_time"])
+    t10, t90 = finite_or_none(truth["grip_t10_time"]), finite_or_none(truth["grip_t90_time"])
+    return ReceiveResult(
+        seed=seed,
+        giver=scenario.giver,
+        speed=scenario.base.speed,
+        obstacle=scenario.base.obstacle,
+        outcome=outcome,
+        success=is_receive_success(outcome, scenario.giver),
+        steps=steps,
+        tug_peak=float(truth["tug_peak"]),
+        tug_duration=float(truth["tug_duration"]),
+        giver_release_time=finite_or_none(truth["giver_release_time"]),
+        retract_time=finite_or_none(truth["retract_time"]),
+        grip_rise=None if onset is None or t10 is None or t90 is None else t90 - t10,
+        grip_peak_ratio=(
+            None if onset is None else float(truth["grip_peak"]) / truth["object_weight"]
+        ),
+        hand_contact_time=finite_or_none(truth["hand_contact_time"]),
+    )
+
+
+def run_receive_suite(suite: Mapping[str, Any], policy_name: str) -> list[ReceiveResult]:
+    """Every episode of ``suite`` played serially by the named policy."""
+    if policy_name not in RECEIVE_POLICIES:
+        raise ValueError(f"policy must be one of {sorted(RECEIVE_POLICIES)}, got {policy_name!r}")
+    policy = RECEIVE_POLICIES[policy_name]()
+    base = dict(suite.get("env_kwargs", {}))
+    results = []
+    envs: dict[str, Any] = {}
+    for ep in suite["episodes"]:
+        kwargs = {**base, **ep.get("env_kwargs", {})}
+        key = json.dumps(kwargs, sort_keys=True)
+        if key not in envs:
+            envs[key] = gym.make(
+                RECEIVE_ENV_ID, max_episode_steps=RECEIVE_MAX_EPISODE_STEPS, **kwargs
+            )
+        results.append(play_episode(envs[key], policy, int(ep["seed"])))
+    for env in envs.values():
+        env.close()
+    return results
+
+
+def _rate(flags: Sequence[bool]) -> str:
+    k, n = sum(flags), len(flags)
+    if n == 0:
+        return "-"
+    low, high = wilson_interval(k, n)
+    return f"{pct(k / n)} [{pct(low)}, {pct(high)}]"
+
+
+def _median(values: Sequence[float | None]) -> float | None:
+    known = [v for v in values if v is not None]
+    return statistics.median(known) if known else None
+
+
+def leaderboard_rows(board: Mapping[str, Sequence[ReceiveResult]]) -> list[list[str]]:
+    """One row per policy: the statuses (Wilson 95 %), the tug, the timing, the grip."""
+    rows = []
+    for name, results in board.items():
+        tugs = [r.tug_peak for r in results]
+        rows.append(
+            [
+                name,
+                str(len(results)),
+                _rate([r.success for r in results]),
+                _rate([r.outcome == "hand_contact" for r in results]),
+                _rate([r.outcome == "dropped" for r in results]),
+                _rate([r.outcome == "timeout" for r in results]),
+                f"{max(tugs):.1f}" if tugs else "-",
+                f"{statistics.median(tugs):.1f}" if tugs else "-",
+                sec(_median([r.tug_duration for r in results])),
+                sec(_median([r.release_to_retract for r in results])),
+                sec(_median([r.grip_rise for r in results])),
+                _fmt(_median([r.grip_peak_ratio for r in results])),
+            ]
+        )
+    return rows
+
+
+def _fmt(value: float | None) -> str:
+    return "-" if value is None else f"{value:.2f}"
+
+
+HEADER = [
+    "policy",
+    "episodes",
+    "success",
+    "hand contact",
+    "dropped",
+    "timeout",
+    "tug peak max (N)",
+    "tug peak median (N)",
+    "tug duration median",
+    "giver release -> retract median",
+    "grip 10-90 % median",
+    "grip peak / weight median",
+]
+
+
+def reference_line() -> str:
+    """The KTH taker's figures the grip columns compare with, and the tug band."""
+    kth = measure_kth()
+    band = PULL_FORCE_N[0] * math.exp(2 * PULL_FORCE_N[1])
+    return (
+        f"KTH taker (envs/calibration.py measure_kth): grip 10-90 % in {kth.grip_rise_s:.3f} s, "
+        f"peak {kth.peak_ratio:.2f} x the weight; the taker's pull band (PULL_FORCE_N, median "
+        f"{PULL_FORCE_N[0]:g} N, 2 log-sd): up to {band:.1f} N."
+    )
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="handover-gym benchmark --suite standard-receive-v0",
+        description="Score Receive-v0 policies on a Receive suite.",
+    )
+    p.add_argument("--suite", required=True, help=f"one of {', '.join(RECEIVE_SUITES)} or a path")
+    p.add_argument("--policies", nargs="+", default=list(RECEIVE_POLICIES))
+    p.add_argument("--out", default="runs", help="output folder (default runs/)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Play every policy on the suite; write results, leaderboard.md and leaderboard.json."""
+    args, _ = _parser().parse_known_args(argv)
+    try:
+        suite = load_receive_suite(args.suite)
+        for name in args.policies:
+            if name not in RECEIVE_POLICIES:
+                raise ValueError(f"--policies: {name!r} is not one of {sorted(RECEIVE_POLICIES)}")
+    except ValueError as err:
+        print(f"error: {err}")
+        return 2
+    out = Path(args.out) / suite["name"]
+    out.mkdir(parents=True, exist_ok=True)
+    board: dict[str, list[ReceiveResult]] = {}
+    start = time.perf_counter()
+    for name in args.policies:
+        board[name] = run_receive_suite(suite, name)
+        lines = "".join(json.dumps(asdict(r)) + "\n" for r in board[name])
+        atomic_write(out / f"{name}.jsonl", lines.encode())
+    wall = time.perf_counter() - start
+    md = (
+        f"# {suite['name']}: Receive-v0 leaderboard\n\n"
+        f"{len(suite['episodes'])} episodes per policy, {wall:.0f} s wall time in all.\n\n"
+        + markdown_table(HEADER, leaderboard_rows(board))
+        + "\n\n"
+        + reference_line()
+        + "\n"
+    )
+    atomic_write(out / "leaderboard.md", md.encode())
+    data = {name: [asdict(r) for r in rs] for name, rs in board.items()}
+    atomic_write(out / "leaderboard.json", (json.dumps(data, indent=1) + "\n").encode())
+    print(md)
+    return 0
+
+
+__all__ = [
+    "RECEIVE_SUITES",
+    "ReceiveResult",
+    "is_receive_suite",
+    "leaderboard_rows",
+    "load_receive_suite",
+    "main",
+    "play_episode",
+    "run_receive_suite",
+]
