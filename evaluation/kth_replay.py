@@ -440,19 +440,28 @@ def check_replay(replay: KthReplay) -> tuple[bool, list[str]]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m handover_gym.evaluation.kth_replay [--detector D] [--seeds N]``: the
-    replay's figures per noise seed, one JSON line each."""
+    """``python -m handover_gym.evaluation.kth_replay [--detector D] [--seeds N] ...``: the
+    replay's figures per noise seed, one JSON line each (the mapping's options as
+    :func:`kth_wrist`'s)."""
     import json
 
     parser = argparse.ArgumentParser(prog="python -m handover_gym.evaluation.kth_replay")
     parser.add_argument("--detector", default="wpt-rvm", help="bundled name or model path")
     parser.add_argument("--seeds", type=int, default=1, help="noise seeds 0..N-1")
     parser.add_argument("--load-share", type=float, default=0.75, help="the policy's gate")
+    parser.add_argument("--lever-z", type=float, default=PINCH_OFFSET_M[2], help="lever, m")
+    parser.add_argument("--twist-deg", type=float, default=0.0, help="turn about the axis")
+    parser.add_argument("--start-s", type=float, default=0.0, help="recording starts at, s")
     args = parser.parse_args(list(argv) if argv is not None else None)
+    mapping = {
+        "lever_m": (0.0, 0.0, args.lever_z),
+        "twist_deg": args.twist_deg,
+        "start_s": args.start_s,
+    }
     try:
         for seed in range(args.seeds):
             policy = DetectorTriggerPolicy(detector=args.detector, load_share=args.load_share)
-            out = replay_kth(policy, seed=seed).summary()
+            out = replay_kth(policy, seed=seed, **mapping).summary()
             print(json.dumps({"seed": seed, **out}))
     except (ValueError, OSError) as exc:
         print(f"kth_replay: {exc}", file=sys.stderr)
