@@ -54,7 +54,7 @@ def test_bad_arguments_and_options() -> None:
     with pytest.raises(ValueError, match="unknown reset options"):
         ReceiveEnv().reset(options={"speed": 1})
     with pytest.raises(TypeError, match="seed"):
-        ReceiveEnv().reset(seed=1.5)  # type: ignore[arg-type]
+        ReceiveEnv().reset(seed=1.5)
 
 
 def test_scenario_round_trip_and_replay(env: ReceiveEnv) -> None:
