@@ -60,10 +60,14 @@ from .detector_loop import check_env_digest, record_loop_dataset
 __all__ = [
     "LOOP_COUNTS",
     "LOOP_DEFAULTS",
+    "MOUNT_LEVER_M",
+    "MOUNT_STREAM",
+    "MOUNT_TWIST_DEG",
     "choose_in_loop",
     "fit_candidates",
     "main",
     "model_card",
+    "randomise_mount",
     "rebuild_command",
     "recordings",
     "train_loop_model",
@@ -129,6 +133,50 @@ def recordings(
     if save_loop:
         save_loop_dataset(save_loop, data)
     return data
+
+
+#: Mount randomisation of the training recordings (:func:`randomise_mount`): the point the
+#: wrench is referred to moves from the sensor towards the pinch point by up to the pinch's
+#: 0.21 m along the sensor's z axis (``envs/assets/handover.xml``: a sensor mounted nearer
+#: the grasp, or its reading referred there), and the frame turns about the sensor's x axis
+#: (world up at the exchange pose) by a uniform angle.
+MOUNT_LEVER_M = (0.0, 0.21)
+MOUNT_TWIST_DEG = (0.0, 360.0)
+#: Sub-stream of an episode's seed for its mount draw.
+MOUNT_STREAM = 3
+
+
+def randomise_mount(data: LoopDataset) -> LoopDataset:
+    """``data`` with each *training* episode's wrench seen through a randomised mount.
+
+    Per training episode, from ``default_rng([seed, MOUNT_STREAM])``: a shift ``dz`` uniform in
+    :data:`MOUNT_LEVER_M` of the point the torque is taken about (``tau - (dz z) x f``), then a
+    turn of forces and torques about the sensor's x axis by an angle uniform in
+    :data:`MOUNT_TWIST_DEG`. The held-out episodes are left as recorded (the loop's own
+    mount), so the candidate is scored on the wrist it will run on.
+    """
+    import dataclasses
+
+    import numpy as np
+
+    episodes = []
+    for ep in data.episodes:
+        if ep.part != "train":
+            episodes.append(ep)
+            continue
+        rng = np.random.default_rng([ep.seed, MOUNT_STREAM])
+        dz = rng.uniform(*MOUNT_LEVER_M)
+        a = np.radians(rng.uniform(*MOUNT_TWIST_DEG))
+        turn = np.array(
+            [[1.0, 0.0, 0.0], [0.0, np.cos(a), -np.sin(a)], [0.0, np.sin(a), np.cos(a)]]
+        )
+        w = ep.stream.astype(np.float64)
+        f, tau = w[:, :3], w[:, 3:] - np.cross([0.0, 0.0, dz], w[:, :3])
+        stream = np.hstack([f @ turn.T, tau @ turn.T]).astype(ep.stream.dtype)
+        episodes.append(dataclasses.replace(ep, stream=stream))
+    meta = {**data.meta, "mount_randomisation": {
+        "lever_m": list(MOUNT_LEVER_M), "twist_deg": list(MOUNT_TWIST_DEG)}}  # fmt: skip
+    return LoopDataset(episodes, meta)
 
 
 def training_windows(
@@ -248,6 +296,7 @@ def train_loop_model(
     candidates: Sequence[str] | None = None,
     save_loop: str | None = None,
     progress: bool = True,
+    mount_randomisation: bool = False,
 ) -> tuple[Any, dict[str, Any], dict[str, dict[str, Any]]]:
     """The training path: record (or load), fit the candidates, choose in the loop, write the
     card's metadata; return (pipeline, card metadata, table).
@@ -272,6 +321,8 @@ def train_loop_model(
     save_loop : str, optional
         Also write the recordings here.
     progress : bool, default True
+    mount_randomisation : bool, default False
+        Train on the recordings seen through randomised mounts (:func:`randomise_mount`).
 
     Returns
     -------
@@ -296,6 +347,8 @@ def train_loop_model(
         progress=progress,
     )
     counts = {"collision": per_class, "grasp": per_class, "noise": noise}
+    if mount_randomisation:
+        data = randomise_mount(data)
     train = training_windows(data, counts, contact_noise, seed)
     fitted = fit_candidates(names, train)
     seeds = list(TRIGGER_SEEDS[:trigger_episodes])
@@ -303,6 +356,8 @@ def train_loop_model(
         data, fitted, n_train=len(train.labels), trigger_seeds=seeds, seed=seed, progress=progress
     )
     meta = model_card(data, train, chosen, table, trigger_seeds=seeds, contact_noise=contact_noise)
+    if mount_randomisation:
+        meta["mount_randomisation"] = data.meta["mount_randomisation"]
     meta["training_seconds"] = round(time.perf_counter() - t_start, 1)
     return table[chosen]["estimator"], meta, table
 
@@ -318,6 +373,8 @@ def _loop_command(args: argparse.Namespace, dataset: dict[str, Any]) -> str:
     parts += ["--trigger-episodes", str(args.trigger_episodes)]
     seed = dataset.get("seed")
     parts += ["--loop-seed", str(args.loop_seed if seed is None else seed)]
+    if getattr(args, "mount_randomisation", False):
+        parts.append("--mount-randomisation")
     return shlex.join(parts)
 
 
@@ -343,6 +400,11 @@ def _parser() -> argparse.ArgumentParser:
         )
     loop.add_argument("--loop-seed", type=int, default=LOOP_DEFAULTS["seed"])
     loop.add_argument("--no-progress", action="store_true")
+    loop.add_argument(
+        "--mount-randomisation",
+        action="store_true",
+        help="train on the recordings seen through randomised sensor mounts (lever, turn)",
+    )
     paper = parser.add_argument_group("paper protocol")
     add_dataset_arguments(paper)
     paper.add_argument("--dataset", help="use this dataset (.npz/.json) instead of making one")
@@ -366,6 +428,7 @@ def _main_loop(args: argparse.Namespace) -> str:
         seed=args.loop_seed,
         save_loop=args.save_loop_dataset,
         progress=not args.no_progress,
+        mount_randomisation=args.mount_randomisation,
     )
     meta["rebuild"] = _loop_command(args, meta["dataset"])
     path = save_detector(pipe, args.out, metadata=meta)

@@ -449,6 +449,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--detector", default="wpt-rvm", help="bundled name or model path")
     parser.add_argument("--seeds", type=int, default=1, help="noise seeds 0..N-1")
     parser.add_argument("--load-share", type=float, default=0.75, help="the policy's gate")
+    parser.add_argument("--no-gate", action="store_true", help="the policy without its gate")
     parser.add_argument("--lever-z", type=float, default=PINCH_OFFSET_M[2], help="lever, m")
     parser.add_argument("--twist-deg", type=float, default=0.0, help="turn about the axis")
     parser.add_argument("--start-s", type=float, default=0.0, help="recording starts at, s")
@@ -460,7 +461,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     }
     try:
         for seed in range(args.seeds):
-            policy = DetectorTriggerPolicy(detector=args.detector, load_share=args.load_share)
+            gate = None if args.no_gate else args.load_share
+            policy = DetectorTriggerPolicy(detector=args.detector, load_share=gate)
             out = replay_kth(policy, seed=seed, **mapping).summary()
             print(json.dumps({"seed": seed, **out}))
     except (ValueError, OSError) as exc:

@@ -177,3 +177,25 @@ def test_transfer_rotation() -> None:
     np.testing.assert_allclose(flip @ [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], atol=1e-12)
     with pytest.raises(ValueError):
         kr.transfer_rotation([0.0, 0.0, 0.0], [1.0, 0.0, 0.0])
+
+
+def test_mount_randomisation_moves_the_training_wrench_only() -> None:
+    from handover_gym.evaluation import detector_loop as dl
+    from handover_gym.evaluation import detector_train as dt
+
+    firm = {"behaviours": ["firm_grasp"], "obstacles": ["none"], "max_episode_steps": 150}
+    data = dl.record_loop_dataset(2, 1, seed=5, progress=False, env_kwargs=firm)
+    mounted = dt.randomise_mount(data)
+    assert mounted.meta["mount_randomisation"]["lever_m"] == list(dt.MOUNT_LEVER_M)
+    again = dt.randomise_mount(data)
+    for ep, new, same in zip(data.episodes, mounted.episodes, again.episodes, strict=True):
+        np.testing.assert_array_equal(new.stream, same.stream)  # drawn from the seed
+        if ep.part == "test":
+            assert new is ep
+            continue
+        f, g = ep.stream[:, :3].astype(np.float64), new.stream[:, :3].astype(np.float64)
+        # the turn is about x: the force along x and the force's size are kept
+        np.testing.assert_allclose(g[:, 0], f[:, 0], atol=1e-4)
+        np.testing.assert_allclose(np.linalg.norm(g, axis=1), np.linalg.norm(f, axis=1), atol=1e-4)
+        assert not np.allclose(new.stream[:, 3:], ep.stream[:, 3:])
+        np.testing.assert_array_equal(new.labels, ep.labels)
