@@ -280,6 +280,52 @@ def measure_kth(rec: KthRecording | None = None) -> KthMeasurements:
     )
 
 
+class KthTug(NamedTuple):
+    """The KTH hand-over's tug-of-war: the interaction force beyond the load's transfer."""
+
+    peak_n: float  # largest deviation while both hold (taker's first touch to giver's offset)
+    peak_s: float  # when (s)
+    median_n: float  # median deviation over the same span
+    floor_n: float  # the largest deviation before anybody touches (the sensor's own)
+    weight_n: float  # the baton's weight
+
+
+def measure_kth_tug(rec: KthRecording | None = None) -> KthTug:
+    """How hard the KTH partners pulled against each other beyond passing the load.
+
+    The interaction sensor between the two handles reads ``f0`` while the giver carries the
+    baton and ``f0 + d`` once the taker does (:func:`load_share_from_interaction`'s levels);
+    a pure transfer of the load reads ``f0 + share d`` with the share in [0, 1]. The tug is
+    the norm of the reading's deviation from that, ``|f - f0 - clip(share, 0, 1) d|``: the
+    partners' pull on each other (and the baton's acceleration), the simulated partner's
+    force on the object beyond its share of the weight (``EpisodeTruth.tug_peak``). Taken
+    from the taker's first touch to the giver's grip below 2 N; ``floor_n`` is the same
+    deviation's largest value in the samples before the taker's first touch less 0.5 s.
+
+    >>> tug = measure_kth_tug()
+    >>> round(tug.peak_n, 2), round(tug.peak_n / tug.weight_n, 2), round(tug.floor_n, 2)
+    (1.96, 0.25, 1.26)
+    """
+    rec = load_kth() if rec is None else rec
+    m = measure_kth(rec)
+    t, force = rec.t, rec.interaction[:, :3]
+    onset = m.taker_onset_s
+    f0 = window_mean(t, force, onset + SHARE_BEFORE_WINDOW_S[0], onset + SHARE_BEFORE_WINDOW_S[1])
+    f1 = window_mean(t, force, onset + SHARE_AFTER_WINDOW_S[0], onset + SHARE_AFTER_WINDOW_S[1])
+    d = f1 - f0
+    share, _ = load_share_from_interaction(t, force, onset)
+    deviation = np.linalg.norm(force - f0 - np.clip(share, 0.0, 1.0)[:, None] * d, axis=1)
+    both = (t >= m.taker_contact_s) & (t <= m.giver_offset_s)
+    k = int(np.argmax(np.where(both, deviation, -np.inf)))
+    return KthTug(
+        peak_n=float(deviation[k]),
+        peak_s=float(t[k]),
+        median_n=float(np.median(deviation[both])),
+        floor_n=float(deviation[t < m.taker_contact_s - 0.5].max()),
+        weight_n=m.weight_n,
+    )
+
+
 # --------------------------------------------------------------------------------------------
 # 2. Calibrated distributions (centre = KTH measurement, spread stated)
 # --------------------------------------------------------------------------------------------
@@ -673,6 +719,7 @@ __all__ = [
     "ROBOTIQ_2F85_STROKE_M",
     "KthMeasurements",
     "KthRecording",
+    "KthTug",
     "PartnerForceProfile",
     "first_crossing",
     "grip_force",
@@ -681,6 +728,7 @@ __all__ = [
     "load_share",
     "load_share_from_interaction",
     "measure_kth",
+    "measure_kth_tug",
     "rise_times",
     "sample_partner_forces",
     "share_crossings",

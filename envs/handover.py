@@ -697,6 +697,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             partner_lift=rec.partner_lift,
             setpoints=arm,
             pinch=rec.pinch_pos,
+            partner_force=rec.partner_force,
         )
         status = ArmStatus(
             time=self._t,
@@ -706,6 +707,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             stop_time=self._stop_time,
             retract_time=self._retract_time,
             regrips=self._regrips,
+            grip_command=self._grip_command if self._grip else math.inf,
         )
         self.judge.record(period, status)
         self._partner_senses(rec, times)

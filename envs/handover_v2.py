@@ -37,7 +37,7 @@ gripper whose grip force the policy commands every control period (:data:`V2`):
 | arm | 1 | probe: a 1 cm tug towards the robot and back over 0.5 s (while presenting) |
 | arm | 2 | stop: brake the arm to rest (latched) |
 | arm | 3 | retract: return to the start pose along the recorded path |
-| grip | 0-11 | grip force per pad (N): 0, 2, 4, 6, 8, 10, 12.5, 15, 20, 35, 70, 235 (by level) |
+| grip | 0-11 | grip force per pad (N): 0, 1.9, 3, 4, 6, 8, 10, 15, 20, 35, 70, 235 (by level) |
 
 Level 9 (35 N) holds as at reset; level 0 lets go.
 

@@ -52,6 +52,10 @@ IDLE_PATIENCE = 3.0
 RELEASED_GRIP = 2.0
 #: Over-holding counts the robot's grip while the partner carries at least this share.
 CARRIED_SHARE = 0.9
+#: A pull of the partner beyond its share of the weight above this counts as a tug (N): below
+#: the largest such deviation the KTH interaction sensor reads before anybody touches
+#: (1.26 N, :func:`~handover_gym.envs.calibration.measure_kth_tug`).
+TUG_THRESHOLD = 1.0
 #: Obstacles the judge watches, with the names of their contact pairs in the scene.
 OBSTACLE_NAMES: tuple[str, ...] = ("table", "bottle", "box")
 
@@ -88,6 +92,7 @@ class PeriodPhysics(NamedTuple):
     partner_lift: FloatArray  # (k,) upward force of the partner's hand on the object, N
     setpoints: FloatArray  # (k, 7) the arm's joint set-points, rad
     pinch: FloatArray  # (k, 3) the gripper's pinch point, world, m
+    partner_force: FloatArray | None = None  # (k, 3) the partner's net force on the object, N
 
 
 class EpisodeTruth(NamedTuple):
@@ -108,11 +113,14 @@ class EpisodeTruth(NamedTuple):
     load_share: float  # the partner's share of the weight at the period's last sample
     load_onset_time: float  # the share first reaches ONSET_SHARE (5 %)
     load_transfer_times: tuple[float, float, float]  # the share reaches 10 / 50 / 90 %
+    human_release_time: float  # the share reaches the KTH giver's at its let-go (61.6 %)
     share_at_release: float  # the share when the robot was told to release
     release_end_time: float  # the robot's pads lose the object after the release
-    release_complete_time: float  # both the robot's pads below RELEASED_GRIP after a release
+    release_complete_time: float  # both pads below RELEASED_GRIP for good (see the judge)
     regrips: int  # times the gripper closed again after a release
     over_holding: float  # N·s, the robot's grip while the partner carries CARRIED_SHARE
+    tug_peak: float  # N, the partner's largest pull beyond its share while the robot grips
+    tug_time: float  # s, how long that pull exceeded TUG_THRESHOLD
     arm_at_rest_time: float  # the arm at rest after an obstacle hit and a stop/retract
     travel_after_collision: float  # m, the pinch point's path from the hit to that rest
     object_weight: float  # N
@@ -129,6 +137,7 @@ class ArmStatus(NamedTuple):
     stop_time: float | None
     retract_time: float | None
     regrips: int = 0  # times the gripper closed again after a release
+    grip_command: float = math.inf  # the grip force commanded (N per pad; inf: not graded)
 
 
 def _max_above(row: FloatArray) -> bool:
@@ -192,7 +201,10 @@ class EpisodeJudge:
         self.share_at_release = math.inf
         self.release_end: float | None = None
         self.release_complete: float | None = None
+        self._light_since: float | None = None  # a run of a let-go grip before the release
         self.over_holding = 0.0
+        self.tug_peak = 0.0
+        self.tug_time = 0.0
         self.regrips = 0
         self._dt = float(dt_physics)
 
@@ -216,6 +228,10 @@ class EpisodeJudge:
                 self.peak_after_hit = (
                     peak if math.isinf(self.peak_after_hit) else max(self.peak_after_hit, peak)
                 )
+        if not arm.released:
+            self._track_light_grip(period, arm)
+        elif self.release_complete is None and self._light_since is not None:
+            self.release_complete = self._light_since  # the grip had let go before the command
         if arm.released and (self.release_end is None or self.release_complete is None):
             pad_max = period.pads.max(axis=1)
             if self.release_end is None:
@@ -227,6 +243,8 @@ class EpisodeJudge:
                 if let_go.any():
                     self.release_complete = float(times[np.argmax(let_go)])
         self.regrips = arm.regrips
+        if period.partner_force is not None and not arm.released:
+            self._track_tug(period)
         carried = period.partner_lift >= CARRIED_SHARE * self.load.weight
         if carried.any():
             self.over_holding += float(period.pads[carried].mean(axis=1).sum()) * self._dt
@@ -238,6 +256,43 @@ class EpisodeJudge:
             min(hits) if hits else None,
             min(reactions) if reactions else None,
         )
+
+    def _track_light_grip(self, period: PeriodPhysics, arm: ArmStatus) -> None:
+        """Before the release command: the start of the current run of samples where both
+        pads press less than :data:`RELEASED_GRIP` while the robot commands less than that (a
+        graded release that lowered the grip to a let-go hand's before opening), or None.
+
+        The release completion is the start of the run the release command finds (a grip that
+        let go by the KTH criterion, then opened), else the first sample below it after the
+        command. A binary release commands its holding grip until the command, so its
+        completion is the first such sample after it."""
+        if arm.grip_command >= RELEASED_GRIP or not period.pads[-1].max() < RELEASED_GRIP:
+            self._light_since = None
+            return
+        if self._light_since is not None:
+            return
+        firm = period.pads.max(axis=1) >= RELEASED_GRIP
+        start = int(np.flatnonzero(firm)[-1]) + 1 if firm.any() else 0
+        self._light_since = float(period.times[start])
+
+    def _track_tug(self, period: PeriodPhysics) -> None:
+        """The partner's pull beyond its share of the weight while the robot grips the object
+        (before the release command; its pads touching): the norm of the partner's force on
+        the object less the upward part that carries the weight, ``|F - clip(F_z, 0, W) z|``
+        (the KTH figure, ``measure_kth_tug``). After the release the opening fingers may
+        still drag on the object the partner takes away: that is not a tug of war."""
+        force = period.partner_force
+        assert force is not None
+        if not force[-1].any() and not force[0].any():
+            return  # the partner does not touch the object (its force is exactly zero)
+        lift = np.clip(force[:, 2], 0.0, self.load.weight)
+        beyond = np.sqrt(force[:, 0] ** 2 + force[:, 1] ** 2 + (force[:, 2] - lift) ** 2)
+        holding = period.pads.max(axis=1) > CONTACT_THRESHOLD
+        if not holding.any():
+            return
+        pull = beyond[holding]
+        self.tug_peak = max(self.tug_peak, float(pull.max()))
+        self.tug_time += float(np.count_nonzero(pull > TUG_THRESHOLD)) * self._dt
 
     def _record_events(self, period: PeriodPhysics) -> None:
         """First contact, secure grasp and collisions."""
@@ -385,11 +440,14 @@ class EpisodeJudge:
             load_share=self.load.share,
             load_onset_time=event_time(onset),
             load_transfer_times=(event_time(t10), event_time(t50), event_time(t90)),
+            human_release_time=event_time(self.load.human_release_time()),
             share_at_release=self.share_at_release,
             release_end_time=event_time(self.release_end),
             release_complete_time=event_time(self.release_complete),
             regrips=self.regrips,
             over_holding=self.over_holding,
+            tug_peak=self.tug_peak,
+            tug_time=self.tug_time,
             arm_at_rest_time=event_time(self.reaction.rest_time),
             travel_after_collision=event_time(self.reaction.travel_after_hit()),
             object_weight=self.load.weight,
@@ -404,6 +462,7 @@ __all__ = [
     "PARTNER",
     "RELEASED_GRIP",
     "SECURE_HOLD",
+    "TUG_THRESHOLD",
     "ArmStatus",
     "ContactIndex",
     "EpisodeJudge",

@@ -85,15 +85,19 @@ class ArmCommand(IntEnum):
 #: The grip part of a grip-commanding version's action: force per pad (N) by level. Level 0
 #: lets go (the fingers open at the gripper's speed); the ladder is fine where a graded
 #: release needs it (an object of 5-10 N held by two pads) and ends at the Robotiq 2F-85's
-#: 235 N; level :data:`HOLD_LEVEL` is the 35 N every version holds with at reset.
+#: 235 N; level :data:`HOLD_LEVEL` is the 35 N every version holds with at reset. Level 1
+#: (1.9 N) is the firmest grip below the KTH criterion of a let-go hand (2 N,
+#: ``docs/calibration.md``): with the pads' friction 1.0 it still holds 3.8 N, the 38.4 %
+#: of the heaviest object (two rings, 9.6 N) a giver still carries when the KTH giver let go
+#: (at 61.6 %), so a hand that has let go by that criterion can still catch the object.
 GRIP_LADDER_N: tuple[float, ...] = (
     0.0,
-    2.0,
+    1.9,
+    3.0,
     4.0,
     6.0,
     8.0,
     10.0,
-    12.5,
     15.0,
     20.0,
     35.0,

@@ -16,12 +16,17 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from handover_gym.envs.calibration import KTH_GIVER_RELEASE_SHARE
+
 FloatArray = NDArray[np.float64]
 
 #: The load-transfer onset: the partner carries this share of the weight (5 %).
 ONSET_SHARE = 0.05
 #: The shares whose first crossing times are reported (10 / 50 / 90 %).
 REPORTED_SHARES = (0.10, 0.50, 0.90)
+#: The share the KTH giver let go at (its grip below 2 N, ``docs/calibration.md``): when a
+#: human-like release completes.
+HUMAN_RELEASE_SHARE = KTH_GIVER_RELEASE_SHARE
 #: The arm is at rest when no joint set-point moves faster than this (rad/s).
 REST_SPEED = 1e-3
 
@@ -42,7 +47,7 @@ class LoadTracker:
             raise ValueError(f"weight must be > 0 N, got {weight!r}")
         self.weight = float(weight)
         self.share = 0.0
-        self._levels = np.array((ONSET_SHARE, *REPORTED_SHARES))
+        self._levels = np.array((ONSET_SHARE, *REPORTED_SHARES, HUMAN_RELEASE_SHARE))
         self._crossed = np.full(self._levels.size, NAN)
         self._lowest_todo = float(self._levels.min())  # no crossing below this share
 
@@ -70,6 +75,10 @@ class LoadTracker:
         """Onset, 10 %, 50 % and 90 % crossing times (s; NaN until reached)."""
         c = self._crossed
         return float(c[0]), float(c[1]), float(c[2]), float(c[3])
+
+    def human_release_time(self) -> float:
+        """When the share first reached :data:`HUMAN_RELEASE_SHARE` (s; NaN until then)."""
+        return float(self._crossed[4])
 
 
 class ReactionTracker:

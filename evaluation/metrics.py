@@ -206,6 +206,9 @@ class EpisodeResult:
     release_complete_time: float | None = None
     over_holding: float | None = None
     regrips: int | None = None
+    load_t_human: float | None = None
+    tug_peak: float | None = None
+    tug_time: float | None = None
 
     def __post_init__(self) -> None:
         if self.outcome not in OUTCOMES:
@@ -305,6 +308,9 @@ class EpisodeResult:
                 "release_complete_time": truth["release_complete_time"],
                 "over_holding": round(float(truth["over_holding"]), 6),
                 "regrips": int(truth["regrips"]),
+                "load_t_human": truth["human_release_time"],
+                "tug_peak": round(float(truth["tug_peak"]), 4),
+                "tug_time": round(float(truth["tug_time"]), 6),
                 **fields,
             }
         )
@@ -374,6 +380,15 @@ class EpisodeResult:
         return _delay(self.release_complete_time, self.first_contact_time)
 
     @property
+    def release_complete_from_human(self) -> float | None:
+        """Release completion minus the moment the partner's share reached the KTH giver's
+        at its let-go (61.6 %, ``load_t_human``), s: signed (negative: the robot's grip let
+        go before that share); None unless both happened."""
+        if self.release_complete_time is None or self.load_t_human is None:
+            return None
+        return self.release_complete_time - self.load_t_human
+
+    @property
     def release_delay_from_contact(self) -> float | None:
         """Release time minus first-contact time (s), if the release came at or after it."""
         return _delay(self.release_time, self.first_contact_time)
@@ -430,7 +445,13 @@ class EpisodeResult:
 #: Field names that are absent from a HandOver-v0 record.
 #: The grip side of the episode record (written since the one episode record; left out of a
 #: record while None, so older records read and write as they were).
-GRIP_FIELDS: tuple[str, ...] = ("release_complete_time", "over_holding")
+GRIP_FIELDS: tuple[str, ...] = (
+    "release_complete_time",
+    "over_holding",
+    "load_t_human",
+    "tug_peak",
+    "tug_time",
+)
 _LOAD_TRUTH_KEYS = frozenset({*LOAD_TRUTH_FIELDS, *GRIP_FIELDS, "sensor_overload", "regrips"})
 
 
@@ -568,6 +589,9 @@ LOAD_TRUTH_SCORES: tuple[str, ...] = (
     "release_complete_from_contact",
     "over_holding",
     "regripped",
+    "release_complete_from_human",
+    "tug_peak",
+    "tug_time",
 )
 _EMPTY_STATS = DelayStats(0, math.nan, math.nan, math.nan, math.nan)
 _EMPTY_RATE = Rate.of(())
@@ -604,6 +628,9 @@ class Summary:
     release_complete_from_contact: DelayStats = _EMPTY_STATS
     over_holding: DelayStats = _EMPTY_STATS
     regripped: Rate = _EMPTY_RATE
+    release_complete_from_human: DelayStats = _EMPTY_STATS
+    tug_peak: DelayStats = _EMPTY_STATS
+    tug_time: DelayStats = _EMPTY_STATS
 
     def to_dict(self) -> dict[str, Any]:
         """Return a JSON-ready nested dict (``nan`` becomes ``None``).
@@ -656,7 +683,10 @@ def summarise(results: Sequence[EpisodeResult]) -> Summary:
     - ``release_complete_from_contact``: episodes whose release completed (both robot pads
       below 2 N) at or after the first contact; ``over_holding`` (N·s of the robot's grip
       while the partner carried 90 % of the weight): released episodes; ``regripped``:
-      episodes that report regrips.
+      episodes that report regrips; ``release_complete_from_human`` (signed, s): episodes
+      with a release completion and a partner share that reached 61.6 %; ``tug_peak`` (N)
+      and ``tug_time`` (s), the partner's pull beyond its share of the weight while the robot
+      held the object: episodes with a secure grasp.
     """
     grasped = [r for r in results if r.secure_grasp_time is not None]
     collided = [r for r in results if r.collided]
@@ -687,6 +717,11 @@ def summarise(results: Sequence[EpisodeResult]) -> Summary:
                 r.over_holding for r in results if r.release_time is not None
             ),
             "regripped": Rate.of(r.regrips > 0 for r in results if r.regrips is not None),
+            "release_complete_from_human": DelayStats.of(
+                r.release_complete_from_human for r in results
+            ),
+            "tug_peak": DelayStats.of(r.tug_peak for r in grasped),
+            "tug_time": DelayStats.of(r.tug_time for r in grasped),
         }
     return Summary(
         n=len(results),

@@ -54,24 +54,40 @@ def level_for(force: float) -> int:
     """The smallest grip level whose force is at least ``force`` (N), at least level 1.
 
     >>> level_for(0.0), level_for(5.0), level_for(500.0)
-    (1, 3, 11)
+    (1, 4, 11)
     """
     return min(max(int(np.searchsorted(LADDER, force)), 1), len(LADDER) - 1)
 
 
 class GradedReleasePolicy:
-    """Lower the grip as the partner takes the load; let go once it carries it; tighten on a
-    slip.
+    """Lower the grip as the partner takes the load, let go of it the way the KTH giver did,
+    open once the partner carries it; tighten on a slip.
 
     Each period, from the wrist: the load the robot still holds ``held`` (the held-load
-    reading less the gripper's weight) and the object's weight (the believed payload less
-    the gripper). The grip commanded is ``gain * held + margin`` (N per pad, the next ladder
-    level up, never above the hold level), once the arm presents the object at rest and the
-    partner has carried ``start_share`` of the weight for ``streak`` periods; the robot lets
-    go (level 0) once the partner has carried ``release_share`` for ``streak`` periods in a
-    row. A slip (the load the robot holds rising by more than
-    ``slip_load`` N above its lowest since the grip was lowered: the partner's grasp gave
-    way) tightens to the hold level for the rest of the episode.
+    reading less the gripper's weight), the object's weight ``W`` (the believed payload less
+    the gripper) and the partner's share ``1 - held / W``; from the gripper, the grip it
+    applies ``F`` (the motor current's reading). Four stages:
+
+    1. **Hold** at the hold level (35 N) until the arm presents the object at rest and the
+       share has stayed at ``start_share`` or more for ``streak`` periods. A detector's
+       *collision* probability of ``collision_threshold`` or more before then stops the arm
+       (latched), as the detector-trigger policy does.
+    2. **Graded**: the grip follows the load, ``gain * held + margin`` (N per pad, the next
+       ladder level up, never above the hold level), as a human giver's grip tracks the load
+       force with a safety margin (Chan et al. 2012, 2013).
+    3. **Let go** (level 1, 1.9 N: below the KTH criterion of a released grip, 2 N, still
+       touching and holding what the robot carries then) once, for ``streak`` periods, the
+       share has been at ``light_share`` or more (the KTH giver let go at 61.6 %; the wrist
+       reads the share a few points low) and the load at most ``light_ratio`` of what that
+       grip holds.
+    4. **Open** (level 0) once the share has stayed at ``open_share`` for ``streak`` periods:
+       the partner carries the object, the robot's pads no longer hold it.
+
+    A slip tightens to the hold level for the rest of the episode (a regrip, Parastegari et
+    al. 2018): in stage 2 the wrist carries at least ``slip_ratio`` of what the grip can hold
+    (``2 friction F``: the pads are sliding). In stage 3 the same reading, or a share
+    ``fall_share`` below its highest since the let-go, returns to stage 2 (the partner's
+    grasp gave way).
 
     Parameters
     ----------
@@ -79,18 +95,27 @@ class GradedReleasePolicy:
         Grip per newton of held load (N/N); friction 1.0 on two pads needs 0.5.
     margin : float
         Safety margin (N per pad).
-    start_share, release_share : float
-        Partner shares that start the graded grip and that let go.
+    start_share, light_share, open_share : float
+        Partner shares that start the graded grip, let go and open.
     streak : int
-        Periods in a row the release share must hold.
-    slip_load : float
-        Rise of the held load that counts as a slip (N). 3 N: on 10 firm and 10 weak
-        obstacle-free grasps of ``standard-v2``, 1.5 N took the partner's own pull for slips
-        (6 of 10 firm grasps handed over), 3 N handed over 10 and kept 9 weak grasps.
+        Periods in a row a share must hold.
+    slip_ratio : float
+        The share of the grip's holding capacity the wrist's load must reach to count as a
+        slip in stage 2.
+    fall_share : float
+        The fall of the share that counts as a slip in stage 3.
+    friction : float
+        The pads' friction coefficient the policy assumes (the scene's pads: 1.0).
+    light_ratio : float
+        The let-go grip is taken only while the wrist's load is at most this share of what
+        it can hold (``2 friction 1.9 N``): a heavy object waits for a larger share.
+    max_excess : float
+        A share below ``-max_excess`` or above ``1 + max_excess``, or a *collision*
+        probability of ``collision_threshold`` or more, is not a transfer (a bump's palm, a
+        hit): the policy goes back to stage 1 and holds.
     detector : str or None
-        The env's detector (default the bundled ``"wpt-rvm"``): a *collision* probability
-        of at least ``collision_threshold`` before the partner takes any load stops the arm
-        (latched), as the detector-trigger policy does; None never stops.
+        The env's detector for the collision stop (default the bundled ``"wpt-rvm"``); None
+        never stops.
     collision_threshold : float
         That probability.
     """
@@ -103,11 +128,16 @@ class GradedReleasePolicy:
     def __init__(
         self,
         gain: float = 0.75,
-        margin: float = 2.0,
+        margin: float = 1.0,
         start_share: float = 0.1,
-        release_share: float = 0.8,
+        light_share: float = 0.55,
+        open_share: float = 0.85,
         streak: int = 2,
-        slip_load: float = 3.0,
+        slip_ratio: float = 0.9,
+        fall_share: float = 0.1,
+        friction: float = 1.0,
+        max_excess: float = 0.15,
+        light_ratio: float = 0.8,
         detector: str | None = "wpt-rvm",
         collision_threshold: float = 0.8,
     ) -> None:
@@ -115,8 +145,13 @@ class GradedReleasePolicy:
             ("gain", gain, 0.0, 10.0),
             ("margin", margin, 0.0, 100.0),
             ("start_share", start_share, 0.0, 1.0),
-            ("release_share", release_share, 0.0, 1.5),
-            ("slip_load", slip_load, 0.0, 100.0),
+            ("light_share", light_share, 0.0, 1.5),
+            ("open_share", open_share, 0.0, 1.5),
+            ("slip_ratio", slip_ratio, 0.0, 10.0),
+            ("fall_share", fall_share, 0.0, 1.0),
+            ("friction", friction, 0.01, 10.0),
+            ("max_excess", max_excess, 0.0, 10.0),
+            ("light_ratio", light_ratio, 0.0, 1.0),
             ("collision_threshold", collision_threshold, 0.0, 1.0),
         ):
             if isinstance(value, bool) or not isinstance(value, int | float):
@@ -125,11 +160,14 @@ class GradedReleasePolicy:
                 raise ValueError(f"{key} must be in [{low}, {high}], got {value!r}")
         if isinstance(streak, bool) or not isinstance(streak, int) or not 1 <= streak <= 50:
             raise ValueError(f"streak must be an int in [1, 50], got {streak!r}")
-        self.gain, self.margin = float(gain), float(margin)
-        self.start_share, self.release_share = float(start_share), float(release_share)
-        self.streak, self.slip_load = streak, float(slip_load)
         if detector is not None and not isinstance(detector, str):
             raise ValueError(f"detector must be a model name or None, got {detector!r}")
+        self.gain, self.margin = float(gain), float(margin)
+        self.start_share, self.light_share = float(start_share), float(light_share)
+        self.open_share, self.streak = float(open_share), streak
+        self.slip_ratio, self.fall_share = float(slip_ratio), float(fall_share)
+        self.friction, self.max_excess = float(friction), float(max_excess)
+        self.light_ratio = float(light_ratio)
         self.detector, self.collision_threshold = detector, float(collision_threshold)
         self._memory: dict[int, dict[str, Any]] = {}
 
@@ -147,9 +185,14 @@ class GradedReleasePolicy:
             "gain": self.gain,
             "margin": self.margin,
             "start_share": self.start_share,
-            "release_share": self.release_share,
+            "light_share": self.light_share,
+            "open_share": self.open_share,
             "streak": self.streak,
-            "slip_load": self.slip_load,
+            "slip_ratio": self.slip_ratio,
+            "fall_share": self.fall_share,
+            "friction": self.friction,
+            "max_excess": self.max_excess,
+            "light_ratio": self.light_ratio,
             "detector": self.detector,
             "collision_threshold": self.collision_threshold,
         }
@@ -178,41 +221,69 @@ class GradedReleasePolicy:
             out[i] = self._step(row, self._memory.setdefault(i, {}))
         return (out[0] if single else out), state
 
+    def _count(self, memory: dict[str, Any], key: str, condition: bool) -> int:
+        """Periods in a row ``condition`` held (kept in ``memory[key]``)."""
+        memory[key] = memory.get(key, 0) + 1 if condition else 0
+        return int(memory[key])
+
     def _step(self, obs: np.ndarray, memory: dict[str, Any]) -> tuple[int, int]:
-        if memory.get("released"):
+        stage = memory.setdefault("stage", "hold")
+        if stage == "open":
             return ArmCommand.CONTINUE, 0
+        if stage == "slipped":
+            return ArmCommand.CONTINUE, HOLD_LEVEL
         gripper = GRIPPER_MASS * GRAVITY
         weight = max(float(obs[OBS.payload_weight][0]) - gripper, 1e-6)
         held = max(float(obs[OBS.held_load][0]) - gripper, 0.0)
         share = 1.0 - held / weight
+        if stage != "hold" and (
+            not -self.max_excess <= share <= 1.0 + self.max_excess
+            or (self.detector is not None and obs[OBS.detector.start] >= self.collision_threshold)
+        ):
+            # not a transfer: a push or a hit (a bump's palm reads as a share far beyond 1)
+            memory.clear()
+            memory["stage"] = stage = "hold"
+        if stage == "hold":
+            return self._hold(obs, memory, share)
+        if stage == "graded":
+            capacity = 2.0 * self.friction * float(obs[OBS_GRIP_MEASURED])
+            if held >= self.slip_ratio * capacity:  # the pads slide: the partner let go
+                memory["stage"] = "slipped"
+                return ArmCommand.CONTINUE, HOLD_LEVEL
+            light = 2.0 * self.friction * LADDER[1]  # what the let-go grip holds
+            ready = share >= self.light_share and held <= self.light_ratio * light
+            if self._count(memory, "light", ready) >= self.streak:
+                memory["stage"], memory["highest"] = "light", share
+                return ArmCommand.CONTINUE, 1
+            return ArmCommand.CONTINUE, min(level_for(self.gain * held + self.margin), HOLD_LEVEL)
+        # stage "light": let go, still touching
+        highest = max(float(memory["highest"]), share)
+        memory["highest"] = highest
+        capacity = 2.0 * self.friction * float(obs[OBS_GRIP_MEASURED])
+        if share < highest - self.fall_share or held >= self.slip_ratio * capacity:
+            # the partner's grasp gave way: follow the load again (a second slip holds)
+            memory["stage"], memory["light"] = "graded", 0
+            return ArmCommand.CONTINUE, min(level_for(self.gain * held + self.margin), HOLD_LEVEL)
+        if self._count(memory, "open", share >= self.open_share) >= self.streak:
+            memory["stage"] = "open"
+            return ArmCommand.CONTINUE, 0
+        return ArmCommand.CONTINUE, 1
+
+    def _hold(self, obs: np.ndarray, memory: dict[str, Any], share: float) -> tuple[int, int]:
+        """Stage 1: hold; stop on a collision; start grading once the partner takes load."""
         p_collision = float(obs[OBS.detector.start])
-        if self.detector is not None and share < self.start_share:
-            if memory.get("stopped") or p_collision >= self.collision_threshold:
-                memory["stopped"] = True
-                return ArmCommand.STOP, HOLD_LEVEL
-        if memory.get("slipped"):
-            return ArmCommand.CONTINUE, HOLD_LEVEL
-        # the partner is taking the load once the share stays above start_share for `streak`
-        # periods (a moving arm's inertia swings the reading for a period or two)
+        if self.detector is not None and (
+            memory.get("stopped") or p_collision >= self.collision_threshold
+        ):
+            memory["stopped"] = True
+            return ArmCommand.STOP, HOLD_LEVEL
         # the reading counts only once the arm presents the object at rest (phase "hold" for
         # HOLD_SETTLE periods): a tracking arm's accelerations swing it by several newtons
         presenting = obs[OBS.phase.start + PHASES.index("hold")] > 0.5
-        memory["presenting"] = memory.get("presenting", 0) + 1 if presenting else 0
-        rising = share >= self.start_share and memory["presenting"] >= HOLD_SETTLE
-        memory["taking"] = memory.get("taking", 0) + 1 if rising else 0
-        if not memory.get("grading") and memory["taking"] < self.streak:
-            return ArmCommand.CONTINUE, HOLD_LEVEL
-        memory["grading"] = True
-        lowest = memory.get("lowest_held", held)
-        if held > lowest + self.slip_load:  # the partner's grasp gave way
-            memory["slipped"] = True
-            return ArmCommand.CONTINUE, HOLD_LEVEL
-        memory["lowest_held"] = min(lowest, held)
-        memory["streak"] = memory.get("streak", 0) + 1 if share >= self.release_share else 0
-        if memory["streak"] >= self.streak:
-            memory["released"] = True
-            return ArmCommand.CONTINUE, 0
-        return ArmCommand.CONTINUE, min(level_for(self.gain * held + self.margin), HOLD_LEVEL)
+        settled = self._count(memory, "presenting", bool(presenting)) >= HOLD_SETTLE
+        if self._count(memory, "taking", settled and share >= self.start_share) >= self.streak:
+            memory["stage"] = "graded"
+        return ArmCommand.CONTINUE, HOLD_LEVEL
 
 
 __all__ = ["LADDER", "GradedReleasePolicy", "binary_as_grip", "level_for"]
