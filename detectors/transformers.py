@@ -32,7 +32,7 @@ from .features import (
     scale_unit,
 )
 
-__all__ = ["FisherSelector", "WPTFeatures", "fisher_scores"]
+__all__ = ["SCORE_BITS", "FisherSelector", "WPTFeatures", "fisher_scores", "rank_scores"]
 
 
 class WPTFeatures(TransformerMixin, BaseEstimator):
@@ -254,6 +254,50 @@ def fisher_scores(X: ArrayLike, y: ArrayLike) -> NDArray[np.float64]:
     return out
 
 
+#: Significant bits the Fisher ranking compares scores on (2**-30: about 1e-9 relative, far
+#: above floating-point noise of 1e-16 and far below the 13th-14th margins measured on the
+#: detector report's data, 1.8e-3 of the 13th score: ``docs/reports/reproducibility/``).
+SCORE_BITS = 30
+
+
+def rank_scores(scores: ArrayLike, bits: int = SCORE_BITS) -> NDArray[np.intp]:
+    """Feature indices by decreasing score, compared on ``bits`` significant bits, ties by index.
+
+    Each finite score is rounded to ``bits`` significant bits (its binary mantissa, exactly:
+    ``frexp``/``ldexp``), so two scores closer than about ``2**-bits`` of their size rank as a
+    tie and the lower index comes first; infinite scores rank first, NaN last.
+
+    Parameters
+    ----------
+    scores : array_like, shape (n_features,)
+    bits : int, default :data:`SCORE_BITS`
+        Significant bits compared (1..52).
+
+    Returns
+    -------
+    ndarray of intp, shape (n_features,)
+
+    Examples
+    --------
+    >>> rank_scores([1.0, 3.0, 2.0])
+    array([1, 2, 0])
+    >>> rank_scores([1.0, 1.0 + 1e-12, 0.5])  # a near-tie: by index, not by the last bits
+    array([0, 1, 2])
+    >>> rank_scores([1.0, 1.0 + 1e-6, 0.5])
+    array([1, 0, 2])
+    """
+    if not 1 <= int(bits) <= 52:
+        raise ValueError(f"bits must be in 1..52, got {bits!r}")
+    s = np.asarray(scores, dtype=np.float64)
+    if s.ndim != 1:
+        raise ValueError(f"scores must be 1-D, got shape {s.shape}")
+    finite = np.isfinite(s)
+    mant, expo = np.frexp(np.where(finite, s, 0.0))
+    q = np.ldexp(np.round(mant * 2.0 ** int(bits)), expo - int(bits))
+    q = np.where(finite, q, np.where(np.isnan(s), -np.inf, s))
+    return np.asarray(np.lexsort((np.arange(s.size), -q)), dtype=np.intp)
+
+
 class FisherSelector(SelectKBest):
     """Keep the ``k`` features with the largest Fisher criterion: scikit-learn's
     :class:`~sklearn.feature_selection.SelectKBest` with :func:`fisher_scores` as its score
@@ -263,8 +307,13 @@ class FisherSelector(SelectKBest):
     it on the study's 252 energies). Two deliberate differences from a bare
     ``SelectKBest(fisher_scores, k=13)``: ``k`` must be >= 1 (selecting nothing is an error
     here), and a ``k`` above the number of features keeps them all without a warning (short
-    windows have fewer energies than the paper's 13). On exactly tied scores at the k-th place
-    SelectKBest keeps the later feature.
+    windows have fewer energies than the paper's 13). The ranking is :func:`rank_scores`: on
+    scores rounded to :data:`SCORE_BITS` significant bits (a relative precision of about
+    1e-9), ties broken by the lower index, so a tie or near-tie at the k-th place is decided
+    the same way on every machine (SelectKBest keeps the later of two exactly tied features and
+    lets the last bits decide a near-tie). The scores themselves are sums in a fixed order
+    (numpy's own loops, no BLAS), bit-identical across BLAS kernels and thread counts
+    (``docs/reports/reproducibility/``).
 
     Parameters
     ----------
@@ -311,6 +360,15 @@ class FisherSelector(SelectKBest):
 
     def _check_params(self, X: Any, y: Any) -> None:
         """No warning when ``k`` exceeds the number of features: all are kept."""
+
+    def _get_support_mask(self) -> NDArray[np.bool_]:
+        """The ``k`` first features of :func:`rank_scores` (all when ``k`` is "all" or more)."""
+        check_is_fitted(self)
+        n = self.scores_.shape[0]
+        mask = np.zeros(n, dtype=bool)
+        k = n if self.k == "all" else min(int(self.k), n)
+        mask[rank_scores(self.scores_)[:k]] = True
+        return mask
 
     def __sklearn_tags__(self) -> Any:
         tags = super().__sklearn_tags__()
