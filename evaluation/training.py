@@ -1,6 +1,8 @@
 """``handover-gym train-policy``: train a release policy with stable-baselines3 and score it.
 
-Trains PPO or DQN on HandOver-v1 (``--env-id``) with detector probabilities in the observation, on
+Trains PPO or DQN on HandOver-v1 (``--env-id``) with detector probabilities in the observation
+(on a version whose action commands the grip, HandOver-v2, PPO on its ``MultiDiscrete``
+``[arm, grip level]`` as SB3 takes it), on
 vectorised, seeded envs (in this process, or with ``--envs N`` in N worker subprocesses),
 with a tqdm progress bar and periodic checkpoints (TensorBoard only
 when ``--tensorboard DIR`` is given). Writes SB3's zip and our JSON policy card beside it
@@ -41,8 +43,9 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 
 import handover_gym.envs  # noqa: F401  (registers the ids, also in spawned env workers)
-from handover_gym.detectors.fileio import atomic_write, read_regular_file
+from handover_gym.detectors.fileio import atomic_write, machine, read_regular_file
 from handover_gym.envs import DEFAULT_ENV_ID
+from handover_gym.envs.provenance import env_code_digest
 from handover_gym.evaluation.metrics import summarise
 from handover_gym.evaluation.runner import PolicySpec, package_versions, read_results, run_suite
 from handover_gym.evaluation.seeds import seed_range
@@ -125,7 +128,9 @@ class ActionGates(gym.Wrapper):
 
     def step(self, action: Any) -> Any:
         stop_gated = gate_stop(np.asarray(action), self._obs, self.gate)
-        gated = int(gate_release(stop_gated, self._obs, self.release_gate))
+        released = np.asarray(gate_release(stop_gated, self._obs, self.release_gate))
+        # an int for a Discrete action, int64 [arm, grip level] for a grip-commanding one
+        gated = int(released) if released.size == 1 else released.astype(np.int64)
         obs, reward, terminated, truncated, info = self.env.step(gated)
         self._obs = obs
         return obs, reward, terminated, truncated, info
@@ -357,13 +362,29 @@ def check_train_arguments(
     check_env_id(env_id, "--env-id")
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"--env-kwargs must be a JSON object, got {env_kwargs!r}")
+    if build_env:
+        _check_env(algo, arch, env_id, env_kwargs)
+    return arch
+
+
+def _check_env(algo: str, arch: list[int], env_id: str, env_kwargs: dict[str, Any]) -> None:
+    """Build the env once (and close it): a bad env argument or detector fails here; an
+    action that commands the grip (``MultiDiscrete``) needs PPO (SB3's DQN takes a
+    ``Discrete`` one only), and the network is bounded on that env's spaces."""
     try:
-        if build_env:
-            make_env(env_id, **env_kwargs).close()
+        env = make_env(env_id, **env_kwargs)
+        grip = isinstance(env.action_space, gym.spaces.MultiDiscrete)
+        env.close()
     except (TypeError, ValueError, gym.error.Error) as err:
         message = " ".join(str(err).split())
         raise ValueError(f"--env-id {env_id} with --env-kwargs / --detector: {message}") from None
-    return arch
+    if grip and algo != "ppo":
+        raise ValueError(
+            f"--algo {algo}: {env_id}'s action commands the grip (MultiDiscrete [arm, grip "
+            "level]), which SB3's DQN does not take; use --algo ppo"
+        )
+    if grip:
+        check_network_size(algo, arch, "--net-arch", grip=True)
 
 
 def _add_training_options(p: argparse.ArgumentParser) -> None:
@@ -405,7 +426,8 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
         "--release-gate",
         type=float,
         default=-1.0,
-        help="no 'release' while the partner carries less than this share of the object's "
+        help="no 'release' (on a grip-commanding version: no grip level 0 before the robot "
+        "has let go) while the partner carries less than this share of the object's "
         "weight, as the wrist measures it, in training and acting (e.g. "
         f"{LOAD_SHARE_GATE}, the detector-trigger's gate); default: no gate, as the bundled "
         "policy was trained",
@@ -462,7 +484,8 @@ def _add_sweep_options(p: argparse.ArgumentParser) -> None:
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="handover-gym train-policy",
-        description="Train a release policy for HandOver-v1 with stable-baselines3.",
+        description="Train a release policy for HandOver-v1 (or a grip policy for HandOver-v2, "
+        "--env-id handover_gym/HandOver-v2) with stable-baselines3.",
     )
     _add_training_options(p)
     _add_output_options(p)
@@ -660,10 +683,14 @@ def _card(
     n_envs: int,
     training_time: float,
     a: dict[str, Any],
+    machine_info: dict[str, Any],
 ) -> dict[str, Any]:
     """The policy card of the zip saved at ``out_path`` (its network read back from the zip's
     weights); ``a`` holds :func:`train`'s arguments as called (the card records some as
-    given), the others what :func:`_prepare` made of them and how long training took."""
+    given), the others what :func:`_prepare` made of them, how long training took, on
+    which machine (``machine_info``: CPU, CPUs usable, load average when training started)
+    and on which env code (its ``env_code_digest`` when training started,
+    :mod:`handover_gym.envs.provenance`)."""
     subproc = a["envs"] > 1
     weights = read_zip_member(
         read_regular_file(out_path, MAX_ZIP_BYTES, "policy file"),
@@ -692,6 +719,8 @@ def _card(
         "total_timesteps": a["timesteps"],
         "training_time_s": round(training_time, 2),
         "steps_per_second": round(a["timesteps"] / training_time, 1),
+        "machine": {k: v for k, v in machine_info.items() if k != "env_code_digest"},
+        "env_code_digest": machine_info["env_code_digest"],
         "versions": package_versions(),
         "command": ["handover-gym", "train-policy", *(a["command"] or [])],
         "evaluation": None,
@@ -751,13 +780,25 @@ def train(
         callback = _callbacks(
             timesteps, progress, checkpoint_freq, checkpoint_dir, n_envs, out_path
         )
+        machine_info = {**machine(), "env_code_digest": env_code_digest()}  # at the start
         start = time.perf_counter()
         model.learn(total_timesteps=timesteps, callback=callback)
         training_time = time.perf_counter() - start
     finally:
         vec.close()
     model.save(str(out_path))
-    card = _card(model, out_path, arch, activation, params, kwargs, n_envs, training_time, given)
+    card = _card(
+        model,
+        out_path,
+        arch,
+        activation,
+        params,
+        kwargs,
+        n_envs,
+        training_time,
+        given,
+        machine_info,
+    )
     _write_card(out_path, card)
     LearnedPolicy.load(out_path)  # the file loads the way users load it (no unpickling)
     if eval_suite:
@@ -779,14 +820,21 @@ def evaluate(zip_path: str | Path, suite_name: str) -> dict[str, Any]:
         run_suite(suite, spec, results, progress=False)
         _, rows = read_results(results)
     s = summarise(rows)
-    return {
+    scores = {
         "suite": suite.name,
         "suite_version": suite.version,
         "n": s.n,
         "success": s.success.rate,
         "false_positive_release": s.false_positive_release.rate,
         "median_release_delay": None if s.release_delay.n == 0 else s.release_delay.median,
+        "dropped": s.dropped.rate,
+        "median_release_complete_from_contact": (
+            None
+            if s.release_complete_from_contact.n == 0
+            else s.release_complete_from_contact.median
+        ),
     }
+    return scores
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -8,6 +8,7 @@ deterministic=False) -> (action, state)`` and a ``reset()``. Build one by name::
     policy = make_policy("detector-trigger", threshold=0.6, consecutive=3)
     policy = make_policy("learned")                       # the bundled SB3 policy
     policy = make_policy("learned", path="my_policy.zip")  # a zip you trained (+ its card)
+    policy = make_policy("learned-grip")  # the bundled PPO that commands the grip (v2)
 
 or from a spec string, as the benchmark's ``--policies`` takes them:
 ``"detector-trigger:threshold=0.6,consecutive=3"``.
@@ -20,7 +21,7 @@ from typing import Any
 
 from handover_gym.detectors.fileio import json_depth
 from handover_gym.policies.grip import GradedReleasePolicy
-from handover_gym.policies.learned import LearnedPolicy
+from handover_gym.policies.learned import BUNDLED_GRIP_POLICY, LearnedPolicy
 from handover_gym.policies.reference import SensorLimitedOraclePolicy
 from handover_gym.policies.scripted import (
     SCRIPTED_POLICIES,
@@ -54,7 +55,7 @@ _SCRIPTED_AND_REFERENCE = {
     GradedReleasePolicy.name: GradedReleasePolicy,
 }
 #: Every name :func:`make_policy` knows.
-POLICY_NAMES: tuple[str, ...] = (*_SCRIPTED_AND_REFERENCE, "learned")
+POLICY_NAMES: tuple[str, ...] = (*_SCRIPTED_AND_REFERENCE, "learned", "learned-grip")
 
 
 def make_policy(name: str, **kwargs: Any) -> Any:
@@ -67,17 +68,21 @@ def make_policy(name: str, **kwargs: Any) -> Any:
     **kwargs
         Constructor arguments of the policy (``learned`` takes ``path=`` and
         ``deterministic=``; loading it never unpickles anything from the file).
+        ``learned-grip`` is ``learned`` with the bundled grip-commanding policy
+        (:data:`~handover_gym.policies.learned.BUNDLED_GRIP_POLICY`) as its default path.
 
     Raises
     ------
     ValueError
         Unknown name (the message lists the known ones) or bad arguments.
     """
-    if name == "learned":
+    if name in ("learned", "learned-grip"):
+        if name == "learned-grip":
+            kwargs = {"path": BUNDLED_GRIP_POLICY, **kwargs}
         try:
             return LearnedPolicy.load(**kwargs)
         except TypeError as err:
-            raise ValueError(f"policy 'learned': {err}") from err
+            raise ValueError(f"policy {name!r}: {err}") from err
     if name not in _SCRIPTED_AND_REFERENCE:
         raise ValueError(f"unknown policy {name!r}; known policies: {', '.join(POLICY_NAMES)}")
     try:

@@ -16,7 +16,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from handover_gym.envs.spaces import OBS, OBS_SIZE, Action
+from handover_gym.envs.spaces import HOLD_LEVEL, OBS, OBS_SIZE, Action, ArmCommand
 from handover_gym.policies.grip import binary_as_grip
 from handover_gym.policies.policy_file import PolicyCard, load_policy_file
 from handover_gym.policies.scripted import partner_share
@@ -24,8 +24,23 @@ from handover_gym.policies.scripted import partner_share
 #: The policy shipped with the package (reproduced by ``handover-gym train-policy``, see its
 #: card for the exact command).
 BUNDLED_POLICY = Path(__file__).resolve().parent / "models" / "release_ppo.zip"
+#: The bundled policy for a version whose action commands the grip (HandOver-v2): PPO on
+#: ``[arm, grip level]`` (``make_policy("learned-grip")``; its card holds the command).
+BUNDLED_GRIP_POLICY = Path(__file__).resolve().parent / "models" / "grip_ppo.zip"
 #: SB3's DQN ``exploration_final_eps`` default: a DQN acting non-greedily explores this often.
 _DQN_DEFAULT_EPS = 0.05
+
+
+def _commands_grip(action: np.ndarray, observation: np.ndarray) -> bool:
+    """Whether ``action`` is ``[arm, grip level]`` (one ``(2,)`` or a batch ``(n, 2)``): the
+    observation says so, a grip-commanding version's being longer than :data:`OBS_SIZE`."""
+    grip = np.asarray(observation).shape[-1] > OBS_SIZE
+    if grip and np.asarray(action).shape[-1:] != (2,):
+        raise ValueError(
+            f"a grip-commanding version's action is [arm, grip level], shape (2,) or (n, 2); "
+            f"got shape {np.asarray(action).shape}"
+        )
+    return grip
 
 
 def gate_stop(action: np.ndarray, observation: np.ndarray, gate: float | None) -> np.ndarray:
@@ -35,16 +50,25 @@ def gate_stop(action: np.ndarray, observation: np.ndarray, gate: float | None) -
     env (``handover_gym.evaluation.training.ActionGates``) and :class:`LearnedPolicy` to every
     action it returns, so it is part of the policy: without it PPO learns to freeze (or
     retract) the arm at the start, which keeps the object and avoids every obstacle. ``None``
-    disables the gate. Works on one observation ``(29,)`` or a batch ``(n, 29)``.
+    disables the gate. Works on one observation ``(29,)`` or a batch ``(n, 29)``; on a
+    grip-commanding version's (``(31,)``, ``(n, 31)``) it gates the arm part of
+    ``[arm, grip level]`` (:class:`~handover_gym.envs.spaces.ArmCommand`).
 
     >>> obs = np.zeros((2, 29), dtype=np.float32); obs[1, OBS.force_peak] = 5.0
     >>> gate_stop(np.array([Action.STOP, Action.STOP]), obs, 3.0).tolist()
     [0, 2]
+    >>> gate_stop(np.array([[ArmCommand.RETRACT, 9]]), np.zeros((1, 31)), 3.0).tolist()
+    [[0, 9]]
     """
     if gate is None:
         return action
     force = np.asarray(observation)[..., OBS.force_peak][..., 0]
     action = np.asarray(action).copy()
+    if _commands_grip(action, observation):
+        arm = action[..., 0]
+        away = (arm == ArmCommand.STOP) | (arm == ArmCommand.RETRACT)
+        action[..., 0] = np.where(away & (force <= gate), ArmCommand.CONTINUE, arm)
+        return action
     moving_away = (action == Action.STOP) | (action == Action.RETRACT)
     action[moving_away & (force <= gate)] = Action.CONTINUE
     return action
@@ -63,7 +87,9 @@ def gate_release(action: np.ndarray, observation: np.ndarray, share: float | Non
     the object whatever the policy has seen; a gate past it (the detector-trigger's is
     :data:`~handover_gym.policies.scripted.LOAD_SHARE_GATE`) rules that out. ``None``
     disables it (the bundled policy has none). Works on one observation ``(29,)`` or a
-    batch ``(n, 29)``.
+    batch ``(n, 29)``. On a grip-commanding version (``(31,)``, ``(n, 31)``) the release is
+    grip level 0: before the robot has let go, it becomes the hold level
+    (:data:`~handover_gym.envs.spaces.HOLD_LEVEL`); other levels, however low, pass.
 
     >>> from handover_gym.envs.spaces import GRAVITY, GRIPPER_MASS
     >>> obs = np.zeros((2, 29), dtype=np.float32)
@@ -71,11 +97,19 @@ def gate_release(action: np.ndarray, observation: np.ndarray, share: float | Non
     >>> obs[:, OBS.held_load] = [[GRIPPER_MASS * GRAVITY + 6.0], [GRIPPER_MASS * GRAVITY]]
     >>> gate_release(np.array([Action.RELEASE, Action.RELEASE]), obs, 0.75).tolist()
     [0, 1]
+    >>> grip_obs = np.zeros((2, 31), dtype=np.float32); grip_obs[:, :29] = obs
+    >>> gate_release(np.array([[0, 0], [0, 0]]), grip_obs, 0.75).tolist()
+    [[0, 9], [0, 0]]
     """
     if share is None:
         return action
     passed = np.asarray(partner_share(observation)) >= share
     action = np.asarray(action).copy()
+    if _commands_grip(action, observation):
+        released = np.asarray(observation)[..., OBS.released.start] > 0.5
+        level = action[..., 1]
+        action[..., 1] = np.where((level == 0) & ~passed & ~released, HOLD_LEVEL, level)
+        return action
     action[(action == Action.RELEASE) & ~passed] = Action.CONTINUE
     return action
 
@@ -173,6 +207,12 @@ class LearnedPolicy:
             card_sha256=loaded.card_sha256,
         )
 
+    @property
+    def commands_grip(self) -> bool:
+        """Its actions are ``[arm, grip level]`` (its card's action space): it plays versions
+        whose action commands the grip, and only those."""
+        return self.card.commands_grip
+
     def reset(self) -> None:
         """Nothing to forget (feed-forward policy)."""
 
@@ -208,8 +248,13 @@ class LearnedPolicy:
         greedy = self.deterministic or deterministic
         full = np.asarray(observation)
         grip_version = full.shape[-1] > OBS_SIZE
-        if grip_version:  # the network reads the observation every version shares
-            observation = full[..., :OBS_SIZE]
+        if self.card.commands_grip and not grip_version:
+            raise ValueError(
+                f"policy {str(self.path)!r} commands the grip ([arm, grip level]): it plays a "
+                f"version whose action does (HandOver-v2), not observations of shape {full.shape}"
+            )
+        if grip_version and not self.card.commands_grip:
+            observation = full[..., :OBS_SIZE]  # the network reads what every version shares
         if not greedy and self._epsilon > 0 and self._rng.random() < self._epsilon:
             obs = np.asarray(observation)
             n = None if obs.ndim == 1 else len(obs)
@@ -222,7 +267,7 @@ class LearnedPolicy:
             )
         action = gate_stop(np.asarray(action), observation, self.card.stop_gate)
         action = gate_release(action, observation, self.card.release_gate)
-        if grip_version:  # hold, then let go, as [arm, grip level]
+        if grip_version and not self.card.commands_grip:  # hold, then let go: [arm, level]
             released = full[..., OBS.released.start] > 0.5
             grip = binary_as_grip(np.atleast_1d(action), np.atleast_1d(released))
             return (grip[0] if full.ndim == 1 else grip), new_state

@@ -32,8 +32,12 @@ Version 2 (``"format_version": 2``) has these fields that loading reads; everyth
                                ``{"pi": [...], "vf": [...]}``)
 ``activation_fn``              one of :data:`ACTIVATIONS` (``"tanh"``, ``"relu"``, ...)
 ``share_features_extractor``   PPO only, bool (SB3's default ``true``)
-``observation_space``          ``{"shape": [29], "dtype": "float32"}``
-``action_space``               ``{"n": 4}``
+``observation_space``          ``{"shape": [29], "dtype": "float32"}`` (``[31]`` for a policy
+                               that commands the grip)
+``action_space``               ``{"n": 4}`` (the binary release), or ``{"nvec": [4, 12]}``:
+                               ``[arm, grip level]`` of a version whose action commands the
+                               grip (HandOver-v2, :func:`~handover_gym.envs.spaces.
+                               grip_action_space`; PPO only)
 ``stop_gate``                  N or ``null`` (see :func:`~handover_gym.policies.learned.gate_stop`)
 ``release_gate``               share in (0, 1] or ``null``; absent: ``null`` (see
                                :func:`~handover_gym.policies.learned.gate_release`)
@@ -62,7 +66,7 @@ from pathlib import Path
 from typing import Any
 
 from handover_gym.detectors.fileio import parse_json_bytes, read_regular_file
-from handover_gym.envs.spaces import action_space, observation_space
+from handover_gym.envs.spaces import action_space, grip_action_space, observation_space
 
 CARD_FORMAT = "handover-gym/policy-card"
 #: Card format version written by :func:`network_fields`.
@@ -163,6 +167,8 @@ class PolicyCard:
     weights_sha256: str | None
     version: int
     fields: dict[str, Any]
+    #: Its action is ``[arm, grip level]`` (a grip-commanding version's), not a binary one.
+    commands_grip: bool = False
 
 
 def _layers(value: Any, source: str, key: str) -> list[int]:
@@ -192,20 +198,53 @@ def _mlp_parameters(n_in: int, layers: list[int], n_out: int) -> int:
     return sum((a + 1) * b for a, b in itertools.pairwise(sizes))
 
 
-def parameter_count(algo: str, net_arch: list[int] | dict[str, list[int]]) -> int:
-    """Parameters of the SB3 network ``algo`` builds with ``net_arch`` on the env's spaces.
+def contract_spaces(grip: bool = False) -> tuple[Any, Any]:
+    """The ``(observation_space, action_space)`` of the contract a policy acts on: the binary
+    release's (``Box(29,)``, ``Discrete(4)``), or with ``grip`` a grip-commanding version's
+    (``Box(31,)``, ``MultiDiscrete([4, 12])``)."""
+    if grip:
+        return observation_space(grip=True), grip_action_space()
+    return observation_space(), action_space()
 
-    PPO: the policy and value heads (``net_arch`` for both, or ``{"pi": ..., "vf": ...}``);
-    DQN: the Q-network and its target copy. Counted from the sizes alone, so a card can be
-    refused before anything is built.
+
+def space_fields(obs_space: Any, act_space: Any) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A card's ``observation_space`` and ``action_space`` fields for two spaces.
+
+    >>> space_fields(*contract_spaces(grip=True))
+    ({'shape': [31], 'dtype': 'float32'}, {'nvec': [4, 12]})
+    """
+    obs = {
+        "shape": list(getattr(obs_space, "shape", None) or ()),
+        "dtype": str(getattr(obs_space, "dtype", None)),
+    }
+    nvec = getattr(act_space, "nvec", None)
+    if nvec is not None:
+        return obs, {"nvec": [int(n) for n in nvec]}
+    return obs, {"n": int(getattr(act_space, "n", 0))}
+
+
+def parameter_count(
+    algo: str, net_arch: list[int] | dict[str, list[int]], grip: bool = False
+) -> int:
+    """Parameters of the SB3 network ``algo`` builds with ``net_arch`` on the env's spaces
+    (``grip``: a grip-commanding version's, :func:`contract_spaces`).
+
+    PPO: the policy and value heads (``net_arch`` for both, or ``{"pi": ..., "vf": ...}``;
+    a ``MultiDiscrete`` action has one logit per value of each part); DQN: the Q-network and
+    its target copy. Counted from the sizes alone, so a card can be refused before anything
+    is built.
 
     >>> parameter_count("ppo", [64, 64]) == sum(
     ...     (a + 1) * b for a, b in [(29, 64), (64, 64), (64, 4), (29, 64), (64, 64), (64, 1)]
     ... )
     True
+    >>> parameter_count("ppo", [8], grip=True) == (31 + 1) * 8 + (8 + 1) * 16 + (31 + 1) * 8 + 9
+    True
     """
-    n_in = int(observation_space().shape[0])
-    n_actions = int(action_space().n)
+    obs_space, act_space = contract_spaces(grip)
+    n_in = int(obs_space.shape[0])
+    nvec = getattr(act_space, "nvec", None)
+    n_actions = int(sum(nvec)) if nvec is not None else int(act_space.n)
     if algo == "ppo":
         pi, vf = (net_arch["pi"], net_arch["vf"]) if isinstance(net_arch, dict) else (net_arch,) * 2
         return _mlp_parameters(n_in, pi, n_actions) + _mlp_parameters(n_in, vf, 1)
@@ -215,10 +254,13 @@ def parameter_count(algo: str, net_arch: list[int] | dict[str, list[int]]) -> in
 
 
 def check_network_size(
-    algo: str, net_arch: list[int] | dict[str, list[int]], what: str = "net_arch"
+    algo: str,
+    net_arch: list[int] | dict[str, list[int]],
+    what: str = "net_arch",
+    grip: bool = False,
 ) -> int:
     """``parameter_count`` if it is at most :data:`MAX_PARAMETERS`, else ``ValueError``."""
-    count = parameter_count(algo, net_arch)
+    count = parameter_count(algo, net_arch, grip)
     if count > MAX_PARAMETERS:
         raise ValueError(
             f"{what} {net_arch!r} makes a {algo} network of {count} parameters, above the "
@@ -227,21 +269,35 @@ def check_network_size(
     return count
 
 
-def _check_spaces(card: Mapping[str, Any], source: str) -> None:
-    obs_space, act_space = observation_space(), action_space()
-    want_obs = {"shape": list(obs_space.shape), "dtype": str(obs_space.dtype)}
-    want_act = {"n": int(act_space.n)}
+def _check_spaces(card: Mapping[str, Any], algo: str, source: str) -> bool:
+    """The card's spaces are one of the contract's layouts (:func:`contract_spaces`); return
+    whether it is the grip-commanding one. ``ValueError`` naming both otherwise."""
     got_obs, got_act = card.get("observation_space"), card.get("action_space")
+    grip = isinstance(got_act, dict) and "nvec" in got_act
+    want_obs, want_act = space_fields(*contract_spaces(grip))
     problems = []
     if not isinstance(got_obs, dict) or {k: got_obs.get(k) for k in want_obs} != want_obs:
         problems.append(f"observation space {got_obs!r} is not the env's {want_obs}")
     if not isinstance(got_act, dict) or {k: got_act.get(k) for k in want_act} != want_act:
-        problems.append(f"action space {got_act!r} is not the env's {want_act}")
+        binary, grip_act = (
+            space_fields(*contract_spaces())[1],
+            space_fields(*contract_spaces(True))[1],
+        )
+        problems.append(
+            f"action space {got_act!r} is neither the binary release's {binary} nor the "
+            f"grip-commanding version's {grip_act}"
+        )
     if problems:
         raise ValueError(
             f"policy {source} does not fit the env: {'; '.join(problems)}. Train a policy for "
             "this env with 'handover-gym train-policy'."
         )
+    if grip and algo != "ppo":
+        raise ValueError(
+            f"policy card {source}: a {algo} policy cannot command the grip (SB3's {algo} "
+            "takes a Discrete action only); PPO can"
+        )
+    return grip
 
 
 def parse_card(fields: Any, source: str) -> PolicyCard:
@@ -266,7 +322,8 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
     if "net_arch" not in fields:
         raise ValueError(f"policy card {source}: net_arch is missing")
     net_arch = _net_arch(fields["net_arch"], algo, source)
-    check_network_size(algo, net_arch, f"policy card {source}: net_arch")
+    grip = _check_spaces(fields, algo, source)
+    check_network_size(algo, net_arch, f"policy card {source}: net_arch", grip)
     activation = fields.get("activation_fn", DEFAULT_ACTIVATION[algo] if version == 1 else None)
     if activation not in ACTIVATIONS:
         raise ValueError(
@@ -306,7 +363,6 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
                 f"policy card {source}: weights must be "
                 f'{{"member": "{WEIGHTS_MEMBER}", "sha256": <64 hex digits>, ...}}'
             )
-    _check_spaces(fields, source)
     return PolicyCard(
         algo=algo,
         net_arch=net_arch,
@@ -318,6 +374,7 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
         weights_sha256=sha,
         version=version,
         fields=fields,
+        commands_grip=grip,
     )
 
 
@@ -365,12 +422,8 @@ def network_fields(
     }
     if algo == "ppo":
         fields["share_features_extractor"] = bool(share_features_extractor)
-    obs_space, act_space = spaces if spaces is not None else (observation_space(), action_space())
-    fields["observation_space"] = {
-        "shape": list(getattr(obs_space, "shape", None) or ()),
-        "dtype": str(getattr(obs_space, "dtype", None)),
-    }
-    fields["action_space"] = {"n": int(getattr(act_space, "n", 0))}
+    obs_space, act_space = spaces if spaces is not None else contract_spaces()
+    fields["observation_space"], fields["action_space"] = space_fields(obs_space, act_space)
     fields["weights"] = {
         "member": WEIGHTS_MEMBER,
         "sha256": hashlib.sha256(weights).hexdigest(),
@@ -478,13 +531,14 @@ def new_network(card: PolicyCard, source: str) -> Any:
     """The SB3 policy object the card describes, with fresh weights (its size was bounded by
     :func:`check_network_size` when the card was read)."""
     activation = activation_class(card.activation_fn)
+    obs_space, act_space = contract_spaces(card.commands_grip)
     policy: Any
     if card.algo == "ppo":
         from stable_baselines3.common.policies import ActorCriticPolicy
 
         policy = ActorCriticPolicy(
-            observation_space(),
-            action_space(),
+            obs_space,
+            act_space,
             lr_schedule=_no_learning,
             net_arch=card.net_arch,
             activation_fn=activation,
@@ -497,8 +551,8 @@ def new_network(card: PolicyCard, source: str) -> Any:
         if not isinstance(card.net_arch, list):
             raise ValueError(f"policy card {source}: DQN net_arch must be a list")
         policy = DQNPolicy(
-            observation_space(),
-            action_space(),
+            obs_space,
+            act_space,
             lr_schedule=_no_learning,
             net_arch=card.net_arch,
             activation_fn=activation,

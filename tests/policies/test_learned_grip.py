@@ -1,0 +1,190 @@
+"""A learned policy that commands the grip (HandOver-v2's ``MultiDiscrete([4, 12])``): its card,
+its loading, its gates and its refusals.
+
+Policy files are built by hand, as in ``test_learned.py``: no training, no MuJoCo.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import torch
+from stable_baselines3.common.policies import ActorCriticPolicy
+
+from handover_gym.envs.spaces import (
+    GRAVITY,
+    GRIPPER_MASS,
+    HOLD_LEVEL,
+    OBS,
+    OBS_SIZE,
+    ArmCommand,
+    grip_action_space,
+    observation_space,
+)
+from handover_gym.policies import LearnedPolicy, make_policy
+from handover_gym.policies import policy_file as pf
+from handover_gym.policies.learned import BUNDLED_GRIP_POLICY, gate_release, gate_stop
+
+GRIP_OBS = OBS_SIZE + 2
+
+
+def _no_lr(_: float) -> float:
+    return 0.0
+
+
+def grip_network(net_arch: tuple[int, ...] = (8,), seed: int = 0) -> ActorCriticPolicy:
+    torch.manual_seed(seed)
+    return ActorCriticPolicy(
+        observation_space(grip=True), grip_action_space(), _no_lr, net_arch=list(net_arch)
+    )
+
+
+def write_grip_policy(
+    folder: Path, network: Any = None, card: dict[str, Any] | None = None, algo: str = "ppo"
+) -> Path:
+    """A grip policy's zip + card in ``folder``; ``card`` entries override."""
+    network = network if network is not None else grip_network()
+    buf = io.BytesIO()
+    torch.save(network.state_dict(), buf)
+    weights = buf.getvalue()
+    zip_path = folder / "grip.zip"
+    with zipfile.ZipFile(zip_path, "w") as z:
+        z.writestr(pf.WEIGHTS_MEMBER, weights)
+    fields = pf.network_fields(algo, [8], "tanh", weights, spaces=pf.contract_spaces(grip=True))
+    fields.update({"stop_gate": None, "detector": "wpt-rvm", **(card or {})})
+    pf.card_path(zip_path).write_text(json.dumps(fields))
+    return zip_path
+
+
+def observations(n: int, seed: int = 3) -> np.ndarray:
+    """Observations of a grip-commanding version inside its bounds."""
+    space = observation_space(grip=True)
+    space.seed(seed)
+    return np.stack([space.sample() for _ in range(n)])
+
+
+def test_grip_card_round_trip_acts_as_its_network(tmp_path: Path) -> None:
+    network = grip_network()
+    path = write_grip_policy(tmp_path, network)
+    card = json.loads(pf.card_path(path).read_text())
+    assert card["action_space"] == {"nvec": [4, 12]}
+    assert card["observation_space"] == {"shape": [GRIP_OBS], "dtype": "float32"}
+    policy = LearnedPolicy.load(path)
+    assert policy.commands_grip and policy.card.commands_grip
+    obs = observations(16)
+    want, _ = network.predict(obs, deterministic=True)
+    got, _ = policy.predict(obs, deterministic=True)
+    assert got.shape == (16, 2) and np.array_equal(got, want)
+    one, _ = policy.predict(obs[0], deterministic=True)
+    assert one.shape == (2,) and grip_action_space().contains(one.astype(np.int64))
+
+
+def test_a_binary_card_still_loads_as_binary(tmp_path: Path) -> None:
+    from tests.policies.test_learned import write_policy
+
+    policy = LearnedPolicy.load(write_policy(tmp_path))
+    assert not policy.commands_grip
+    assert json.loads(pf.card_path(policy.path).read_text())["action_space"] == {"n": 4}
+
+
+@pytest.mark.parametrize(
+    ("card", "message"),
+    [
+        ({"action_space": {"nvec": [4, 11]}}, "neither the binary release's"),
+        ({"action_space": {"nvec": [4, 12]}, "observation_space": {"shape": [29]}}, "fit the env"),
+        ({"observation_space": {"shape": [31], "dtype": "float32"}, "action_space": {"n": 4}}, ""),
+        ({"action_space": {"n": 12}}, "neither the binary release's"),
+    ],
+)
+def test_a_card_whose_spaces_do_not_match_is_refused(
+    tmp_path: Path, card: dict[str, Any], message: str
+) -> None:
+    path = write_grip_policy(tmp_path, card=card)
+    with pytest.raises(ValueError, match=f"{message}.*train-policy") as err:
+        LearnedPolicy.load(path)
+    assert str(pf.card_path(path)) in str(err.value)
+
+
+def test_a_binary_network_under_a_grip_card_is_refused(tmp_path: Path) -> None:
+    from tests.policies.test_learned import tiny_network
+
+    path = write_grip_policy(tmp_path, network=tiny_network("ppo"))
+    with pytest.raises(ValueError, match="do not fit the network of its card"):
+        LearnedPolicy.load(path)
+
+
+def test_a_dqn_card_cannot_command_the_grip(tmp_path: Path) -> None:
+    path = write_grip_policy(tmp_path, card={"algo": "dqn", "policy_class": "DQNPolicy"})
+    with pytest.raises(ValueError, match="dqn policy cannot command the grip"):
+        LearnedPolicy.load(path)
+
+
+def test_a_grip_policy_refuses_a_binary_versions_observation(tmp_path: Path) -> None:
+    policy = LearnedPolicy.load(write_grip_policy(tmp_path))
+    with pytest.raises(ValueError, match=r"commands the grip.*HandOver-v2.*\(29,\)"):
+        policy.predict(np.zeros(OBS_SIZE, dtype=np.float32))
+
+
+def test_parameter_count_of_a_grip_network_is_the_networks() -> None:
+    network = grip_network((16, 8))
+    assert pf.parameter_count("ppo", [16, 8], grip=True) == sum(
+        p.numel() for p in network.parameters()
+    )
+
+
+def _grip_obs(share: float, released: bool = False, force: float = 0.0) -> np.ndarray:
+    obs = np.zeros(GRIP_OBS, dtype=np.float32)
+    weight = 8.0
+    obs[OBS.payload_weight] = GRIPPER_MASS * GRAVITY + weight
+    obs[OBS.held_load] = GRIPPER_MASS * GRAVITY + (1.0 - share) * weight
+    obs[OBS.released] = float(released)
+    obs[OBS.force_peak] = force
+    return obs
+
+
+def test_the_release_gate_holds_grip_level_0_until_the_share_passes() -> None:
+    batch = np.stack([_grip_obs(0.5), _grip_obs(0.8), _grip_obs(0.5, released=True)])
+    action = np.array([[ArmCommand.CONTINUE, 0]] * 3)
+    assert gate_release(action, batch, 0.75).tolist() == [[0, HOLD_LEVEL], [0, 0], [0, 0]]
+    low = np.array([[ArmCommand.CONTINUE, 1]] * 3)  # a low grip is no release: it passes
+    assert gate_release(low, batch, 0.75).tolist() == low.tolist()
+    assert gate_release(action, batch, None).tolist() == action.tolist()
+
+
+def test_the_stop_gate_gates_the_arm_part_only() -> None:
+    batch = np.stack([_grip_obs(0.0, force=1.0), _grip_obs(0.0, force=5.0)] * 2)
+    action = np.array(
+        [
+            [ArmCommand.STOP, 4],
+            [ArmCommand.STOP, 4],
+            [ArmCommand.RETRACT, 0],
+            [ArmCommand.PROBE, 11],
+        ]
+    )
+    gated = gate_stop(action, batch, 3.0)
+    assert gated.tolist() == [[0, 4], [2, 4], [0, 0], [1, 11]]
+    assert action[0, 0] == ArmCommand.STOP  # the input is not modified
+
+
+def test_a_binary_action_on_a_grip_observation_is_an_error() -> None:
+    with pytest.raises(ValueError, match=r"\[arm, grip level\]"):
+        gate_stop(np.array([2, 2, 2]), np.zeros((3, GRIP_OBS)), 3.0)
+
+
+@pytest.mark.skipif(not BUNDLED_GRIP_POLICY.exists(), reason="no bundled grip policy yet")
+def test_the_bundled_grip_policy_loads_by_name() -> None:
+    policy = make_policy("learned-grip")
+    assert policy.commands_grip and policy.path == BUNDLED_GRIP_POLICY
+    card = policy.card.fields
+    assert card["env_id"] == "handover_gym/HandOver-v2" and card["detector"] == "wpt-rvm"
+    assert 0 <= card["seed"] < 10_000  # evaluation/seeds.py's training range
+    for key in ("command", "training_time_s", "steps_per_second", "machine"):
+        assert card.get(key), key
+    action, _ = policy.predict(observations(1)[0])
+    assert grip_action_space().contains(np.asarray(action, dtype=np.int64))
