@@ -142,7 +142,13 @@ def _parser() -> argparse.ArgumentParser:
         description="The LAAS detector study (Tables 1-2, Figs. 13-14) on HandOver-v1 data, "
         "and the detector in the loop.",
     )
-    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--out", help="output directory (required unless --check)")
+    parser.add_argument(
+        "--check",
+        metavar="DIR",
+        help="run fresh (into --out, or a temporary directory) and compare with DIR/results.json "
+        "within each figure's tolerance (evaluation/detector_check.py); exit code 1 on a breach",
+    )
     parser.add_argument(
         "--protocol",
         choices=("loop", "paper"),
@@ -168,6 +174,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     raw = list(sys.argv[1:] if argv is None else argv)
     args = _parser().parse_args(raw)
     args.command = shlex.join(["handover-gym", "detector-report", *raw])
+    if args.check:
+        return _check(args, raw)
+    if not args.out:
+        print("handover-gym detector-report: error: --out is required", file=sys.stderr)
+        return 2
     out = Path(args.out)
     t_start = time.perf_counter()
     paper_only = args.protocol == "paper" or bool(args.dataset) or args.source != "env"
@@ -223,3 +234,37 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"SVM {res['table2']['SVM']['vectors']} vectors"
     )
     return 0
+
+
+def _check(args: argparse.Namespace, raw: list[str]) -> int:
+    """``--check DIR``: a fresh run, then its figures against ``DIR/results.json``."""
+    import tempfile
+
+    from .detector_check import check_table, compare
+
+    committed_path = Path(args.check) / "results.json"
+    try:
+        committed = json.loads(committed_path.read_text())
+    except (OSError, ValueError) as exc:
+        print(
+            f"handover-gym detector-report: --check: cannot read {committed_path}: {exc}",
+            file=sys.stderr,
+        )
+        return 2
+    rest = [a for i, a in enumerate(raw) if a != "--check" and (i == 0 or raw[i - 1] != "--check")]
+    rest = [a for a in rest if not a.startswith("--check=")]
+    with tempfile.TemporaryDirectory() as tmp:
+        out = args.out or tmp
+        if not args.out:
+            rest += ["--out", out]
+        code = main(rest)
+        if code != 0:
+            return code
+        fresh = json.loads((Path(out) / "results.json").read_text())
+    rows = compare(committed, fresh)
+    print(check_table(rows))
+    breaches = [r.figure for r in rows if not r.ok]
+    print(
+        f"{len(rows) - len(breaches)} of {len(rows)} figures within tolerance of {committed_path}"
+    )
+    return 1 if breaches else 0
