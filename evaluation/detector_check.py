@@ -28,7 +28,15 @@ from typing import Any, NamedTuple
 
 from handover_gym.detectors.tables import markdown_table
 
-__all__ = ["TOLERANCE_RULES", "CheckRow", "check_table", "compare", "figures"]
+__all__ = [
+    "DECISION_BLOCK",
+    "TOLERANCE_RULES",
+    "CheckRow",
+    "check_table",
+    "compare",
+    "figures",
+    "reproducibility_markdown",
+]
 
 #: Stated tolerances: kind -> (parameter, what it means), see the module docstring.
 TOLERANCE_RULES: dict[str, tuple[float, str]] = {
@@ -191,3 +199,39 @@ def check_table(rows: list[CheckRow]) -> str:
         for r in rows
     ]
     return markdown_table(("figure", "committed", "fresh", "tolerance", "ok"), body)
+
+
+#: What each kind of tolerance covers, in the report's words.
+_APPLIES = {
+    "rate": "error rates, accuracies, per-decision precision and recall (on blocks of "
+    f"{DECISION_BLOCK} decisions), trigger rates",
+    "count": "relevance and support vectors",
+    "set": "Fisher-selected energies",
+    "delay": "median release delays from first contact",
+    "size": "decisions replayed",
+}
+
+
+def reproducibility_markdown() -> str:
+    """The report's "Reproducibility" section: why figures move between machines, and by how
+    much a fresh run may differ (:data:`TOLERANCE_RULES`)."""
+    rows = [(_APPLIES[kind], rule) for kind, (_, rule) in TOLERANCE_RULES.items()]
+    return "\n".join(
+        [
+            "## Reproducibility",
+            "",
+            "These figures are bit for bit only on the machine that made them. Machines part in "
+            "the last bits of the env's numpy arithmetic, which goes through OpenBLAS with "
+            "kernels chosen by the CPU (first the payload's gravity feed-forward), and MuJoCo's "
+            "contact dynamics turn that into different trajectories in some recorded and "
+            "trigger episodes; from the same windows the features and the Fisher selection are "
+            "bit-identical and the RVM differs in the last bits only "
+            "(`docs/reports/reproducibility/report.md`). A run on another machine agrees "
+            "within these tolerances; `handover-gym detector-report --check docs/reports/"
+            "detector` runs afresh and compares (exit code 1 on a breach). Fit times are not "
+            "compared.",
+            "",
+            markdown_table(("figures", "tolerance"), rows),
+            "",
+        ]
+    )

@@ -42,6 +42,7 @@ from handover_gym.detectors.dataset import load_dataset
 from handover_gym.detectors.fileio import atomic_write
 from handover_gym.detectors.report import PAPER, markdown, run_study, write_figures
 
+from .detector_check import reproducibility_markdown
 from .detector_data import add_dataset_arguments, make_dataset
 from .detector_train import LOOP_COUNTS, LOOP_DEFAULTS
 
@@ -218,6 +219,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         text = markdown(res, command=args.command)
         if loop_text:
             text = text.rstrip("\n") + "\n\n" + loop_text
+        text = text.rstrip("\n") + "\n\n" + reproducibility_markdown()
         atomic_write(out / "report.md", text.encode())
         doc = {"ours": res, "paper": PAPER}
         if loop_res is not None:

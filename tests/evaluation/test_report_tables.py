@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from handover_gym.detectors import report as detector_report
-from handover_gym.evaluation import detector_inloop
+from handover_gym.evaluation import detector_check, detector_inloop
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "studies"))
 from study_loader import ROOT, load_study
@@ -48,4 +48,5 @@ def test_the_detector_report_re_renders() -> None:
     loop = detector_inloop.markdown(
         results["inloop"]["detectors"], chosen=meta["bundled_variant"], meta=meta
     )
-    assert paper.rstrip("\n") + "\n\n" + loop == committed
+    section = detector_check.reproducibility_markdown()
+    assert paper.rstrip("\n") + "\n\n" + loop.rstrip("\n") + "\n\n" + section == committed
