@@ -18,9 +18,15 @@ By default it records the in-loop HandOver-v1 recordings the bundled model is tr
 dataset (the paper's window protocol on HandOver-v0, or synthetic signals), as before. One
 BLAS thread, so the fit times are comparable between runs.
 
+``--check DIR`` runs afresh (into ``--out``, or a temporary directory) and compares every figure
+with ``DIR/results.json`` within its stated tolerance
+(:mod:`handover_gym.evaluation.detector_check`, the report's "Reproducibility" section): a
+table of figure, committed, fresh, tolerance and ok, exit code 1 on a breach.
+
 Example::
 
     handover-gym detector-report --out docs/reports/detector
+    handover-gym detector-report --check docs/reports/detector --no-progress
 """
 
 from __future__ import annotations
