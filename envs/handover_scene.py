@@ -19,7 +19,13 @@ from numpy.typing import NDArray
 
 from handover_gym.envs.scenario import Scenario
 from handover_gym.envs.spaces import GRAVITY, ORIENTATIONS
-from handover_gym.envs.wrench import Payload, combine_bodies, inertial_matrix, motion_features
+from handover_gym.envs.wrench import (
+    Payload,
+    combine_bodies,
+    einsum,
+    inertial_matrix,
+    motion_features,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -719,8 +725,13 @@ class HandOverScene:
         a_left, a_right, a_grip = self._limit_rows
         pads = None if finger_limits is None else _per_step(finger_limits, n)
         grip = None if gripper_limits is None else _per_step(gripper_limits, n)
+        constant = (
+            n > 0
+            and (pads is None or pads.count(pads[0]) == n)
+            and (grip is None or grip.count(grip[0]) == n)
+        )  # the common period: one stretch (list.count compares as == does)
         start = 0
-        for i in range(1, n + 1):
+        for i in range(n if constant else 1, n + 1):
             if (
                 i < n
                 and (pads is None or pads[i] == pads[start])
@@ -804,13 +815,13 @@ class HandOverScene:
         axes = sensordata[:, self.s_axes].reshape(-1, 3, 3)  # axes[n, i] = column i of R
         if measured is None:
             raw = sensordata[:, self.s_wrench] + noise
-            angacc = np.einsum("nij,nj->ni", axes, sensordata[:, self.s_angacc])  # R^T alpha
+            angacc = einsum("nij,nj->ni", axes, sensordata[:, self.s_angacc])  # R^T alpha
             motion = motion_features(sensordata[:, self.s_acc], sensordata[:, self.s_gyro], angacc)
             inertia = motion @ self._inertial_matrix
             wrench = raw - inertia
         else:
             raw, wrench = measured
-        held = np.einsum("ni,ni->n", axes[:, :, 2], raw[:, :3])  # (R f)_z = sum_i R[2, i] f_i
+        held = einsum("ni,ni->n", axes[:, :, 2], raw[:, :3])  # (R f)_z = sum_i R[2, i] f_i
         block = self._contact_block
         if block is None:
             forces = sensordata[:, self._contact_cols]  # (n, k, 3)
@@ -818,7 +829,7 @@ class HandOverScene:
             k = len(CONTACT_NAMES)
             view = sensordata[:, block : block + 4 * k].reshape(-1, k, 4)[:, :, 1:]
             forces = np.ascontiguousarray(view)
-        contacts = np.sqrt(np.einsum("nkj,nkj->kn", forces, forces))
+        contacts = np.sqrt(einsum("nkj,nkj->kn", forces, forces))
         return PeriodRecord(
             wrench_raw=raw,
             wrench=wrench,
@@ -826,7 +837,7 @@ class HandOverScene:
             pads=sensordata[:, self._pad_cols],
             partner_pads=sensordata[:, self._partner_cols] * self._partner_sign,
             contacts=contacts,
-            partner_lift=sensordata[:, self._lift_cols].sum(axis=1),
+            partner_lift=np.add.reduce(sensordata[:, self._lift_cols], axis=1),  # .sum(axis=1)
             pinch_pos=sensordata[:, self.s_pinch_pos],
-            partner_force=sensordata[:, self._partner_force_cols].sum(axis=1),
+            partner_force=np.add.reduce(sensordata[:, self._partner_force_cols], axis=1),
         )

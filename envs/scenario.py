@@ -20,6 +20,7 @@ Sources of the figures:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -300,9 +301,10 @@ class Scenario:
         """Weight (N) the partner's two-pad friction grip can hold: 2 μ F."""
         return grip_capacity(self.grasp_force)
 
-    @property
+    @functools.cached_property
     def weight(self) -> float:
-        """Weight of the object with its rings (N)."""
+        """Weight of the object with its rings (N; computed once: the judge and the partner
+        ask for it every period)."""
         return self.object_mass * GRAVITY
 
     @property

@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 from scipy import signal
 
 from handover_gym.envs.spaces import GRAVITY
-from handover_gym.envs.wrench import Payload
+from handover_gym.envs.wrench import Payload, einsum
 
 FloatArray = NDArray[np.float64]
 
@@ -295,6 +295,16 @@ class ForceTorqueSensor:
         """The measured samples ``(n, 6)`` and where they hit the rated range (``(n, 6)``
         booleans): :meth:`process` without the per-axis counts. A sensor without white noise
         (``noise_std`` all zero) draws no numbers from its generator."""
+        y, over, _ = self._measure(wrench)
+        return y, over
+
+    def read(self, wrench: FloatArray) -> tuple[FloatArray, bool]:
+        """The measured samples ``(n, 6)`` and whether any hit the rated range: :meth:`measure`
+        with the overload flag of :meth:`process`."""
+        y, _, overload = self._measure(wrench)
+        return y, overload
+
+    def _measure(self, wrench: FloatArray) -> tuple[FloatArray, NDArray[np.bool_], bool]:
         y = self.filter(wrench)
         y += self._bias  # y is the filter's fresh output
         if self._noisy:
@@ -307,9 +317,10 @@ class ForceTorqueSensor:
             quant = self._quant
             y[:, quant] = np.round(y[:, quant] / self._res[quant]) * self._res[quant]
         over = np.abs(y) > self._range
-        # saturation (ufuncs: np.clip's dispatch costs more than the two operations)
-        np.minimum(np.maximum(y, self._low, out=y), self._range, out=y)
-        return y, over
+        overload = bool(np.logical_or.reduce(over, axis=None))  # over.any(), unwrapped
+        if overload:  # saturation (within the range both bounds leave every sample as it is)
+            np.minimum(np.maximum(y, self._low, out=y), self._range, out=y)
+        return y, over, overload
 
 
 # --------------------------------------------------------------------------------------------
@@ -343,19 +354,25 @@ _LOWER = np.array([5, 6, 1])
 _DIAG = np.array([0, 4, 8])
 
 
-def _so3_log_small(rel: FloatArray) -> FloatArray:
-    """Rotation vectors (n, 3) of the rotation matrices ``rel`` (n, 3, 3) (angles < π).
+def _so3_log_small(rel: FloatArray, out: FloatArray | None = None) -> FloatArray:
+    """Rotation vectors (n, 3) of the rotation matrices ``rel`` (n, 3, 3) (angles < π), into
+    ``out`` if given.
 
     >>> c, s = np.cos(0.3), np.sin(0.3)
     >>> _so3_log_small(np.array([[[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]])).round(12)
     array([[0. , 0. , 0.3]])
     """
     flat = rel.reshape(rel.shape[0], 9)
-    w = 0.5 * (flat.take(_UPPER, 1) - flat.take(_LOWER, 1))  # sin(angle) * axis
-    s = np.sqrt(np.einsum("ij,ij->i", w, w))
-    c = 0.5 * (flat.take(_DIAG, 1).sum(axis=1) - 1.0)
-    scale = np.arctan2(s, c) / np.maximum(s, 1e-300)
-    return np.asarray(w * np.where(s > 1e-12, scale, 1.0)[:, None])
+    w = flat.take(_UPPER, 1)
+    w -= flat.take(_LOWER, 1)
+    w *= 0.5  # sin(angle) * axis
+    s = np.sqrt(einsum("ij,ij->i", w, w))
+    c = np.add.reduce(flat.take(_DIAG, 1), axis=1)  # the trace, as .sum(axis=1) adds it
+    c -= 1.0
+    c *= 0.5
+    scale = np.arctan2(s, c)
+    scale /= np.maximum(s, 1e-300)
+    return np.multiply(w, np.where(s > 1e-12, scale, 1.0)[:, None], out=out)
 
 
 def _dc_group_delay(sos: FloatArray, fs: float) -> float:
@@ -450,6 +467,23 @@ class MotionEstimator:
 
     def process(self, positions: FloatArray, rotations: FloatArray) -> MotionEstimate:
         """Estimate the motion over one control period of poses (``(n, 3)``, ``(n, 3, 3)``)."""
+        rows, gyro = self._estimate(positions, rotations)
+        return MotionEstimate(rows[:, 0:3], gyro, rows[:, 3:6])
+
+    def features(self, positions: FloatArray, rotations: FloatArray) -> FloatArray:
+        """:meth:`process`'s estimate as the rows ``[acc, alpha, vec(omega omega^T)]`` (n, 15)
+        of :func:`~handover_gym.envs.wrench.motion_features`, in one pass (the same numbers)."""
+        rows, gyro = self._estimate(positions, rotations)
+        n = rows.shape[0]
+        np.multiply(gyro[:, :, None], gyro[:, None, :], out=rows[:, 6:].reshape(n, 3, 3))
+        return rows
+
+    def _estimate(
+        self, positions: FloatArray, rotations: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """The period's estimate: fresh rows (n, 15) holding the accelerometer reading (0:3)
+        and the angular acceleration (3:6), the rest left for the caller; the angular
+        velocity (n, 3)."""
         pos = np.asarray(positions, dtype=np.float64)
         rot = np.asarray(rotations, dtype=np.float64)
         n = pos.shape[0]
@@ -468,7 +502,8 @@ class MotionEstimator:
         self._prev_rot = rots[n]  # a view: read into rots[0] before rots is written again
         raw1 = buf.raw1
         raw1[:, :3] = pos
-        np.divide(_so3_log_small(rel), dt, out=raw1[:, 3:])
+        rates = _so3_log_small(rel, out=raw1[:, 3:])
+        rates /= dt  # np.divide of the rotation vectors, in place
         if self.position_noise_m > 0 or self.angle_noise_rad > 0:
             raw1 += self._encoder_noise(n, dt)
 
@@ -477,25 +512,27 @@ class MotionEstimator:
         f1 = self._stage1(raw1, first)
         p, gyro = f1[:, :3], f1[:, 3:]
 
-        # second backward difference of the position, first of the angular velocity
+        # second backward difference of the position, first of the angular velocity; the
+        # last samples kept as views (read into the buffers' heads before the rest is written)
         ext = buf.positions  # ext[k] = p_{k-2}
         ext[:2] = p[0] if self._prev_pos is None else self._prev_pos
         ext[2:] = p
-        self._prev_pos = ext[n:].copy()
+        self._prev_pos = ext[n:]
         g_ext = buf.gyros  # g_ext[k] = gyro_{k-1}
         g_ext[0] = 0.0 if self._prev_gyro is None else self._prev_gyro
         g_ext[1:] = gyro
-        self._prev_gyro = g_ext[n].copy()
+        self._prev_gyro = g_ext[n]
         raw2 = buf.raw2
         np.divide(ext[2:] - 2.0 * ext[1:-1] + ext[:-2], dt**2, out=raw2[:, :3])
         np.divide(g_ext[1:] - g_ext[:-1], dt, out=raw2[:, 3:])
 
         # stage 2: filtered accelerations (from rest)
         f2 = self._stage2(raw2, _ZEROS6)
-        acc_world, angacc = f2[:, :3].copy(), f2[:, 3:]
-        acc_world[:, 2] += GRAVITY  # accelerometer reading: a - g, with g = (0, 0, -9.81)
-        acc = np.matmul(acc_world[:, None, :], rot)[:, 0, :]  # R^T (a - g), row form
-        return MotionEstimate(acc, gyro, angacc)
+        f2[:, 2] += GRAVITY  # accelerometer reading: a - g, with g = (0, 0, -9.81)
+        rows = np.empty((n, 15))
+        np.matmul(f2[:, None, :3], rot, out=rows[:, None, 0:3])  # R^T (a - g), row form
+        rows[:, 3:6] = f2[:, 3:]
+        return rows, gyro
 
     def _encoder_noise(self, n: int, dt: float) -> FloatArray:
         """The next ``n`` rows of encoder-level noise as they enter the stage-1 input

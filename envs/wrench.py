@@ -17,6 +17,10 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
+#: ``np.einsum`` without its Python wrapper: the C function the wrapper calls when
+#: ``optimize`` is off (the same numbers); ``np.einsum`` itself where NumPy lacks it.
+einsum = getattr(np._core.multiarray, "c_einsum", np.einsum)
+
 
 class Payload(NamedTuple):
     """Rigid payload carried by the sensor, expressed in the sensor frame.

@@ -30,7 +30,7 @@ from handover_gym.envs.sensor import (
     estimate_payload,
 )
 from handover_gym.envs.spaces import GRAVITY
-from handover_gym.envs.wrench import Payload, inertial_matrix, motion_features
+from handover_gym.envs.wrench import Payload, inertial_matrix
 
 FloatArray = NDArray[np.float64]
 
@@ -72,8 +72,7 @@ class EstimatedWrist:
 
     def measure(self, wrench: FloatArray, noise: FloatArray) -> tuple[FloatArray, bool]:
         """The sensor's reading of the true sensor wrench plus the episode's noise."""
-        samples, over = self.sensor.measure(wrench + noise)
-        return samples, bool(over.any())
+        return self.sensor.read(wrench + noise)
 
     def estimate_payload(
         self, static_raw: FloatArray, axes: FloatArray, nominal_inertia: FloatArray
@@ -100,10 +99,10 @@ class EstimatedWrist:
     ) -> WristReading:
         """One control period: true sensor wrench (n, 6), the episode's noise (n, 6), the
         sensor origin's positions (n, 3, world) and axes (n, 3, 3)."""
-        raw, overload = self.measure(wrench, noise)
+        raw, overload = self.sensor.read(wrench + noise)
         rotations = np.transpose(axes, (0, 2, 1))  # axes[i, k] is column k of R
-        m = self.motion.process(positions, rotations)
-        inertia = motion_features(m.acc, m.gyro, m.angacc) @ self._matrix
+        # motion_features of the motion estimate, in one pass
+        inertia = self.motion.features(positions, rotations) @ self._matrix
         return WristReading(raw, raw - inertia, overload)
 
 
