@@ -36,7 +36,7 @@ from handover_gym.envs.judge import (
     EpisodeJudge,
     PeriodPhysics,
 )
-from handover_gym.envs.partner import PartnerController
+from handover_gym.envs.partner import SLIP_SPEED, PartnerController
 from handover_gym.envs.scenario import Scenario, ScenarioDistribution, draw_scenario
 from handover_gym.envs.sensor import SensorSpec
 from handover_gym.envs.spaces import (
@@ -389,6 +389,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
     | obstacles | tuple[str] or None | all | - | allowed obstacles (``"none"``: clear path) |
     | obstacle_probability | float | 0.25 | - | chance of an obstacle in the path |
     | noise_scale | float | 1.0 | - | scales the sampled sensor noise |
+    | partner_slip_response | bool | False | - | the partner tightens on a slip |
     | frame_skip | int | 20 | steps | physics steps (1 ms) per env step |
     | max_velocity | float | 1.0 | rad/s | joint velocity limit |
     | max_acceleration | float | 5.0 | rad/s² | joint acceleration limit |
@@ -434,6 +435,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         obstacles: Sequence[str] | None = None,
         obstacle_probability: float = 0.25,
         noise_scale: float = 1.0,
+        partner_slip_response: bool = False,
         frame_skip: int = 20,
         max_velocity: float = 1.0,
         max_acceleration: float = 5.0,
@@ -461,6 +463,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             obstacles=obstacles,
             obstacle_probability=obstacle_probability,
             noise_scale=noise_scale,
+            slip_response=partner_slip_response,
         )
         self.collision_reflex = _checked_reflex(collision_reflex)
         frame_skip = _checked_frame_skip(frame_skip)
@@ -532,6 +535,11 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         """The distribution ``reset`` draws from, for a version and the env's narrowing
         arguments (``behaviours=``, ..., ``obstacle_probability=``, ``noise_scale=``)."""
         calibrated = resolve_version(version).calibrated_partner
+        if narrowing.get("slip_response") and not calibrated:
+            raise ValueError(
+                "partner_slip_response needs a calibrated partner (HandOver-v1 on); the "
+                f"version {resolve_version(version).name!r} has the scripted one"
+            )
         return ScenarioDistribution.create(**narrowing, calibrated_partner=calibrated)
 
     # ------------------------------------------------------------------ pickling
@@ -594,6 +602,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         self._reflex_pending = False
         self._unstable_seen = scene.warning_counts[_UNSTABLE].copy()
         self._overload = False
+        self._relative_height: float | None = None  # the object above the partner's hand
         self._t = 0.0
         self._phase = "track"
         self._released = False
@@ -822,6 +831,22 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             if touching.any():
                 self.partner.touched(float(times[np.argmax(touching)]))
         self.partner.feel_load(float(times[-1]), float(rec.partner_lift[-1]), self.control_dt)
+        if self.partner.scenario.slip_response is not None:
+            self._watch_slip(rec, float(times[-1]))
+
+    def _watch_slip(self, rec: PeriodRecord, t: float) -> None:
+        """A partner with a slip response: the object's height relative to its hand, period
+        to period, while both its pads touch the object in ``hold`` or ``pull``."""
+        scene = self.scene
+        relative = float(
+            scene.data.xpos[scene.object_body][2] - scene.data.xpos[scene.hand_body][2]
+        )
+        last, self._relative_height = self._relative_height, relative
+        gripping = bool(rec.partner_pads[-1].min() > CONTACT_THRESHOLD)
+        if last is None or not gripping or self.partner.phase not in ("hold", "pull"):
+            return
+        if abs(relative - last) > SLIP_SPEED * self.control_dt:
+            self.partner.slipped(t)
 
     def _rewards(self, peak: float, partner_holding: bool) -> dict[str, float]:
         """The period's reward terms (the outcome term is set once the episode ends)."""

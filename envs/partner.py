@@ -22,7 +22,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handover_gym.envs.calibration import grip_force, load_share
-from handover_gym.envs.scenario import Scenario
+from handover_gym.envs.scenario import (
+    FIRM_GRIP_SHARE,
+    MAX_PEAK_GRIP,
+    PARTNER_FRICTION,
+    Scenario,
+)
 from handover_gym.trajectories.minimum_jerk import MinimumJerkPath
 
 FloatArray = NDArray[np.float64]
@@ -41,6 +46,17 @@ CLOSING_FORCE = 1.5
 #: what it feels (s; people adjust load force within about 0.1 s: our stated choice, it makes
 #: the simulated load transfer follow the commanded profile despite the arm's compliance).
 LOAD_FEEDBACK_TIME = 0.1
+#: A partner with a slip response (``Scenario.slip_response``): it counts a slip when the
+#: object slides along its fingers faster than this (m/s, the object's height relative to
+#: the hand; a design value, 1 cm/s, far above the creep of a held grip) ...
+SLIP_SPEED = 0.01
+#: ... and, after the scenario's latency, raises its grip over this time (s; Cole & Abbs
+#: 1988: the responses to a load increase last 100-200 ms) ...
+SLIP_RISE_S = 0.15
+#: ... to what holds this multiple of the object's weight by friction (the lowest firm grasp,
+#: :data:`~handover_gym.envs.scenario.FIRM_GRIP_SHARE`; capped at the peak a hand reaches,
+#: :data:`~handover_gym.envs.scenario.MAX_PEAK_GRIP`).
+SLIP_HOLD_SHARE = FIRM_GRIP_SHARE[0]
 #: During the approach the hand re-targets when the handle moved more than this (m) ...
 RETARGET_DISTANCE = 0.002
 #: ... taking at least this long for the rest of the approach (s).
@@ -108,6 +124,7 @@ class PartnerController:
         self.gave_up = False
         self.phase_end = np.inf
         self._approach_offset = self.grasp_offset
+        self.tighten_time: float | None = None  # a slip response starts raising the grip
 
     # ------------------------------------------------------------------ decisions
     def _move(self, t: float, goal: FloatArray, duration: float) -> None:
@@ -213,6 +230,13 @@ class PartnerController:
         if self.touch_time is None:
             self.touch_time = float(t)
 
+    def slipped(self, t: float) -> None:
+        """The object slid in the partner's fingers at ``t`` (s): a partner with a slip
+        response tightens its grip after the scenario's latency (once per episode)."""
+        latency = self.scenario.slip_response
+        if latency is not None and self.tighten_time is None and not self.gave_up:
+            self.tighten_time = float(t) + latency
+
     def target_lift(self, times: FloatArray) -> FloatArray:
         """The upward force the calibrated partner means to apply to the object (N)."""
         forces = self.scenario.forces
@@ -256,4 +280,10 @@ class PartnerController:
             return np.full(times.shape, CLOSING_FORCE)
         since_onset = times - self.touch_time - forces.contact_to_grip_s
         shape = grip_force(since_onset, forces, 1.0) / forces.peak_grip_ratio
-        return np.maximum(s.grasp_force * shape, CLOSING_FORCE)
+        limits = np.maximum(s.grasp_force * shape, CLOSING_FORCE)
+        if self.tighten_time is None:
+            return limits
+        # the slip response: a linear rise to the grip that holds the weight with a margin
+        tight = min(SLIP_HOLD_SHARE * s.weight / (2.0 * PARTNER_FRICTION), MAX_PEAK_GRIP)
+        rise = np.clip((times - self.tighten_time) / SLIP_RISE_S, 0.0, 1.0)
+        return limits + rise * np.maximum(tight - limits, 0.0)

@@ -208,6 +208,11 @@ class Scenario:
         The partner's calibrated force profile (HandOver-v1: grip rise, peak grip, load
         transfer; :mod:`handover_gym.envs.calibration`), or None for HandOver-v0's scripted
         partner. With a profile, ``grasp_force`` is the peak grip per pad.
+    slip_response
+        A calibrated partner that tightens its grip when the object slides in its fingers:
+        the latency (s) of the tightening after the slip (Cole & Abbs 1988: 60-90 ms after a
+        load increase), or None (the default of every bundled suite): the grip follows its
+        profile whatever happens. Written to JSON only when set.
     """
 
     behaviour: str = "firm_grasp"
@@ -232,6 +237,7 @@ class Scenario:
     obstacle_fraction: float = 0.5
     noise: SensorNoise = field(default_factory=SensorNoise)
     forces: PartnerForceProfile | None = None
+    slip_response: float | None = None
 
     def __post_init__(self) -> None:
         _check_choice("behaviour", self.behaviour, BEHAVIOURS)
@@ -244,6 +250,8 @@ class Scenario:
         for name in ("reach_start", "reaction_time", "pull_delay", "patience"):
             _check_finite(name, getattr(self, name), low=0.0, high=MAX_SCENARIO_TIME)
         _check_finite("bump_depth", self.bump_depth, low=0.0, high=MAX_BUMP_DEPTH)
+        if self.slip_response is not None:
+            _check_finite("slip_response", self.slip_response, low=0.0, high=1.0)
         _check_finite("grasp_force", self.grasp_force, low=0.0, high=MAX_GRIP_FORCE)
         _check_finite("pull_force", self.pull_force, low=0.0, high=MAX_PULL_FORCE)
         _check_finite("take_fraction", self.take_fraction, low=0.0, high=MAX_TAKE_FRACTION)
@@ -320,6 +328,8 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """Plain-JSON dictionary (tuples become lists)."""
         data: dict[str, Any] = json.loads(json.dumps(dataclasses.asdict(self)))
+        if data["slip_response"] is None:
+            del data["slip_response"]  # the scenarios written before the option read the same
         return data
 
     def to_json(self) -> str:
@@ -336,6 +346,7 @@ class Scenario:
             _check_fields(SensorNoise, noise, "scenario.noise")
             data["noise"] = SensorNoise(**noise)
         data.setdefault("forces", None)  # scenarios written by HandOver-v0 have no profile
+        data.setdefault("slip_response", None)  # written only when set
         forces = data["forces"]
         if isinstance(forces, Mapping):
             _check_fields(PartnerForceProfile, forces, "scenario.forces")
@@ -392,7 +403,9 @@ class ScenarioDistribution:
     play without the table), so it is a documented rule, not an error.
     ``calibrated_partner`` (HandOver-v1) draws the partner's force profile from the cited
     distributions of :mod:`handover_gym.envs.calibration` after everything HandOver-v0 draws,
-    so the v0 fields of a seed's scenario are the same in both.
+    so the v0 fields of a seed's scenario are the same in both. ``slip_response`` (a
+    calibrated partner only) then draws the latency of the partner's tightening on a slip
+    (:data:`SLIP_RESPONSE_LATENCY_S`), last, so the other fields are those without it.
     """
 
     behaviours: tuple[str, ...] = BEHAVIOURS
@@ -403,6 +416,7 @@ class ScenarioDistribution:
     obstacle_probability: float = 0.25
     noise_scale: float = 1.0
     calibrated_partner: bool = False
+    slip_response: bool = False
 
     @classmethod
     def create(
@@ -415,6 +429,7 @@ class ScenarioDistribution:
         obstacle_probability: float = 0.25,
         noise_scale: float = 1.0,
         calibrated_partner: bool = False,
+        slip_response: bool = False,
     ) -> ScenarioDistribution:
         _check_finite("obstacle_probability", obstacle_probability, low=0.0)
         if obstacle_probability > 1:
@@ -433,6 +448,7 @@ class ScenarioDistribution:
             obstacle_probability=float(obstacle_probability),
             noise_scale=float(noise_scale),
             calibrated_partner=bool(calibrated_partner),
+            slip_response=bool(slip_response),
         )
 
 
@@ -462,7 +478,19 @@ def draw_scenario(source: int | np.random.Generator, dist: ScenarioDistribution)
 def sample_scenario(rng: np.random.Generator, dist: ScenarioDistribution) -> Scenario:
     """Draw a :class:`Scenario` from ``dist`` with the generator ``rng``."""
     scenario = _sample_v0(rng, dist)
-    return calibrate_partner(rng, scenario) if dist.calibrated_partner else scenario
+    if not dist.calibrated_partner:
+        return scenario
+    scenario = calibrate_partner(rng, scenario)
+    if dist.slip_response:  # drawn last: every other field is the draw without the option
+        latency = float(rng.uniform(*SLIP_RESPONSE_LATENCY_S))
+        scenario = dataclasses.replace(scenario, slip_response=latency)
+    return scenario
+
+
+#: The latency of a person's grip increase after the load in its fingers rises (s, uniform):
+#: Cole & Abbs 1988 (J Neurophysiol 60:1513, abstract): "grip force increases occurred
+#: consistently from 60 to 90 ms after onset of the load force increase".
+SLIP_RESPONSE_LATENCY_S: tuple[float, float] = (0.06, 0.09)
 
 
 #: What a weak grasp's pads can hold by friction, as a share of the object's weight (lowest,

@@ -4,6 +4,7 @@ on it."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import pickle
 import re
@@ -221,3 +222,62 @@ def test_the_gripper_option_is_independent_of_the_others() -> None:
         if terminated:
             break
     assert info["outcome"] == "handed_over" and obs.shape == (OBS_SIZE + 2,)
+
+
+def test_a_partner_with_a_slip_response_tightens_when_the_object_slides() -> None:
+    """A weak grasp slips in the partner's fingers as it takes the load; with a slip
+    response the partner's grip rises after the latency to hold the weight, without it the
+    grip stays below what holds the weight."""
+    env = HandOverEnv(version="v2", detector=None)
+    base = calibrated(behaviour="weak_grasp", rings=1, grasp_force=2.5)
+    grips, limits = {}, {}
+    for latency in (None, 0.075):
+        s = dataclasses.replace(base, slip_response=latency)
+        seen: list[float] = []
+
+        def hold(k: int, info: dict) -> tuple[int, int]:
+            seen.append(float(env.partner.grip_limits(np.array([info["time"]]))[0]))
+            return (0, HOLD_LEVEL)
+
+        infos = play(env, s, hold, steps=250)
+        grips[latency] = max(info["truth"]["partner_grip_force"] for info in infos[1:])
+        limits[latency] = max(seen)
+        assert (env.partner.tighten_time is None) == (latency is None)
+    assert not base.grip_holds(limits[None])
+    assert base.grip_holds(limits[0.075]) and limits[0.075] <= 38.0
+    assert grips[0.075] > 1.5 * grips[None]
+
+
+def test_the_slip_response_is_drawn_last_and_written_only_when_set() -> None:
+    plain = HandOverEnv(version="v2")
+    slip = HandOverEnv(version="v2", partner_slip_response=True)
+    _, a = plain.reset(seed=11)
+    _, b = slip.reset(seed=11)
+    assert "slip_response" not in a["scenario"]
+    latency = b["scenario"].pop("slip_response")
+    assert 0.06 <= latency <= 0.09 and a["scenario"] == b["scenario"]
+    assert Scenario.from_dict({**a["scenario"], "slip_response": latency}).slip_response == latency
+    with pytest.raises(ValueError, match="calibrated partner"):
+        HandOverEnv(version="v0", partner_slip_response=True)
+    with pytest.raises(ValueError, match="slip_response"):
+        Scenario(slip_response=-1.0)
+
+
+def test_the_tug_of_war_is_the_partners_pull_while_the_robot_grips() -> None:
+    """Never letting go, the partner pulls against the robot's 35 N grip; the graded release
+    lets the partner take the object with little pull. The KTH giver and taker pulled 1.96 N."""
+    env = HandOverEnv(version="v2", detector=None)
+    s = calibrated(behaviour="firm_grasp")
+    held = play(env, s, lambda k, info: (0, HOLD_LEVEL), steps=300)[-1]["truth"]
+    policy = make_policy("graded-release", detector=None)
+    obs, info = env.reset(seed=0, options={"scenario": s})
+    for _ in range(300):
+        action, _ = policy.predict(obs)
+        obs, _, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    graded = info["truth"]
+    assert info["outcome"] == "handed_over"
+    assert held["tug_peak"] > 10.0 and held["tug_time"] > 0.5
+    assert graded["tug_peak"] < 0.5 * held["tug_peak"]
+    assert math.isfinite(graded["human_release_time"])
