@@ -62,6 +62,11 @@ FloatArray = NDArray[np.float64]
 
 #: Physics time given to the giver's grip to settle before an episode starts (s).
 SETTLE_TIME = 0.05
+#: A retract first backs the pinch point off this far along the approach axis (m, world -x),
+#: so the fingers slide off a held or a given-back object before the arm turns home.
+RETRACT_BACKOFF = 0.15
+#: IK calls (two iterations each) that solve the back-off's joint target.
+BACKOFF_IK_CALLS = 25
 
 
 class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
@@ -83,7 +88,8 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
     object's grasp point with a constant error drawn per episode (4 mm per axis, clipped at
     12 mm: :data:`~handover_gym.envs.receive_spaces.POSE_NOISE_STD`; no vision is simulated),
     approaches it with Ruckig (IK at the control rate), closes its force-controlled gripper
-    on the policy's grip command, takes the load and retracts to its start pose.
+    on the policy's grip command, takes the load and retracts (backing off 0.15 m along its
+    approach, then to its start pose).
 
     ## Action Space
     ``MultiDiscrete([3, 12])``: ``[arm, grip level]``.
@@ -92,7 +98,7 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
     | --- | --- | --- |
     | arm | 0 | approach: track the object's believed grasp point (hold there once gripping) |
     | arm | 1 | stop: brake to rest and hold the pose (approach again with 0) |
-    | arm | 2 | retract: return to the start pose (latched) |
+    | arm | 2 | retract: back off 0.15 m along the approach, then to the start pose (latched) |
     | grip | 0 | open the gripper (at the gripper's speed) |
     | grip | 1-11 | close with this force per pad (N): 2, 4, 6, 8, 10, 12.5, 15, 20, 35, 70, 235 |
 
@@ -117,9 +123,10 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
 
     ## Rewards
     ``reward_outcome``: +1 on the step that ends the episode with its success
-    (:func:`~handover_gym.envs.receive_spaces.is_receive_success`: ``received`` from a
-    releasing giver, ``returned`` from one that keeps the object), -1 otherwise; 0 on other
-    steps and on a time-limit truncation.
+    (:func:`~handover_gym.envs.receive_spaces.is_receive_success`: ``collision_handled`` once
+    the arm or the object hit an obstacle, else ``received`` from a releasing giver and
+    ``returned`` from one that keeps the object), -1 otherwise; 0 on other steps and on a
+    time-limit truncation.
 
     ## Starting State
     Arm at ``HOME_Q``, gripper open; the giver's hand at rest about 0.42 m beyond the exchange
@@ -130,11 +137,13 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
     ## Episode End
     Termination with ``info["outcome"]`` (:class:`~handover_gym.envs.receive_judge.
     ReceiveJudge`): ``hand_contact`` (the robot's gripper touched the giver's hand),
-    ``dropped``, ``received`` (held by the robot alone, 0.10 m from the giver's palm, the arm
-    retracted and at rest, for 0.1 s), ``returned`` (the giver back at rest holding the
-    object, the robot's pads off it). Truncation: ``max_episode_steps`` = 500 (10 s; the
-    slowest giver arrives by about 2.3 s) through Gymnasium's ``TimeLimit``; a truncated
-    episode's outcome is ``env.unwrapped.outcome_at_time_limit()``, ``timeout``.
+    ``dropped``, ``collision_handled`` / ``collision_unhandled`` (after an obstacle hit: a
+    stop or retract within 1 s, as in HandOver), ``received`` (held by the robot alone,
+    0.10 m from the giver's palm, the arm retracted and at rest, for 0.1 s), ``returned``
+    (the giver back at rest holding the object, the robot's pads off it). Truncation:
+    ``max_episode_steps`` = 500 (10 s; the slowest giver arrives by about 2.3 s) through
+    Gymnasium's ``TimeLimit``; a truncated episode's outcome is
+    ``env.unwrapped.outcome_at_time_limit()``, ``timeout``.
 
     ## Arguments
 
@@ -275,6 +284,9 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
         self._felt = s.base.weight  # the giver feels the whole weight at rest
         self._phase = "approach"
         self._retract_time: float | None = None
+        self._stop_time: float | None = None
+        self._backoff: FloatArray | None = None
+        self._retract_step = -1
         self._unstable_seen = self.scene.warning_counts[_UNSTABLE].copy()
         scene = self.scene
         self.judge = ReceiveJudge(s, self._contacts, float(scene.data.xpos[scene.object_body][2]))
@@ -395,7 +407,10 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
                 check_probability_vector(probs, len(DETECTOR_CLASSES), "the detector's output")
         reward = 0.0
         if outcome is not None:
-            reward = 1.0 if is_receive_success(outcome, self.scenario.giver) else -1.0
+            good = is_receive_success(
+                outcome, self.scenario.giver, bool(self.judge.collision_times)
+            )
+            reward = 1.0 if good else -1.0
         obs = self._observation(rec.wrench, rec.held_load)
         info = self._info(rec.wrench, rec.wrench_raw, times, decisions)
         info["reward_outcome"] = reward
@@ -412,15 +427,38 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
         if arm_command == ReceiveArm.RETRACT and self._phase != "retract":
             self._retract_time = self._t
             self._phase = "retract"
-        if self._phase == "retract":  # straight back to the start pose (Ruckig, at rest there)
-            gen.track(np.array(HOME_Q), np.zeros(7))
+            self._backoff = self._backoff_target()
+            self._retract_step = self._steps
+        if self._phase == "retract":
+            self._retract()
         elif arm_command == ReceiveArm.STOP:
             if self._phase != "stop":
                 gen.brake()
+                self._stop_time = self._t if self._stop_time is None else self._stop_time
             self._phase = "stop"
         else:
             self._phase = "approach"
             self._track()
+
+    def _retract(self) -> None:
+        """Back off along the approach axis to the joint target solved when the retract was
+        commanded, then go to the start pose (Ruckig; the arm counts as at rest only there)."""
+        if self._backoff is not None:
+            if not self.generator.is_at_rest or self._steps == self._retract_step:
+                self.generator.track(self._backoff, np.zeros(7))
+                return
+            self._backoff = None
+        self.generator.track(np.array(HOME_Q), np.zeros(7))
+
+    def _backoff_target(self) -> FloatArray:
+        """The joints that put the pinch point :data:`RETRACT_BACKOFF` behind where it is
+        (IK iterated to convergence once, at the retract command)."""
+        pinch = self.scene.data.site_xpos[self.scene.pinch_site]
+        target = pinch - np.array([RETRACT_BACKOFF, 0.0, 0.0])
+        q = self._q_target
+        for _ in range(BACKOFF_IK_CALLS):
+            q = self.ik.solve(q, target, self._geometry.pinch_mat).q
+        return np.asarray(q)
 
     def _track(self) -> None:
         """Track the object's believed grasp point (IK at the control rate, Ruckig between)
@@ -477,8 +515,9 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
         status = ReceiveArmStatus(
             time=self._t,
             phase=self._phase,
-            at_rest=self.generator.is_at_rest,
+            at_rest=self.generator.is_at_rest and self._backoff is None,
             retract_time=self._retract_time,
+            stop_time=self._stop_time,
         )
         self.judge.record(period, status)
         return self.judge.decide(period, status, self.giver.phase)

@@ -11,6 +11,10 @@ every period:
   :data:`~handover_gym.envs.judge.CONTACT_THRESHOLD`; handover-sim's "contact" failure);
 - ``dropped``: the object is on the floor, or held by neither hand and
   :data:`~handover_gym.envs.judge.DROP_HEIGHT` below where a hand last held it;
+- ``collision_handled``: after the first obstacle hit (the arm or the object) the robot
+  commanded a stop or a retract within ``COLLISION_DEADLINE`` s and the arm is retracting or
+  has rested for ``REST_CONFIRM`` s; ``collision_unhandled``: no such command by the deadline
+  (HandOver's rule and constants, :mod:`handover_gym.envs.judge`);
 - ``received``: the robot holds the object alone (both its pads press on it, nothing of the
   giver's hand does), at least :data:`AWAY_DISTANCE` from the giver's palm, its arm retracted
   and at rest, for :data:`HOLD_CONFIRM` s (handover-sim: held for 0.1 s);
@@ -28,7 +32,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from handover_gym.envs.calibration import CONTACT_THRESHOLD_N, GRIP_THRESHOLD_N
-from handover_gym.envs.judge import CONTACT_THRESHOLD, DROP_HEIGHT, OBSTACLE_NAMES, ContactIndex
+from handover_gym.envs.judge import (
+    COLLISION_DEADLINE,
+    CONTACT_THRESHOLD,
+    DROP_HEIGHT,
+    OBSTACLE_NAMES,
+    REST_CONFIRM,
+    ContactIndex,
+)
 from handover_gym.envs.receive_scenario import ReceiveScenario
 from handover_gym.envs.spaces import event_time
 
@@ -67,6 +78,7 @@ class ReceiveArmStatus(NamedTuple):
     phase: str  # one of RECEIVE_PHASES
     at_rest: bool
     retract_time: float | None
+    stop_time: float | None = None
 
 
 class ReceiveTruth(NamedTuple):
@@ -112,6 +124,7 @@ class ReceiveJudge:
         self._grip_values: list[FloatArray] = []
         self._supported_height = float(start_height)
         self._received_since: float | None = None
+        self._rest_since: float | None = None
         self._dt = 0.0
 
     # ---------------------------------------------------------------- events
@@ -177,11 +190,29 @@ class ReceiveJudge:
             self.outcome = "hand_contact"
         elif self._fallen(period):
             self.outcome = "dropped"
+        elif self.collision_times:
+            self.outcome = self._collision(arm)
         elif self._received(period, arm):
             self.outcome = "received"
         elif giver_phase == "done" and self._returned(period):
             self.outcome = "returned"
         return self.outcome
+
+    def _collision(self, arm: ReceiveArmStatus) -> str | None:
+        """HandOver's rule after an obstacle hit: a stop or a retract by the deadline, then
+        the arm retracting or at rest for :data:`REST_CONFIRM` s."""
+        if arm.phase == "stop" and arm.at_rest:
+            self._rest_since = arm.time if self._rest_since is None else self._rest_since
+        else:
+            self._rest_since = None
+        hit = self.collision_times[0]
+        reacted = [x for x in (arm.stop_time, arm.retract_time) if x is not None]
+        if reacted and min(reacted) <= hit + COLLISION_DEADLINE:
+            resting = self._rest_since is not None and arm.time - self._rest_since >= REST_CONFIRM
+            return "collision_handled" if arm.phase == "retract" or resting else None
+        if arm.time > hit + COLLISION_DEADLINE:
+            return "collision_unhandled"
+        return None
 
     def _fallen(self, period: ReceivePeriod) -> bool:
         robot = bool(period.pads[-1].max() > CONTACT_THRESHOLD)

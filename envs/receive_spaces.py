@@ -8,8 +8,12 @@ that module it imports no MuJoCo; the policies and the scores read these names.
 (slice(22, 23, None), 27)
 >>> receive_action_space()
 MultiDiscrete([ 3 12])
->>> expected_receive_outcome("never_releases"), is_receive_success("received", "releases")
-('returned', True)
+>>> expected_receive_outcome("never_releases", False)
+'returned'
+>>> is_receive_success("received", "releases", False)
+True
+>>> expected_receive_outcome("releases", True)
+'collision_handled'
 """
 
 from __future__ import annotations
@@ -60,7 +64,15 @@ RELEASING_GIVERS: frozenset[str] = frozenset({"releases", "early_release"})
 
 # -- outcomes -------------------------------------------------------------------------------
 #: How a Receive episode can end (``info["outcome"]``; the env's docstring defines each).
-RECEIVE_OUTCOMES: tuple[str, ...] = ("received", "returned", "hand_contact", "dropped", "timeout")
+RECEIVE_OUTCOMES: tuple[str, ...] = (
+    "received",
+    "returned",
+    "hand_contact",
+    "dropped",
+    "timeout",
+    "collision_handled",
+    "collision_unhandled",
+)
 #: The robot knows the object's pose with this noise (m, standard deviation per axis): the
 #: error of a vision or motion-capture estimate of a held object at arm's length (our stated
 #: choice; no vision is simulated). The draw is clipped at :data:`POSE_ERROR_CLIP`.
@@ -75,18 +87,21 @@ POSE_ERROR_CLIP = 0.012
 RECEIVE_MAX_EPISODE_STEPS = 500
 
 
-def expected_receive_outcome(giver: str) -> str:
-    """The outcome a perfect robot reaches: ``received`` from a giver that lets go,
-    ``returned`` (the giver took the object back, nothing pulled out of its hand) from one
-    that does not."""
+def expected_receive_outcome(giver: str, collided: bool) -> str:
+    """The outcome a perfect robot reaches: ``collision_handled`` once its arm or the object
+    hit an obstacle (``collided``: the rule of HandOver, :func:`~handover_gym.envs.spaces.
+    expected_outcome`), else ``received`` from a giver that lets go and ``returned`` (the
+    giver took the object back, nothing pulled out of its hand) from one that does not."""
     if giver not in GIVERS:
         raise ValueError(f"giver must be one of {list(GIVERS)}, got {giver!r}")
+    if collided:
+        return "collision_handled"
     return "received" if giver in RELEASING_GIVERS else "returned"
 
 
-def is_receive_success(outcome: str, giver: str) -> bool:
+def is_receive_success(outcome: str, giver: str, collided: bool) -> bool:
     """Whether a Receive episode succeeded: its outcome is :func:`expected_receive_outcome`."""
-    return outcome == expected_receive_outcome(giver)
+    return outcome == expected_receive_outcome(giver, collided)
 
 
 # -- observation ----------------------------------------------------------------------------

@@ -34,6 +34,7 @@ from handover_gym.envs import RECEIVE_ENV_ID
 from handover_gym.envs.calibration import PULL_FORCE_N, measure_kth
 from handover_gym.envs.receive_spaces import (
     RECEIVE_MAX_EPISODE_STEPS,
+    RELEASING_GIVERS,
     finite_or_none,
     is_receive_success,
 )
@@ -56,6 +57,7 @@ class ReceiveResult:
     obstacle: str
     outcome: str
     success: bool
+    collided: bool
     steps: int
     tug_peak: float
     tug_duration: float
@@ -129,7 +131,8 @@ def play_episode(env: Any, policy: Any, seed: int) -> ReceiveResult:
         speed=scenario.base.speed,
         obstacle=scenario.base.obstacle,
         outcome=outcome,
-        success=is_receive_success(outcome, scenario.giver),
+        success=is_receive_success(outcome, scenario.giver, bool(truth["collision_times"])),
+        collided=bool(truth["collision_times"]),
         steps=steps,
         tug_peak=float(truth["tug_peak"]),
         tug_duration=float(truth["tug_duration"]),
@@ -181,7 +184,8 @@ def leaderboard_rows(board: Mapping[str, Sequence[ReceiveResult]]) -> list[list[
     """One row per policy: the statuses (Wilson 95 %), the tug, the timing, the grip."""
     rows = []
     for name, results in board.items():
-        tugs = [r.tug_peak for r in results]
+        releasing = [r.tug_peak for r in results if r.giver in RELEASING_GIVERS]
+        keeping = [r.tug_peak for r in results if r.giver not in RELEASING_GIVERS]
         rows.append(
             [
                 name,
@@ -190,8 +194,10 @@ def leaderboard_rows(board: Mapping[str, Sequence[ReceiveResult]]) -> list[list[
                 _rate([r.outcome == "hand_contact" for r in results]),
                 _rate([r.outcome == "dropped" for r in results]),
                 _rate([r.outcome == "timeout" for r in results]),
-                f"{max(tugs):.1f}" if tugs else "-",
-                f"{statistics.median(tugs):.1f}" if tugs else "-",
+                _rate([r.outcome == "collision_handled" for r in results if r.collided]),
+                f"{max(releasing):.1f}" if releasing else "-",
+                f"{max(keeping):.1f}" if keeping else "-",
+                f"{statistics.median(releasing + keeping):.1f}" if results else "-",
                 sec(_median([r.tug_duration for r in results])),
                 sec(_median([r.release_to_retract for r in results])),
                 sec(_median([r.grip_rise for r in results])),
@@ -212,7 +218,9 @@ HEADER = [
     "hand contact",
     "dropped",
     "timeout",
-    "tug peak max (N)",
+    "collisions handled",
+    "tug peak max, releasing givers (N)",
+    "tug peak max, keeping givers (N)",
     "tug peak median (N)",
     "tug duration median",
     "giver release -> retract median",

@@ -7,12 +7,15 @@ is when it pulls (retracts) and when it lets a giver take the object back:
 
 - :class:`ScriptedReceivePolicy`: retracts once the wrist carries ``carry_share`` of the bare
   object's weight (:data:`~handover_gym.envs.spaces.BIDULE_MASS`: the robot does not know the
-  rings), and opens (lets the giver take the object back) if the wrist feels the giver pull
-  the object away (more than :data:`GIVE_BACK_PULL` along the giver's side) before that;
+  rings) and that load has stopped rising (:data:`PLATEAU_RISE`); opens and backs off (lets
+  the giver take the object back) if the wrist feels the giver pull the object away (more
+  than :data:`GIVE_BACK_PULL`) before that; stops for good if the open gripper hits
+  something (:data:`COLLISION_FORCE`);
 - :class:`ReceiveOraclePolicy` (reads ``info["truth"]``): retracts the period after the
-  giver's grip is below 2 N, opens once a non-releasing giver withdraws;
+  giver's grip is below 2 N, opens once a non-releasing giver withdraws, stops on an
+  obstacle hit;
 - :class:`SensorReceiveOraclePolicy` (reads the object's true weight only): the scripted rule
-  at the KTH giver's release share of the true weight.
+  at the KTH giver's release share of the true weight, without the plateau.
 
 >>> p = ScriptedReceivePolicy()
 >>> obs = np.zeros(RECEIVE_OBS_SIZE, dtype=np.float32)
@@ -38,11 +41,19 @@ from handover_gym.envs.receive_spaces import (
 )
 from handover_gym.envs.spaces import BIDULE_MASS, GRAVITY, GRIP_LADDER_N
 
+#: Stop for good when the open gripper's wrist feels more than this (N, the compensated force
+#: norm, period mean): nothing but an obstacle pushes on an empty, open gripper that hard (our
+#: stated threshold; the object brushing an open finger gives a few newtons).
+COLLISION_FORCE = 15.0
 #: Close once the believed grasp point is this close to the pinch point (m).
 CLOSE_DISTANCE = 0.008
 #: The grip level every Receive policy closes with (35 N per pad: what every HandOver version
 #: holds the object with).
 CLOSE_LEVEL = GRIP_LADDER_N.index(35.0)
+#: The scripted policy pulls only once the carried load has stopped rising: it rose less than
+#: this over the last control period (N; during the giver's release it rises by 0.3-0.5 N a
+#: period, and the period mean's noise is a few hundredths of a newton).
+PLATEAU_RISE = 0.1
 #: The scripted policy lets the giver take the object back when the wrist feels a pull
 #: towards the giver above this (N; about the KTH taker's pull, ``PULL_FORCE_N``'s median).
 GIVE_BACK_PULL = 5.0
@@ -60,6 +71,7 @@ class _ReceiveBase:
         self._closed = False
         self._given_back = False
         self._retract = False
+        self._collided = False
 
     def predict(
         self,
@@ -73,6 +85,11 @@ class _ReceiveBase:
             raise ValueError(f"observation must have shape ({RECEIVE_OBS_SIZE},), got {obs.shape}")
         if float(obs[RECEIVE_OBS.time][0]) == 0.0:
             self.reset()
+        if not (self._closed or self._retract) and self._hit(obs):
+            self._collided = True
+        if self._collided:  # stop and stay stopped, the gripper as it is
+            level = CLOSE_LEVEL if self._closed else 0
+            return np.array([int(ReceiveArm.STOP), level], dtype=np.int64), state
         rel = obs[RECEIVE_OBS.object_rel]
         if not (self._closed or self._given_back) and math.sqrt(float(rel @ rel)) < CLOSE_DISTANCE:
             self._closed = True
@@ -84,13 +101,18 @@ class _ReceiveBase:
                 self._retract = True
         retracting = obs[RECEIVE_OBS.phase.start + RECEIVE_PHASES.index("retract")] > 0.5
         arm = ReceiveArm.RETRACT if (self._retract or retracting) else ReceiveArm.APPROACH
-        if self._given_back:
-            arm = ReceiveArm.STOP
+        if self._given_back:  # open and back off: the giver takes the object back
+            arm = ReceiveArm.RETRACT
         level = CLOSE_LEVEL if self._closed else 0
         return np.array([int(arm), level], dtype=np.int64), state
 
     def _pull(self, carried: float) -> bool:  # pragma: no cover - abstract
         raise NotImplementedError
+
+    def _hit(self, obs: np.ndarray) -> bool:
+        """Whether the arm hit an obstacle (the wrist's force on the open gripper)."""
+        force = obs[RECEIVE_OBS.wrench_mean][:3]
+        return math.sqrt(float(force @ force)) > COLLISION_FORCE
 
     def _give_back(self, obs: np.ndarray) -> bool:
         """The wrist feels the giver pull the object towards itself (+x, the sensor's
@@ -108,11 +130,17 @@ class ScriptedReceivePolicy(_ReceiveBase):
         self.carry_share = float(carry_share)
         super().__init__()
 
+    def reset(self) -> None:
+        super().reset()
+        self._last_carried = math.inf
+
     def params(self) -> dict[str, Any]:
         return {"carry_share": self.carry_share}
 
     def _pull(self, carried: float) -> bool:
-        return carried >= self.carry_share * BIDULE_MASS * GRAVITY
+        rising = carried - self._last_carried >= PLATEAU_RISE
+        self._last_carried = carried
+        return carried >= self.carry_share * BIDULE_MASS * GRAVITY and not rising
 
     def _give_back(self, obs: np.ndarray) -> bool:
         force = obs[RECEIVE_OBS.wrench_mean][:3]
@@ -131,6 +159,7 @@ class ReceiveOraclePolicy(_ReceiveBase):
         super().reset()
         self._released = False
         self._withdrawing = False
+        self._truth_hit = False
 
     def params(self) -> dict[str, Any]:
         return {}
@@ -140,9 +169,13 @@ class ReceiveOraclePolicy(_ReceiveBase):
         self._released = math.isfinite(float(truth["giver_release_time"]))
         keeping = truth["giver"] in ("never_releases", "withdraws")
         self._withdrawing = keeping and truth["giver_phase"] in ("withdraw", "done")
+        self._truth_hit = bool(truth["collision_objects"])
 
     def _pull(self, carried: float) -> bool:
         return self._released
+
+    def _hit(self, obs: np.ndarray) -> bool:
+        return self._truth_hit
 
     def _give_back(self, obs: np.ndarray) -> bool:
         return self._withdrawing

@@ -118,3 +118,12 @@ def test_a_robot_that_never_closes_drops_an_early_giver_s_object() -> None:
             break
     assert outcome in ("dropped", "hand_contact", "")
     assert info["truth"]["grip_onset_time"] == float("inf")
+
+
+def test_an_obstacle_hit_expects_a_handled_collision() -> None:
+    from handover_gym.envs.receive_spaces import expected_receive_outcome, is_receive_success
+
+    assert expected_receive_outcome("releases", True) == "collision_handled"
+    assert not is_receive_success("received", "releases", True)
+    with pytest.raises(ValueError, match="giver must be one of"):
+        expected_receive_outcome("juggles", False)

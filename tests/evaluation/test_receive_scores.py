@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
+from handover_gym.envs.receive_spaces import RECEIVE_OUTCOMES, expected_receive_outcome
 from handover_gym.evaluation.receive import (
     RECEIVE_SUITES,
     ReceiveResult,
@@ -42,11 +45,27 @@ def test_runner_scores_two_episodes() -> None:
     rows = leaderboard_rows({"receive-oracle": results})
     assert rows[0][1] == "2"
     for r in results:
-        assert r.outcome in ("received", "returned", "hand_contact", "dropped", "timeout")
+        assert r.outcome in RECEIVE_OUTCOMES
+        assert r.success == (r.outcome == expected_receive_outcome(r.giver, r.collided))
 
 
 def test_release_to_retract() -> None:
     r = ReceiveResult(
-        1, "releases", "slow", "none", "received", True, 10, 0.0, 0.0, 1.5, 1.7, 0.02, 4.0, None
+        seed=1,
+        giver="releases",
+        speed="slow",
+        obstacle="none",
+        outcome="received",
+        success=True,
+        collided=False,
+        steps=10,
+        tug_peak=0.0,
+        tug_duration=0.0,
+        giver_release_time=1.5,
+        retract_time=1.7,
+        grip_rise=0.02,
+        grip_peak_ratio=4.0,
+        hand_contact_time=None,
     )
     assert r.release_to_retract == pytest.approx(0.2)
+    assert dataclasses.replace(r, retract_time=None).release_to_retract is None
