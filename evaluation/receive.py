@@ -240,6 +240,61 @@ def reference_line() -> str:
     )
 
 
+#: The issue's targets for the best policy that reads no truth (``docs/changelog.md``).
+TARGET_SUCCESS = 0.95
+TARGET_DROPS = 0.01
+TARGET_HAND_CONTACT = 0.02
+TARGET_TIMING_S = 0.1
+
+
+def target_lines(board: Mapping[str, Sequence[ReceiveResult]]) -> list[str]:
+    """Each target, measured on the best policy that reads no truth (highest success; the
+    oracles are the policies named ``*oracle*``), and whether it is met."""
+    candidates = {n: rs for n, rs in board.items() if "oracle" not in n and rs}
+    if not candidates:
+        return ["targets: no policy without truth was played"]
+    best = max(candidates, key=lambda n: sum(r.success for r in candidates[n]))
+    rs = candidates[best]
+    n = len(rs)
+
+    def share(outcome: str) -> float:
+        return sum(r.outcome == outcome for r in rs) / n
+
+    band = PULL_FORCE_N[0] * math.exp(2 * PULL_FORCE_N[1])
+    tug = max((r.tug_peak for r in rs if r.giver in RELEASING_GIVERS), default=0.0)
+    rows = [
+        (
+            "success",
+            sum(r.success for r in rs) / n >= TARGET_SUCCESS,
+            pct(sum(r.success for r in rs) / n),
+        ),
+        ("drops", share("dropped") <= TARGET_DROPS, pct(share("dropped")) + " %"),
+        (
+            "hand contact",
+            share("hand_contact") <= TARGET_HAND_CONTACT,
+            pct(share("hand_contact")) + " %",
+        ),
+        (
+            "tug within the taker's band (releasing givers)",
+            tug <= band,
+            f"{tug:.1f} N <= {band:.1f} N",
+        ),
+    ]
+    mine = _median([r.release_to_retract for r in rs])
+    oracle = _median([r.release_to_retract for r in board.get("receive-oracle", [])])
+    if mine is not None and oracle is not None:
+        rows.append(
+            (
+                "release -> retract median within 0.1 s of the oracle",
+                abs(mine - oracle) <= TARGET_TIMING_S,
+                f"{mine:.3f} s vs {oracle:.3f} s",
+            )
+        )
+    lines = [f"Targets, best policy without truth: {best}"]
+    lines += [f"- {name}: {value} ({'met' if ok else 'NOT met'})" for name, ok, value in rows]
+    return lines
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="handover-gym benchmark --suite standard-receive-v0",
@@ -273,10 +328,13 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - start
     md = (
         f"# {suite['name']}: Receive-v0 leaderboard\n\n"
-        f"{len(suite['episodes'])} episodes per policy, {wall:.0f} s wall time in all.\n\n"
+        f"{len(suite['episodes'])} episodes per policy, {wall:.0f} s wall time in all; "
+        f"`handover-gym benchmark --suite {args.suite}`.\n\n"
         + markdown_table(HEADER, leaderboard_rows(board))
         + "\n\n"
         + reference_line()
+        + "\n\n"
+        + "\n".join(target_lines(board))
         + "\n"
     )
     atomic_write(out / "leaderboard.md", md.encode())
