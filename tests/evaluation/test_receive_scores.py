@@ -69,3 +69,21 @@ def test_release_to_retract() -> None:
     )
     assert r.release_to_retract == pytest.approx(0.2)
     assert dataclasses.replace(r, retract_time=None).release_to_retract is None
+
+
+def test_benchmark_command_plays_a_receive_suite(tmp_path) -> None:
+    import json
+
+    from handover_gym.evaluation import benchmark
+
+    suite = load_receive_suite(RECEIVE_SUITES[0])
+    suite = {**suite, "name": "one-receive", "episodes": suite["episodes"][:1]}
+    path = tmp_path / "one.json"
+    path.write_text(json.dumps(suite))
+    code = benchmark.main(
+        ["--suite", str(path), "--out", str(tmp_path), "--policies", "receive-oracle"]
+    )
+    assert code == 0
+    board = (tmp_path / "one-receive" / "leaderboard.md").read_text()
+    assert "| receive-oracle | 1 |" in board and "no policy without truth" in board
+    assert benchmark.main(["--suite", str(path), "--policies", "nope"]) == 2
