@@ -55,6 +55,7 @@ from handover_gym.envs.receive_spaces import (
     receive_saturation_bounds,
 )
 from handover_gym.envs.spaces import DETECTOR_CLASSES, GRAVITY, GRIP_LADDER_N
+from handover_gym.envs.wrench import inertial_wrench
 from handover_gym.envs.wrist import STATIC_WINDOW, EstimatedWrist
 from handover_gym.trajectories import DampedLeastSquaresIK, JointTrajectoryGenerator
 
@@ -358,9 +359,12 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
         axes = data[:, scene.s_axes].reshape(-1, 3, 3)
         payload = self.wrist.estimate_payload(raw, axes, scene.payload.inertia)
         self.wrist.set_payload(payload)
+        # the window's last control period, compensated at rest: the reset info's wrench
         n = self.frame_skip
+        up = axes[-n:, :, 2] * GRAVITY  # R^T (0, 0, g) per sample
+        still = np.zeros((n, 3))
         self._static_raw = raw[-n:]
-        self._static_ft = raw[-n:] - raw[-n:].mean(axis=0)
+        self._static_ft = raw[-n:] - inertial_wrench(payload, up, still, still)
         self._static_times = times[-n:]
 
     def _noise(self, n: int) -> FloatArray:
