@@ -13,7 +13,11 @@ Prints
 4. for reference (not the target): bare ``mj_step`` replaying the env's own per-step controls
    and force limits from the same states (the physics the env actually runs: set-points move
    every step), the ratio against it, and the Python time per period the env spends outside
-   ``HandOverScene.run``-equivalent physics.
+   ``HandOverScene.run``-equivalent physics;
+5. with ``--parts``: where a period's CPU time goes, the same episodes played once more with
+   each part of a step timed around its calls (:data:`PARTS`; exclusive time: a part's
+   callees that are parts themselves are not counted in it; the timers add about a
+   microsecond a call, counted in the part that calls).
 
 Times are process CPU time (``time.process_time``) pinned to one core, so other processes
 on the machine do not inflate them (they still share its caches: compare only figures of one
@@ -36,7 +40,12 @@ import mujoco
 import numpy as np
 
 from handover_gym.envs.handover import HandOverEnv
-from handover_gym.envs.handover_scene import PARTNER_ORIGIN
+from handover_gym.envs.handover_scene import PARTNER_ORIGIN, HandOverScene
+from handover_gym.envs.judge import EpisodeJudge
+from handover_gym.envs.partner import PartnerController
+from handover_gym.envs.sensor import ForceTorqueSensor, MotionEstimator
+from handover_gym.envs.wrist import EstimatedWrist
+from handover_gym.trajectories.generator import JointTrajectoryGenerator
 
 ENVS: dict[str, Callable[[], HandOverEnv]] = {
     "v1": functools.partial(HandOverEnv, version="v1"),
@@ -168,11 +177,100 @@ def _report(name: str, episodes: int, r: dict[str, float]) -> tuple[float, float
     return sim / bare, sim / replay
 
 
+#: The parts of a step ``--parts`` times: (class, method, label).
+PARTS: tuple[tuple[type, str, str], ...] = (
+    (HandOverScene, "run", "physics (HandOverScene.run: the rollout and its set-up)"),
+    (MotionEstimator, "features", "wrist: motion estimate (MotionEstimator.features)"),
+    (ForceTorqueSensor, "read", "wrist: sensor filter, quantisation (ForceTorqueSensor.read)"),
+    (EstimatedWrist, "process", "wrist: the rest (compensation)"),
+    (HandOverScene, "wrist_stream", "wrist: its stream out of sensordata"),
+    (HandOverScene, "process", "HandOverScene.process (the period's record)"),
+    (HandOverScene, "compensate_payload_gravity", "payload feed-forward"),
+    (JointTrajectoryGenerator, "step", "Ruckig (JointTrajectoryGenerator.step)"),
+    (HandOverEnv, "_plan_arm", "arm planning (IK at 50 Hz, track)"),
+    (PartnerController, "update", "partner: update"),
+    (PartnerController, "setpoints", "partner: set-points"),
+    (PartnerController, "grip_limits", "partner: grip limits"),
+    (HandOverEnv, "_partner_senses", "partner: senses"),
+    (EpisodeJudge, "record", "judge: record"),
+    (EpisodeJudge, "decide", "judge: decide"),
+    (EpisodeJudge, "partner_holding", "judge: partner holding"),
+    (EpisodeJudge, "truth", "judge: truth"),
+    (HandOverEnv, "_observation", "observation"),
+    (HandOverEnv, "_info", "info"),
+    (HandOverEnv, "_noise", "sensor noise"),
+    (HandOverEnv, "_check_stable", "stability check"),
+    (HandOverEnv, "_gripper_setpoints", "gripper set-points"),
+    (HandOverEnv, "_take_action", "action"),
+    (HandOverEnv, "_apply_action", "action"),
+    (HandOverEnv, "_rewards", "rewards"),
+    (HandOverEnv, "reset", "resets (per period of the episodes)"),
+    (HandOverEnv, "step", "the rest of step"),
+)
+
+
+def _timed(cls: type, name: str, label: str, table: dict[str, float], stack: list[float]) -> Any:
+    """Replace ``cls.name`` by a wrapper adding its exclusive CPU time to ``table[label]``;
+    return the original."""
+    original = getattr(cls, name)
+
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        start = time.process_time()
+        stack.append(0.0)
+        try:
+            return original(*args, **kwargs)
+        finally:
+            spent = time.process_time() - start
+            table[label] = table.get(label, 0.0) + spent - stack.pop()
+            if stack:
+                stack[-1] += spent
+
+    setattr(cls, name, wrapper)
+    return original
+
+
+def parts(env_class: Callable[[], HandOverEnv], episodes: int) -> tuple[dict[str, float], int]:
+    """CPU s per part (:data:`PARTS`) over ``episodes`` seeded no-op episodes, and the number
+    of periods."""
+    env = env_class()
+    table: dict[str, float] = {}
+    stack: list[float] = []
+    originals = [(cls, name, _timed(cls, name, label, table, stack)) for cls, name, label in PARTS]
+    periods = 0
+    try:
+        for seed in range(episodes):
+            env.reset(seed=seed)
+            for _ in range(500):
+                _, _, term, trunc, _ = env.step(0)
+                periods += 1
+                if term or trunc:
+                    break
+    finally:
+        for cls, name, original in originals:
+            setattr(cls, name, original)
+    return table, periods
+
+
+def _report_parts(name: str, table: dict[str, float], periods: int) -> None:
+    total = sum(table.values())
+    print(f"HandOver-{name}: where a period's CPU time goes (us per period, {periods} periods)")
+    for label, spent in sorted(table.items(), key=lambda kv: -kv[1]):
+        print(f"  {1e6 * spent / periods:7.0f}  {label}")
+    physics = table.get(PARTS[0][2], 0.0)
+    print(
+        f"  {1e6 * total / periods:7.0f}  the period, of which "
+        f"{1e6 * (total - physics) / periods:.0f} outside HandOverScene.run"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--episodes", type=int, default=40, help="episodes (default 40)")
     parser.add_argument("--repeats", type=int, default=3, help="repeats per env (default 3)")
     parser.add_argument("--envs", nargs="+", default=list(ENVS), choices=list(ENVS))
+    parser.add_argument(
+        "--parts", action="store_true", help="then time each part of a step (see PARTS)"
+    )
     args = parser.parse_args()
     if args.repeats < 1 or args.episodes < 1:
         parser.error("--episodes and --repeats must be >= 1")
@@ -193,6 +291,9 @@ def main() -> None:
             f"({bare[0]:.2f}-{bare[-1]:.2f}), env / replayed controls "
             f"{statistics.median(replay):.2f} ({replay[0]:.2f}-{replay[-1]:.2f}); target >= 0.60"
         )
+    if args.parts:
+        for name in args.envs:
+            _report_parts(name, *parts(ENVS[name], args.episodes))
 
 
 if __name__ == "__main__":

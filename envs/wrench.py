@@ -10,16 +10,26 @@ All functions are vectorised over samples: one call per control period, not per 
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import importlib
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
-#: ``np.einsum`` without its Python wrapper: the C function the wrapper calls when
-#: ``optimize`` is off (the same numbers); ``np.einsum`` itself where NumPy lacks it.
-einsum = getattr(np._core.multiarray, "c_einsum", np.einsum)
+
+def _c_einsum() -> Any:
+    """``np.einsum`` without its Python wrapper: the C function the wrapper calls when
+    ``optimize`` is off (the same numbers); ``np.einsum`` itself where NumPy has no such
+    module (before 2.0)."""
+    try:
+        return importlib.import_module("numpy._core.multiarray").c_einsum
+    except (ImportError, AttributeError):
+        return np.einsum
+
+
+einsum = _c_einsum()
 
 
 class Payload(NamedTuple):
