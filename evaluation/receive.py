@@ -266,7 +266,7 @@ def target_lines(board: Mapping[str, Sequence[ReceiveResult]]) -> list[str]:
         (
             "success",
             sum(r.success for r in rs) / n >= TARGET_SUCCESS,
-            pct(sum(r.success for r in rs) / n),
+            pct(sum(r.success for r in rs) / n) + " %",
         ),
         ("drops", share("dropped") <= TARGET_DROPS, pct(share("dropped")) + " %"),
         (
