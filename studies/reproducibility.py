@@ -312,6 +312,8 @@ def _windows_row(ref: Any, run: Any) -> str:
             diverged += 1
         else:
             small = max(small, d)
+    if same == n and relabelled == 0:
+        return f"bit-identical ({n} episodes, their labels too)"
     return (
         f"{same} of {n} episodes bit-identical; {n - same - diverged} within {small:.2g} N "
         f"(float32 last bits), {diverged} diverged (> 1 mN); labels differ in {relabelled}"
@@ -323,6 +325,9 @@ def _stage_rows(ref: Any, run: Any) -> list[tuple[str, str]]:
 
     def fit(t: int) -> str:
         same = ref[f"rvm{t}_rv"] == run[f"rvm{t}_rv"]
+        keys = (f"rvm{t}_proba", f"rvm{t}_kernel")
+        if same and all(_same(ref[k], run[k]) for k in keys):
+            return f"bit-identical ({int(run[f'rvm{t}_vectors'])} vectors)"
         return (
             f"{int(run[f'rvm{t}_vectors'])} vectors (reference {int(ref[f'rvm{t}_vectors'])}), "
             f"relevance set {'same' if same else 'differs'}; test probabilities max |d| "
@@ -509,6 +514,10 @@ def _report(
         "",
         markdown_table(header, rows),
         "",
+        "Where each setting first parts from the reference:",
+        "",
+        *(f"- {name}: {_first_parting(stages[name])}" for name in runs),
+        "",
         "## Fisher selection under floating-point noise",
         "",
         *_stability_lines("The reduced dataset (reference energies)", stab),
@@ -536,12 +545,25 @@ def _full_stability(path: str, seed: int) -> list[str]:
     """The stability on saved recordings, the detector report's windows drawn from them."""
     from handover_gym.detectors.recording import load_loop_dataset
 
-    data = load_loop_dataset(path).paired(213, 80, rng=seed)
+    loop = load_loop_dataset(path)
+    data = loop.paired(213, 80, rng=seed)
     train = data.split == "train"
     energies, _ = _features(data.windows[train])
-    return _stability_lines(
-        f"The detector report's windows ({path})", selection_stability(energies, data.labels[train])
+    n = loop.meta.get("n_episodes", {})
+    title = (
+        f"The detector report's windows: 213 per class from {n.get('train')} training "
+        f"episodes (`--loop-dataset`, recorded with seed {loop.meta.get('seed')} by env code "
+        f"{str(loop.meta.get('env_code_digest'))[:16]}...)"
     )
+    return _stability_lines(title, selection_stability(energies, data.labels[train]))
+
+
+def _first_parting(rows: list[tuple[str, str]]) -> str:
+    """The first of the isolated stages (1-5) whose finding is not "identical"."""
+    for stage, finding in rows:
+        if stage[0] in "12345" and not finding.startswith(("bit-identical", "max rel. 0", "same")):
+            return f"{stage}: {finding}"
+    return "nowhere (stages 1-5 bit-identical)"
 
 
 def _parser() -> argparse.ArgumentParser:
