@@ -37,7 +37,7 @@ import numpy as np
 
 from handover_gym.detectors.fileio import atomic_write
 from handover_gym.detectors.tables import DASH, markdown_table, pct, sec
-from handover_gym.envs.calibration import load_kth, measure_kth
+from handover_gym.envs.calibration import load_kth, measure_kth, measure_kth_tug
 from handover_gym.evaluation import targets as tgt
 from handover_gym.evaluation.metrics import (
     HALF_SHARE,
@@ -259,24 +259,36 @@ def wrist_truth_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def _median_p95(stats: Mapping[str, Any] | None, digits: int = 3) -> str:
+    """``median / p95`` of a stats dict, or a dash when empty (or absent: older runs)."""
+    if not stats or not stats.get("n"):
+        return DASH
+    return f"{stats['median']:.{digits}f} / {stats['p95']:.{digits}f}"
+
+
 def grip_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     """Markdown table of the grip's side of a release: when it completed (both robot pads
-    below 2 N, the criterion the KTH giver is measured by) counted from first contact, the
-    robot's over-holding, the regrips. Empty string when no row has them."""
+    below 2 N, the criterion the KTH giver is measured by) counted from first contact and
+    from the moment the partner carried the KTH giver's let-go share (61.6 %), the robot's
+    over-holding, the regrips, and the tug of war (the partner's pull beyond its share of the
+    weight while the robot grips). Empty string when no row has them."""
     if not any(row["summary"].get("release_complete_from_contact") for row in rows):
         return ""
     header = [
         "policy",
         "release completion from first contact median / mean / p95 (s)",
+        "completion minus the 61.6 % share median / p95 (s)",
         "over-holding median / mean / p95 (N·s)",
         "regripped %",
+        "tug of war peak median / p95 (N)",
     ]
     cells = []
     for row in rows:
         s = row["summary"]
         complete = s.get("release_complete_from_contact")
+        tug = _median_p95(s.get("tug_peak"), 2)
         if complete is None:
-            cells.append([_row_name(row), DASH, DASH, DASH])
+            cells.append([_row_name(row), DASH, DASH, DASH, DASH, tug])
             continue
         over = s["over_holding"]
         over_text = (
@@ -284,20 +296,34 @@ def grip_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
             if not over["n"]
             else f"{over['median']:.3f} / {over['mean']:.3f} / {over['p95']:.3f}"
         )
-        cells.append([_row_name(row), _stats(complete), over_text, _pct(s["regripped"])])
+        human_like = _median_p95(s.get("release_complete_from_human"))
+        cells.append(
+            [_row_name(row), _stats(complete), human_like, over_text, _pct(s["regripped"]), tug]
+        )
     try:
         human = f"{human_release_delay()['release_delay_from_contact']:.3f} s"
     except (OSError, ValueError):
         human = "n/a (data not found)"
+    try:
+        kth_tug = measure_kth_tug()
+        tug_ref = (
+            f"{kth_tug.peak_n:.2f} N, {kth_tug.peak_n / kth_tug.weight_n:.2f} of the baton's "
+            f"weight (the sensor's own reading before contact reaches {kth_tug.floor_n:.2f} N)"
+        )
+    except (OSError, ValueError):
+        tug_ref = "n/a (data not found)"
     return "\n".join(
         [
             "The grip (release completion: both robot pads below 2 N; over-holding: the robot's "
-            "grip force integrated while the partner carries 90 % of the weight):",
+            "grip force integrated while the partner carries 90 % of the weight; tug of war: "
+            "the partner's force on the object beyond the upward part that carries its share "
+            "of the weight, while the robot grips, over the episodes with a secure grasp):",
             "",
             markdown_table(header, cells),
             "",
-            f"Reference, from first contact: the KTH-RPL human giver's grip was below 2 N after "
-            f"{human}.",
+            f"References: from first contact, the KTH-RPL human giver's grip was below 2 N after "
+            f"{human}, when the taker carried 61.6 % (a human-like completion is 0 s after the "
+            f"61.6 % share); the KTH partners' tug of war peaked at {tug_ref}.",
         ]
     )
 
