@@ -27,7 +27,11 @@ Optional: ``info["truth"]["object_weight"]`` (N; enables the peak-grip/weight ro
 enables the stop-distance row).
 
 The pure functions take arrays (tested on synthetic data and on KTH); only
-:func:`run_episodes` touches an env.
+:func:`run_episodes` touches an env. A grip-commanding version (``--grip-version``, HandOver-v2
+by default) adds the rows of :mod:`~handover_gym.evaluation.physics_grip`: its gripper
+against the datasheet and its stated lag, slip against friction, the probe by partner
+behaviour, the partner's slip response against Cole & Abbs 1988 and the tug of war against
+KTH (``docs/calibration.md`` section 9).
 """
 
 from __future__ import annotations
@@ -553,8 +557,15 @@ def write_markdown(
     return path
 
 
-def build_report(traces: Sequence[EpisodeTrace], out: Path, meta: dict[str, Any]) -> list[Row]:
-    """All rows and figures from episode traces; writes ``out/README.md`` and the PNGs."""
+def build_report(
+    traces: Sequence[EpisodeTrace],
+    out: Path,
+    meta: dict[str, Any],
+    grip_rows: Sequence[Row] = (),
+) -> list[Row]:
+    """All rows and figures from episode traces, then ``grip_rows`` (a grip-commanding
+    version's, :func:`~handover_gym.evaluation.physics_grip.grip_rows`); writes
+    ``out/README.md`` and the PNGs."""
     metrics = [profile_metrics(tr.t, tr.grip, tr.share, tr.object_weight) for tr in traces]
     rows = kth_rows() + distribution_rows(metrics)
     coll = [tr for tr in traces if tr.collision_times]
@@ -571,6 +582,7 @@ def build_report(traces: Sequence[EpisodeTrace], out: Path, meta: dict[str, Any]
     )
     quiet = _quiet_samples(traces)
     rows += noise_rows(quiet)
+    rows += list(grip_rows)
     figures = [
         plot_profile_overlay([(tr.t, tr.grip, tr.share) for tr in traces], out / "profiles.png"),
         plot_distributions(metrics, out / "distributions.png"),
@@ -714,15 +726,45 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0, help="first seed (default: %(default)s)")
     p.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (default: %(default)s)")
+    p.add_argument(
+        "--grip-version",
+        default="v2",
+        help="grip-commanding version whose gripper, slip, probe, slip response and tug are "
+        "measured ('none': skip them; default: %(default)s)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
 
+def _grip_rows(version: str, seed: int) -> list[Row]:
+    from handover_gym.evaluation.physics_grip import grip_rows
+
+    return grip_rows(version, seed)
+
+
+def _grip_version_problem(version: str) -> str | None:
+    """Why ``--grip-version`` cannot be measured (None if it can)."""
+    if version == "none":
+        return None
+    from handover_gym.envs.handover import resolve_version
+
+    try:
+        gripper = resolve_version(version).gripper
+    except ValueError as err:
+        return f"--grip-version: {err}"
+    if gripper is None:
+        return f"--grip-version {version!r} does not command the grip (try 'v2' or 'none')"
+    return None
+
+
 def main(
-    argv: list[str] | None = None, run: Callable[..., list[EpisodeTrace]] = run_episodes
+    argv: list[str] | None = None,
+    run: Callable[..., list[EpisodeTrace]] = run_episodes,
+    grip: Callable[[str, int], list[Row]] = _grip_rows,
 ) -> int:
     """Run the report; returns 0 if every row with a pass/fail passes, 1 otherwise, 2 on bad
-    input. ``run`` is the episode runner (replaceable in tests)."""
+    input. ``run`` is the episode runner and ``grip`` the grip-commanding version's rows
+    (``grip(version, seed)``), both replaceable in tests."""
     args = _parser().parse_args(argv)
     if args.episodes < 1:
         print(
@@ -730,18 +772,24 @@ def main(
             file=sys.stderr,
         )
         return 2
+    problem = _grip_version_problem(args.grip_version)
+    if problem:
+        print(f"handover-gym validate-physics: error: {problem}", file=sys.stderr)
+        return 2
     traces = run(args.env_id, args.episodes, args.seed, not args.no_progress)
+    extra = [] if args.grip_version == "none" else grip(args.grip_version, args.seed)
     meta = {
         "command": "handover-gym validate-physics "
         + " ".join(argv if argv is not None else sys.argv[1:]),
         "env_id": args.env_id,
         "episodes": args.episodes,
         "seed": args.seed,
+        "grip_version": args.grip_version,
         "protocol": [
             (group, {k: list(v) for k, v in kw.items()}, pol) for group, kw, pol in PROTOCOL
         ],
     }
-    rows = build_report(traces, Path(args.out), meta)
+    rows = build_report(traces, Path(args.out), meta, extra)
     print(markdown_table(rows))
     return 0 if all(r.passed is not False for r in rows) else 1
 
