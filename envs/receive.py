@@ -101,7 +101,7 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
     | arm | 1 | stop: brake to rest and hold the pose (approach again with 0) |
     | arm | 2 | retract: back off 0.15 m along the approach, then to the start pose (latched) |
     | grip | 0 | open the gripper (at the gripper's speed) |
-    | grip | 1-11 | close with this force per pad (N): 2, 4, 6, 8, 10, 12.5, 15, 20, 35, 70, 235 |
+    | grip | 1-11 | close with this force per pad (N): ``GRIP_LADDER_N[1:]`` (1.9 to 235 N) |
 
     ## Observation Space
     ``Box(27,)`` float32. The wrist wrench is compensated for the payload the robot believes
@@ -233,22 +233,11 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
         )
         self.detector = own_detector(detector)
         self._contacts = ContactIndex.from_names(CONTACT_NAMES)
-        self._pull_cols = self._giver_force_columns()
         self.action_space = cast("gym.spaces.Space[NDArray[np.int64]]", receive_action_space())
         self.observation_space = receive_observation_space()
         self._obs_low, self._obs_high = receive_saturation_bounds()
         self._renderer: mujoco.Renderer | None = None
         self.scenario: ReceiveScenario | None = None
-
-    def _giver_force_columns(self) -> NDArray[np.intp]:
-        """Sensordata columns of the x force of the giver's pads and palm on the object (the
-        contact sensors' "found" slot, then the world-frame force)."""
-        m = self.scene.model
-        cols = []
-        for name in ("partner_pad_left", "partner_pad_right", "object_palm"):
-            i = int(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name))
-            cols.append(int(m.sensor_adr[i]) + 1)
-        return np.array(cols)
 
     def __reduce__(self) -> tuple[Any, ...]:
         """Pickle rebuilds the env from its arguments; refused mid-episode (as HandOver)."""
@@ -512,7 +501,7 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
             pads=rec.pads,
             giver_pads=rec.partner_pads,
             giver_lift=rec.partner_lift,
-            giver_pull=sensordata[:, self._pull_cols].sum(axis=1),
+            giver_force=rec.partner_force,
             object_height=float(obj[2]),
             object_from_palm=float(np.linalg.norm(obj - palm)),
         )

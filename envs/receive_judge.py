@@ -38,6 +38,7 @@ from handover_gym.envs.judge import (
     DROP_HEIGHT,
     OBSTACLE_NAMES,
     REST_CONFIRM,
+    TUG_THRESHOLD,
     ContactIndex,
 )
 from handover_gym.envs.receive_scenario import ReceiveScenario
@@ -50,9 +51,6 @@ FloatArray = NDArray[np.float64]
 AWAY_DISTANCE = 0.10
 #: The received state must hold this long (s; handover-sim's 0.1 s).
 HOLD_CONFIRM = 0.1
-#: The robot's pull while the giver still grips counts as a tug above this (N; our stated
-#: threshold, a quarter of the smallest object's weight).
-TUG_THRESHOLD = 1.0
 #: The giver still grips while its weaker pad presses more than this (N: the KTH grip
 #: threshold, ``envs/calibration.py``).
 GIVER_GRIPS = GRIP_THRESHOLD_N
@@ -66,7 +64,7 @@ class ReceivePeriod(NamedTuple):
     pads: FloatArray  # (k, 2) the robot's pad forces, N
     giver_pads: FloatArray  # (k, 2) the giver's pad squeeze, N
     giver_lift: FloatArray  # (k,) upward force of the giver's hand on the object, N
-    giver_pull: FloatArray  # (k,) force of the giver's hand on the object away from the robot, N
+    giver_force: FloatArray  # (k, 3) net force of the giver's pads and palm on the object, N
     object_height: float  # m, at the period's end
     object_from_palm: float  # m, object centre to the giver's palm, at the period's end
 
@@ -94,7 +92,7 @@ class ReceiveTruth(NamedTuple):
     hand_contact_time: float  # the robot's gripper first touched the giver's hand
     collision_times: tuple[float, ...]  # first hit of each obstacle hit
     collision_objects: tuple[str, ...]
-    tug_peak: float  # N, the robot's largest pull while the giver grips (0: none)
+    tug_peak: float  # N, the largest tug while both hands hold (HandOver-v2's measure; 0: none)
     tug_duration: float  # s, time with that pull above TUG_THRESHOLD
     retract_time: float  # the robot's retract command
     robot_share: float  # the robot's share of the weight, last sample
@@ -149,13 +147,24 @@ class ReceiveJudge:
                 times, period.contacts[self.rows.gripper_partner] > CONTACT_THRESHOLD
             )
         self._record_collisions(times, period.contacts)
-        both = giver_grips & (pads.min(axis=1) > CONTACT_THRESHOLD)  # both hands hold it
-        pulling = np.where(both, np.maximum(period.giver_pull, 0.0), 0.0)
-        self.tug_peak = max(self.tug_peak, float(pulling.max()))
-        self.tug_duration += float(np.count_nonzero(pulling > TUG_THRESHOLD)) * self._dt
+        self._track_tug(period, giver_grips)
         self.robot_share = float(1.0 - period.giver_lift[-1] / self.weight)
         if arm.retract_time is not None:
             self.retract_time = arm.retract_time
+
+    def _track_tug(self, period: ReceivePeriod, giver_grips: NDArray[np.bool_]) -> None:
+        """The tug of war as HandOver-v2 measures it (``EpisodeJudge._track_tug``, the KTH
+        figure :func:`~handover_gym.envs.calibration.measure_kth_tug`): the giver's force on
+        the object less the upward part that carries the weight, ``|F - clip(F_z, 0, W) z|``,
+        while both hands hold it (the giver grips, the robot's pads touch)."""
+        both = giver_grips & (period.pads.max(axis=1) > CONTACT_THRESHOLD)
+        if not both.any():
+            return
+        force = period.giver_force[both]
+        lift = np.clip(force[:, 2], 0.0, self.weight)
+        beyond = np.sqrt(force[:, 0] ** 2 + force[:, 1] ** 2 + (force[:, 2] - lift) ** 2)
+        self.tug_peak = max(self.tug_peak, float(beyond.max()))
+        self.tug_duration += float(np.count_nonzero(beyond > TUG_THRESHOLD)) * self._dt
 
     def _record_collisions(self, times: FloatArray, contacts: FloatArray) -> None:
         for name, (obj, grip) in zip(OBSTACLE_NAMES, self.rows.obstacles, strict=True):
@@ -277,7 +286,6 @@ def _first(times: FloatArray, mask: NDArray[np.bool_]) -> float | None:
 __all__ = [
     "AWAY_DISTANCE",
     "HOLD_CONFIRM",
-    "TUG_THRESHOLD",
     "ReceiveArmStatus",
     "ReceiveJudge",
     "ReceivePeriod",

@@ -60,6 +60,7 @@ from .detector_loop import check_env_digest, record_loop_dataset
 __all__ = [
     "LOOP_COUNTS",
     "LOOP_DEFAULTS",
+    "MOUNT_CHOICES",
     "MOUNT_LEVER_M",
     "MOUNT_STREAM",
     "MOUNT_TWIST_DEG",
@@ -146,15 +147,23 @@ MOUNT_TWIST_DEG = (0.0, 360.0)
 MOUNT_STREAM = 3
 
 
-def randomise_mount(data: LoopDataset) -> LoopDataset:
+#: The mount randomisations ``--mount-randomisation`` offers: the lever alone, or the lever
+#: and the turn.
+MOUNT_CHOICES = ("lever", "lever-turn")
+
+
+def randomise_mount(data: LoopDataset, mode: str = "lever-turn") -> LoopDataset:
     """``data`` with each *training* episode's wrench seen through a randomised mount.
 
     Per training episode, from ``default_rng([seed, MOUNT_STREAM])``: a shift ``dz`` uniform in
-    :data:`MOUNT_LEVER_M` of the point the torque is taken about (``tau - (dz z) x f``), then a
-    turn of forces and torques about the sensor's x axis by an angle uniform in
-    :data:`MOUNT_TWIST_DEG`. The held-out episodes are left as recorded (the loop's own
-    mount), so the candidate is scored on the wrist it will run on.
+    :data:`MOUNT_LEVER_M` of the point the torque is taken about (``tau - (dz z) x f``), then
+    (``mode="lever-turn"``) a turn of forces and torques about the sensor's x axis by an angle
+    uniform in :data:`MOUNT_TWIST_DEG`; ``mode="lever"`` draws the angle too and leaves it at 0.
+    The held-out episodes are left as recorded (the loop's own mount), so the candidate is
+    scored on the wrist it will run on.
     """
+    if mode not in MOUNT_CHOICES:
+        raise ValueError(f"mount randomisation must be one of {list(MOUNT_CHOICES)}, got {mode!r}")
     import dataclasses
 
     import numpy as np
@@ -166,7 +175,7 @@ def randomise_mount(data: LoopDataset) -> LoopDataset:
             continue
         rng = np.random.default_rng([ep.seed, MOUNT_STREAM])
         dz = rng.uniform(*MOUNT_LEVER_M)
-        a = np.radians(rng.uniform(*MOUNT_TWIST_DEG))
+        a = np.radians(rng.uniform(*MOUNT_TWIST_DEG)) if mode == "lever-turn" else 0.0
         turn = np.array(
             [[1.0, 0.0, 0.0], [0.0, np.cos(a), -np.sin(a)], [0.0, np.sin(a), np.cos(a)]]
         )
@@ -174,8 +183,9 @@ def randomise_mount(data: LoopDataset) -> LoopDataset:
         f, tau = w[:, :3], w[:, 3:] - np.cross([0.0, 0.0, dz], w[:, :3])
         stream = np.hstack([f @ turn.T, tau @ turn.T]).astype(ep.stream.dtype)
         episodes.append(dataclasses.replace(ep, stream=stream))
+    twist = list(MOUNT_TWIST_DEG) if mode == "lever-turn" else [0.0, 0.0]
     meta = {**data.meta, "mount_randomisation": {
-        "lever_m": list(MOUNT_LEVER_M), "twist_deg": list(MOUNT_TWIST_DEG)}}  # fmt: skip
+        "mode": mode, "lever_m": list(MOUNT_LEVER_M), "twist_deg": twist}}  # fmt: skip
     return LoopDataset(episodes, meta)
 
 
@@ -296,7 +306,7 @@ def train_loop_model(
     candidates: Sequence[str] | None = None,
     save_loop: str | None = None,
     progress: bool = True,
-    mount_randomisation: bool = False,
+    mount_randomisation: str | None = None,
 ) -> tuple[Any, dict[str, Any], dict[str, dict[str, Any]]]:
     """The training path: record (or load), fit the candidates, choose in the loop, write the
     card's metadata; return (pipeline, card metadata, table).
@@ -321,7 +331,7 @@ def train_loop_model(
     save_loop : str, optional
         Also write the recordings here.
     progress : bool, default True
-    mount_randomisation : bool, default False
+    mount_randomisation : {"lever", "lever-turn"} or None, default None
         Train on the recordings seen through randomised mounts (:func:`randomise_mount`).
 
     Returns
@@ -347,8 +357,8 @@ def train_loop_model(
         progress=progress,
     )
     counts = {"collision": per_class, "grasp": per_class, "noise": noise}
-    if mount_randomisation:
-        data = randomise_mount(data)
+    if mount_randomisation is not None:
+        data = randomise_mount(data, mount_randomisation)
     train = training_windows(data, counts, contact_noise, seed)
     fitted = fit_candidates(names, train)
     seeds = list(TRIGGER_SEEDS[:trigger_episodes])
@@ -356,7 +366,7 @@ def train_loop_model(
         data, fitted, n_train=len(train.labels), trigger_seeds=seeds, seed=seed, progress=progress
     )
     meta = model_card(data, train, chosen, table, trigger_seeds=seeds, contact_noise=contact_noise)
-    if mount_randomisation:
+    if mount_randomisation is not None:
         meta["mount_randomisation"] = data.meta["mount_randomisation"]
     meta["training_seconds"] = round(time.perf_counter() - t_start, 1)
     return table[chosen]["estimator"], meta, table
@@ -373,8 +383,8 @@ def _loop_command(args: argparse.Namespace, dataset: dict[str, Any]) -> str:
     parts += ["--trigger-episodes", str(args.trigger_episodes)]
     seed = dataset.get("seed")
     parts += ["--loop-seed", str(args.loop_seed if seed is None else seed)]
-    if getattr(args, "mount_randomisation", False):
-        parts.append("--mount-randomisation")
+    if getattr(args, "mount_randomisation", None):
+        parts += ["--mount-randomisation", args.mount_randomisation]
     return shlex.join(parts)
 
 
@@ -402,8 +412,9 @@ def _parser() -> argparse.ArgumentParser:
     loop.add_argument("--no-progress", action="store_true")
     loop.add_argument(
         "--mount-randomisation",
-        action="store_true",
-        help="train on the recordings seen through randomised sensor mounts (lever, turn)",
+        choices=MOUNT_CHOICES,
+        help="train on the recordings seen through randomised sensor mounts: the torque's "
+        "reference point (lever), and a turn about the sensor's x axis (lever-turn)",
     )
     paper = parser.add_argument_group("paper protocol")
     add_dataset_arguments(paper)

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import statistics
 import time
 from collections.abc import Mapping, Sequence
@@ -31,7 +30,7 @@ import handover_gym.envs  # noqa: F401 (registers the ids)
 from handover_gym.detectors.fileio import atomic_write
 from handover_gym.detectors.tables import markdown_table, pct, sec
 from handover_gym.envs import RECEIVE_ENV_ID
-from handover_gym.envs.calibration import PULL_FORCE_N, measure_kth
+from handover_gym.envs.calibration import measure_kth, measure_kth_tug
 from handover_gym.envs.receive_spaces import (
     RECEIVE_MAX_EPISODE_STEPS,
     RELEASING_GIVERS,
@@ -230,13 +229,13 @@ HEADER = [
 
 
 def reference_line() -> str:
-    """The KTH taker's figures the grip columns compare with, and the tug band."""
-    kth = measure_kth()
-    band = PULL_FORCE_N[0] * math.exp(2 * PULL_FORCE_N[1])
+    """The KTH partners' figures the grip and tug columns compare with."""
+    kth, tug = measure_kth(), measure_kth_tug()
     return (
-        f"KTH taker (envs/calibration.py measure_kth): grip 10-90 % in {kth.grip_rise_s:.3f} s, "
-        f"peak {kth.peak_ratio:.2f} x the weight; the taker's pull band (PULL_FORCE_N, median "
-        f"{PULL_FORCE_N[0]:g} N, 2 log-sd): up to {band:.1f} N."
+        f"KTH reference (envs/calibration.py): the taker's grip 10-90 % in "
+        f"{kth.grip_rise_s:.3f} s, peak {kth.peak_ratio:.2f} x the weight (measure_kth); the "
+        f"partners' tug peak {tug.peak_n:.2f} N, {tug.peak_n / tug.weight_n:.2f} x the weight "
+        f"(measure_kth_tug)."
     )
 
 
@@ -260,7 +259,7 @@ def target_lines(board: Mapping[str, Sequence[ReceiveResult]]) -> list[str]:
     def share(outcome: str) -> float:
         return sum(r.outcome == outcome for r in rs) / n
 
-    band = PULL_FORCE_N[0] * math.exp(2 * PULL_FORCE_N[1])
+    kth_tug = measure_kth_tug().peak_n
     tug = max((r.tug_peak for r in rs if r.giver in RELEASING_GIVERS), default=0.0)
     rows = [
         (
@@ -275,9 +274,9 @@ def target_lines(board: Mapping[str, Sequence[ReceiveResult]]) -> list[str]:
             pct(share("hand_contact")) + " %",
         ),
         (
-            "tug within the taker's band (releasing givers)",
-            tug <= band,
-            f"{tug:.1f} N <= {band:.1f} N",
+            "tug peak within the KTH partners' (releasing givers, the largest)",
+            tug <= kth_tug,
+            f"{tug:.2f} N vs {kth_tug:.2f} N",
         ),
     ]
     mine = _median([r.release_to_retract for r in rs])

@@ -199,3 +199,7 @@ def test_mount_randomisation_moves_the_training_wrench_only() -> None:
         np.testing.assert_allclose(np.linalg.norm(g, axis=1), np.linalg.norm(f, axis=1), atol=1e-4)
         assert not np.allclose(new.stream[:, 3:], ep.stream[:, 3:])
         np.testing.assert_array_equal(new.labels, ep.labels)
+    for ep, new in zip(data.episodes, dt.randomise_mount(data, "lever").episodes, strict=True):
+        np.testing.assert_array_equal(new.stream[:, :3], ep.stream[:, :3])  # no turn
+    with pytest.raises(ValueError, match="mount randomisation"):
+        dt.randomise_mount(data, "turn")
