@@ -102,7 +102,7 @@ def _env(version: str, **kwargs: Any) -> HandOverEnv:
     return HandOverEnv(version=version, detector=None, **kwargs)
 
 
-def _quiet_scenario(env: HandOverEnv, seed: int, **fields: Any) -> Scenario:
+def _drawn_scenario(env: HandOverEnv, seed: int, **fields: Any) -> Scenario:
     """The scenario ``env.reset(seed)`` draws, with ``fields`` replaced."""
     _, info = env.reset(seed=seed)
     return dataclasses.replace(Scenario.from_dict(info["scenario"]), **fields)
@@ -296,7 +296,7 @@ def _nothing(env: HandOverEnv, obs: Any) -> float:
 def _holding_env(version: str, seed: int) -> tuple[HandOverEnv, Scenario]:
     """A 1 ms-step env and a scenario with no partner: the robot holds the bare object."""
     env = _env(version, frame_skip=1)
-    return env, _quiet_scenario(env, seed, behaviour="none", rings=0, reach_start=10.0)
+    return env, _drawn_scenario(env, seed, behaviour="none", rings=0, reach_start=10.0)
 
 
 def measure_gripper(version: str = "v2", seed: int = 0) -> GripperFigures:
@@ -431,7 +431,7 @@ def measure_slip(version: str = "v2", seed: int = 0) -> SlipFigures:
     levels = list(range(HOLD_LEVEL, 0, -1))
     weights, held, speeds = [], [], []
     for rings in RINGS:
-        s = _quiet_scenario(env, seed, behaviour="none", rings=rings, reach_start=10.0)
+        s = _drawn_scenario(env, seed, behaviour="none", rings=rings, reach_start=10.0)
         env.reset(seed=seed, options={"scenario": s})
         slides, speed = _slide_down(env, levels)
         weights.append(s.weight)
@@ -538,7 +538,7 @@ def measure_probe(version: str = "v2", seeds: Sequence[int] = SEEDS) -> ProbeFig
         env = _env(version, behaviours=(behaviour,), obstacles=("none",))
         hand_kp = float(env.scene.model.actuator_gainprm[env.scene.hand_act[0], 0])
         got = [
-            probe_once(env, _quiet_scenario(env, seed, pull_delay=5.0, patience=6.0), seed)
+            probe_once(env, _drawn_scenario(env, seed, pull_delay=5.0, patience=6.0), seed)
             for seed in seeds
         ]
         env.close()
@@ -646,7 +646,7 @@ def measure_slip_response(version: str = "v2", seeds: Sequence[int] = SEEDS) -> 
     env = _env(version, behaviours=("weak_grasp",), obstacles=("none",), partner_slip_response=True)
     latencies, slips, rises = [], [], []
     for seed in seeds:
-        with_response = _quiet_scenario(env, seed)
+        with_response = _drawn_scenario(env, seed)
         latency = with_response.slip_response
         assert latency is not None
         a = _partner_trace(env, with_response, seed)
@@ -724,7 +724,7 @@ def measure_tug(version: str = "v2", seeds: Sequence[int] = SEEDS) -> TugFigures
     env = _env(version, behaviours=("firm_grasp",), obstacles=("none",))
     held, graded, weights = [], [], []
     for seed in seeds:
-        s = _quiet_scenario(env, seed)
+        s = _drawn_scenario(env, seed)
         held.append(_tug(env, s, seed, None))
         graded.append(_tug(env, s, seed, make_policy("graded-release", detector=None)))
         weights.append(s.weight)
