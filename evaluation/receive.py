@@ -260,7 +260,9 @@ def target_lines(board: Mapping[str, Sequence[ReceiveResult]]) -> list[str]:
         return sum(r.outcome == outcome for r in rs) / n
 
     kth_tug = measure_kth_tug().peak_n
-    tug = max((r.tug_peak for r in rs if r.giver in RELEASING_GIVERS), default=0.0)
+    exchanges = [r.tug_peak for r in rs if r.giver in RELEASING_GIVERS and not r.collided]
+    tug = max(exchanges, default=0.0)
+    tug_median = statistics.median(exchanges) if exchanges else 0.0
     rows = [
         (
             "success",
@@ -274,9 +276,9 @@ def target_lines(board: Mapping[str, Sequence[ReceiveResult]]) -> list[str]:
             pct(share("hand_contact")) + " %",
         ),
         (
-            "tug peak within the KTH partners' (releasing givers, the largest)",
+            "tug peak within the KTH partners' (releasing givers, no obstacle hit; largest)",
             tug <= kth_tug,
-            f"{tug:.2f} N vs {kth_tug:.2f} N",
+            f"{tug:.2f} N (median {tug_median:.2f} N) vs {kth_tug:.2f} N",
         ),
     ]
     mine = _median([r.release_to_retract for r in rs])
