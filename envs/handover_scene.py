@@ -694,6 +694,7 @@ class HandOverScene:
         fingers: FloatArray,
         finger_limits: FloatArray | None = None,
         gripper_limits: FloatArray | None = None,
+        gripper_open_force: float | None = None,
     ) -> FloatArray:
         """Step the physics once per row of set-points; return the sensordata rows (n, ns).
 
@@ -701,7 +702,9 @@ class HandOverScene:
         value or one per row), ``hand`` (n, 3) partner hand origin (world, m), ``fingers``
         (n,) partner finger set-points (m), ``finger_limits`` (n,) force limit of each
         partner pad (N; None keeps the scenario's constant limit), ``gripper_limits`` (n,)
-        force limit of the gripper's tendon actuator (N; None keeps the MJCF's).
+        force limit of the gripper's tendon actuator (N; None keeps the MJCF's), squeezing
+        and opening alike unless ``gripper_open_force`` (N) sets the opening side: a gripper
+        that lets go still drives its fingers open at its speed.
         """
         m, d = self.model, self.data
         n = arm.shape[0]
@@ -744,7 +747,8 @@ class HandOverScene:
                 fr[a_left, 1] = fr[a_right, 1] = p
             if grip is not None:
                 g = grip[start]
-                fr[a_grip, 0], fr[a_grip, 1] = -g, g
+                opening = g if gripper_open_force is None else max(g, gripper_open_force)
+                fr[a_grip, 0], fr[a_grip, 1] = -opening, g
             self._stretch(control, out, start, i)
             start = i
         return out[0]

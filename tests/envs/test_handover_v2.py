@@ -235,7 +235,7 @@ def test_a_partner_with_a_slip_response_tightens_when_the_object_slides() -> Non
         s = dataclasses.replace(base, slip_response=latency)
         seen: list[float] = []
 
-        def hold(k: int, info: dict) -> tuple[int, int]:
+        def hold(k: int, info: dict, seen: list[float] = seen) -> tuple[int, int]:
             seen.append(float(env.partner.grip_limits(np.array([info["time"]]))[0]))
             return (0, HOLD_LEVEL)
 
