@@ -21,12 +21,24 @@ gripper whose grip force the policy commands every control period (:data:`V2`):
   and the wrist, the finger opening and the measured grip show it. A policy can tighten again
   (a regrip) in time, or the object falls.
 - **Release, graded or not**: grip level 0 lets go (the force falls to zero, then the fingers
-  open at the gripper's speed, and the arm retracts once at rest, as in v1); any level above
+  are driven open at the gripper's speed, and the arm retracts once at rest, as in v1); any level above
   0 after a release closes the fingers again (a regrip, counted in ``info["truth"]``).
   HandOver-v1's binary release is the special case "hold at 35 N, then level 0".
 - **Probe**: arm command 1 pulls the presented object 1 cm towards the robot and back over
   0.5 s (``ArmCommand.PROBE``; the arm's jerk limits make a shorter tug much smaller); the
-  partner's grasp resists it as its grip allows.
+  partner's grasp resists it as its grip allows: a firm grip transmits the tug to the
+  partner's arm (its hand servo, 1500 N/m, a design value: about 13 N on the wrist), a weak
+  grip slides (about 2 N), a hand that does not hold the object nothing
+  (``handover-gym validate-physics``, ``docs/calibration.md`` section 9).
+- **The partner's slip response** (``partner_slip_response=True``; off in the bundled
+  suites): the partner tightens its grip when the object slides in its fingers, after the
+  scenario's latency (``Scenario.slip_response``, 60-90 ms, Cole & Abbs 1988).
+- **What is scored beyond v1** (``info["truth"]``): the release completion (both pads below
+  2 N, the KTH criterion, counted from a grip lowered below it before the release command),
+  the moment the partner carries the KTH giver's let-go share (61.6 %,
+  ``human_release_time``), the regrips, the over-holding, and the tug of war (``tug_peak``,
+  ``tug_time``: the partner's pull beyond its share of the weight while the robot grips; the
+  KTH partners' figure is 1.96 N).
 
 ## Action Space
 ``MultiDiscrete([4, 12])``: ``[arm, grip level]``.
@@ -39,7 +51,9 @@ gripper whose grip force the policy commands every control period (:data:`V2`):
 | arm | 3 | retract: return to the start pose along the recorded path |
 | grip | 0-11 | grip force per pad (N): 0, 1.9, 3, 4, 6, 8, 10, 15, 20, 35, 70, 235 (by level) |
 
-Level 9 (35 N) holds as at reset; level 0 lets go.
+Level 9 (35 N) holds as at reset; level 0 lets go; level 1 (1.9 N) is the firmest grip below
+the KTH criterion of a released grip (2 N) and still holds what a robot carries at the KTH
+giver's let-go share.
 
 ## Observation Space
 ``Box(31,)`` float32: the 29 entries of every version, then:
