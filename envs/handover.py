@@ -59,7 +59,7 @@ from handover_gym.envs.spaces import (
     observation_space,
     saturation_bounds,
 )
-from handover_gym.envs.wrench import inertial_wrench
+from handover_gym.envs.wrench import einsum, inertial_wrench
 from handover_gym.envs.wrist import STATIC_WINDOW, EstimatedWrist
 from handover_gym.trajectories import ArmLimits, DampedLeastSquaresIK, JointTrajectoryGenerator
 
@@ -686,19 +686,16 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
 
         scene.compensate_payload_gravity()
         gripper, gripper_force = self._gripper_setpoints(times)
-        # a force-controlled gripper that let go drives its fingers open at its speed (with
-        # v1's published world as it was: its fingers are not driven open, docs/changelog.md)
-        opening = self._gripper_force if self._released and self._grip else None
         sensordata = scene.run(
-            arm, gripper, hand, fingers, self.partner.grip_limits(times), gripper_force, opening
+            arm, gripper, hand, fingers, self.partner.grip_limits(times), gripper_force
         )
         self._check_stable()
         rec = self._measure(sensordata, self._noise(n))
         self._steps += 1
         self._t = self._steps * n * dt  # from the step count: no drift over an episode
         w = rec.wrench
-        force_norm = np.sqrt(np.einsum("ij,ij->i", w[:, :3], w[:, :3]))
-        torque_norm = np.sqrt(np.einsum("ij,ij->i", w[:, 3:], w[:, 3:]))
+        force_norm = np.sqrt(einsum("ij,ij->i", w[:, :3], w[:, :3]))
+        torque_norm = np.sqrt(einsum("ij,ij->i", w[:, 3:], w[:, 3:]))
         period = PeriodPhysics(
             times=times,
             contacts=rec.contacts,
@@ -730,7 +727,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             for _, probs in decisions:
                 check_probability_vector(probs, len(DETECTOR_CLASSES), "the detector's output")
 
-        peak = float(force_norm.max())
+        peak = float(np.maximum.reduce(force_norm))  # .max(), unwrapped
         if self.collision_reflex is not None and peak > self.collision_reflex:
             self._reflex_pending = True
         rewards = self._rewards(peak, self.judge.partner_holding(rec.partner_pads))
@@ -797,7 +794,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         """An unstable simulation is an error, never an outcome: MuJoCo flags bad
         accelerations (and resets its state) when the physics diverges."""
         grown = self.scene.warning_counts[_UNSTABLE] > self._unstable_seen
-        if grown.any():
+        if np.logical_or.reduce(grown):  # .any(), unwrapped
             kind = _UNSTABLE[int(np.argmax(grown))]
             raise SimulationUnstable(
                 f"the simulation became unstable at t = {self._t:.3f} s "
@@ -1046,10 +1043,10 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         scene = self.scene
         obs = np.zeros(self._obs_size, dtype=np.float64)
         obs[OBS.wrench] = wrench[-1]
-        obs[OBS.wrench_mean] = wrench.sum(axis=0) / wrench.shape[0]
+        obs[OBS.wrench_mean] = np.add.reduce(wrench, axis=0) / wrench.shape[0]  # .sum(axis=0)
         obs[OBS.force_peak] = force_peak
         obs[OBS.torque_peak] = torque_peak
-        obs[OBS.held_load] = held_load.sum() / held_load.shape[0]
+        obs[OBS.held_load] = np.add.reduce(held_load) / held_load.shape[0]
         obs[OBS.payload_weight] = self._payload_weight
         qpos = scene.data.qpos
         left, right = scene.finger_qadr_pair

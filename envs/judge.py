@@ -140,6 +140,12 @@ class ArmStatus(NamedTuple):
     grip_command: float = math.inf  # the grip force commanded (N per pad; inf: not graded)
 
 
+#: ``a.any()`` and ``a.max()``: the reductions those methods call, without their Python
+#: wrappers (the same results, NaN included; pass ``axis=None`` for the whole array)
+_any = np.logical_or.reduce
+_max = np.maximum.reduce
+
+
 def _max_above(row: FloatArray) -> bool:
     """``row.max() > CONTACT_THRESHOLD`` (a NaN in ``row`` makes it False, as there)."""
     if row.shape == (2,):  # two pads: plain floats are cheaper than a reduction
@@ -219,7 +225,7 @@ class EpisodeJudge:
             self.share_at_release = self.load.share  # the share when the release was commanded
         self.load.update(times, period.partner_lift)
         norms = period.force_norm
-        self.peak_force = max(self.peak_force, float(norms.max()))
+        self.peak_force = max(self.peak_force, float(_max(norms, axis=None)))
         hits = self._obstacle_hits()
         if hits:
             after = norms[times >= min(hits) - 1e-9]
@@ -246,7 +252,7 @@ class EpisodeJudge:
         if period.partner_force is not None and not arm.released:
             self._track_tug(period)
         carried = period.partner_lift >= CARRIED_SHARE * self.load.weight
-        if carried.any():
+        if _any(carried, axis=None):
             self.over_holding += float(period.pads[carried].mean(axis=1).sum()) * self._dt
         reactions = [x for x in (arm.stop_time, arm.retract_time) if x is not None]
         self.reaction.update(
@@ -266,7 +272,10 @@ class EpisodeJudge:
         let go by the KTH criterion, then opened), else the first sample below it after the
         command. A binary release commands its holding grip until the command, so its
         completion is the first such sample after it."""
-        if arm.grip_command >= RELEASED_GRIP or not period.pads[-1].max() < RELEASED_GRIP:
+        if (
+            arm.grip_command >= RELEASED_GRIP
+            or not _max(period.pads[-1], axis=None) < RELEASED_GRIP
+        ):
             self._light_since = None
             return
         if self._light_since is not None:
@@ -283,15 +292,15 @@ class EpisodeJudge:
         still drag on the object the partner takes away: that is not a tug of war."""
         force = period.partner_force
         assert force is not None
-        if not force[-1].any() and not force[0].any():
+        if not _any(force[-1], axis=None) and not _any(force[0], axis=None):
             return  # the partner does not touch the object (its force is exactly zero)
         lift = np.clip(force[:, 2], 0.0, self.load.weight)
         beyond = np.sqrt(force[:, 0] ** 2 + force[:, 1] ** 2 + (force[:, 2] - lift) ** 2)
-        holding = period.pads.max(axis=1) > CONTACT_THRESHOLD
-        if not holding.any():
+        holding = _max(period.pads, axis=1) > CONTACT_THRESHOLD
+        if not _any(holding, axis=None):
             return
         pull = beyond[holding]
-        self.tug_peak = max(self.tug_peak, float(pull.max()))
+        self.tug_peak = max(self.tug_peak, float(_max(pull, axis=None)))
         self.tug_time += float(np.count_nonzero(pull > TUG_THRESHOLD)) * self._dt
 
     def _record_events(self, period: PeriodPhysics) -> None:
@@ -313,7 +322,7 @@ class EpisodeJudge:
                     self.collision_objects.append(PARTNER)
         if self.secure_time is None:
             self._update_secure(times, pads)
-        if hits[self._obstacles].any():
+        if _any(hits[self._obstacles], axis=None):
             self._update_collisions(times, hits)
 
     def _update_secure(self, times: FloatArray, pads: FloatArray) -> None:
@@ -321,7 +330,7 @@ class EpisodeJudge:
         # to for SECURE_HOLD s (impacts of closing fingers do not count).
         # 2 μ F is monotonic in F: no sample's weaker pad holds if the strongest pad of the
         # period does not (unless a NaN is there, which the full check below handles)
-        strongest = float(pads.max())
+        strongest = float(_max(pads, axis=None))
         if strongest == strongest and not self.scenario.grip_holds(strongest):
             self._secure_since = None
             return
@@ -391,7 +400,7 @@ class EpisodeJudge:
         hits = self._period_hits if period is self._period else None
         if hits is None:
             hits = period.contacts > CONTACT_THRESHOLD
-        on_floor = bool(hits[self.rows.floor].any())
+        on_floor = bool(_any(hits[self.rows.floor], axis=None))
         fallen = not supported and height < self._supported_height - DROP_HEIGHT
         return "dropped" if on_floor or fallen else None
 
