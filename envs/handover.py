@@ -686,8 +686,11 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
 
         scene.compensate_payload_gravity()
         gripper, gripper_force = self._gripper_setpoints(times)
+        # a force-controlled gripper that let go drives its fingers open at its speed (with
+        # v1's published world as it was: its fingers are not driven open, docs/changelog.md)
+        opening = self._gripper_force if self._released and self._grip else None
         sensordata = scene.run(
-            arm, gripper, hand, fingers, self.partner.grip_limits(times), gripper_force
+            arm, gripper, hand, fingers, self.partner.grip_limits(times), gripper_force, opening
         )
         self._check_stable()
         rec = self._measure(sensordata, self._noise(n))
