@@ -22,6 +22,7 @@ from typing import Any
 from handover_gym.detectors.fileio import json_depth
 from handover_gym.policies.grip import GradedReleasePolicy
 from handover_gym.policies.learned import BUNDLED_GRIP_POLICY, LearnedPolicy
+from handover_gym.policies.probe import ProbeReleasePolicy
 from handover_gym.policies.reference import SensorLimitedOraclePolicy
 from handover_gym.policies.scripted import (
     SCRIPTED_POLICIES,
@@ -42,6 +43,7 @@ __all__ = [
     "LearnedPolicy",
     "NeverReleasePolicy",
     "OraclePolicy",
+    "ProbeReleasePolicy",
     "ScriptedPolicy",
     "SensorLimitedOraclePolicy",
     "make_policy",
@@ -53,6 +55,7 @@ _SCRIPTED_AND_REFERENCE = {
     **SCRIPTED_POLICIES,
     SensorLimitedOraclePolicy.name: SensorLimitedOraclePolicy,
     GradedReleasePolicy.name: GradedReleasePolicy,
+    ProbeReleasePolicy.name: ProbeReleasePolicy,
 }
 #: Every name :func:`make_policy` knows.
 POLICY_NAMES: tuple[str, ...] = (*_SCRIPTED_AND_REFERENCE, "learned", "learned-grip")

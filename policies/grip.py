@@ -34,6 +34,11 @@ from handover_gym.envs.spaces import (
 
 #: Periods the arm presents the object (phase ``hold``) before the wrist's reading counts.
 HOLD_SETTLE = 5
+#: Periods a graded release stays in a stage before it lets go or opens: a transfer takes
+#: tenths of a second (KTH: 10 to 90 % in 0.42 s), a swing of the reading a period or two.
+MIN_DWELL = 3
+#: The fingers closed this much (m) past where they held the object: it left the pads.
+CLOSED_ON_NOTHING = 0.004
 #: The grip ladder as an array (N per pad by level).
 LADDER = np.asarray(GRIP_LADDER_N)
 #: The arm command of each binary action (a release keeps the arm tracking; the env brakes).
@@ -71,17 +76,19 @@ class GradedReleasePolicy:
     1. **Hold** at the hold level (35 N) until the arm presents the object at rest and the
        share has stayed at ``start_share`` or more for ``streak`` periods. A detector's
        *collision* probability of ``collision_threshold`` or more before then stops the arm
-       (latched), as the detector-trigger policy does.
+       (latched by the env), as the detector-trigger policy does; a partner may still take
+       the object from the stopped arm.
     2. **Graded**: the grip follows the load, ``gain * held + margin`` (N per pad, the next
        ladder level up, never above the hold level), as a human giver's grip tracks the load
        force with a safety margin (Chan et al. 2012, 2013).
     3. **Let go** (level 1, 1.9 N: below the KTH criterion of a released grip, 2 N, still
-       touching and holding what the robot carries then) once, for ``streak`` periods, the
+       touching and holding what the robot carries then) once, for ``light_streak`` periods, the
        share has been at ``light_share`` or more (the KTH giver let go at 61.6 %; the wrist
        reads the share a few points low) and the load at most ``light_ratio`` of what that
        grip holds.
-    4. **Open** (level 0) once the share has stayed at ``open_share`` for ``streak`` periods:
-       the partner carries the object, the robot's pads no longer hold it.
+    4. **Open** (level 0) once, for ``streak`` periods, the share has been at ``open_share``
+       or the fingers have closed :data:`CLOSED_ON_NOTHING` past where they held the object:
+       the partner carries it or took it away.
 
     A slip tightens to the hold level for the rest of the episode (a regrip, Parastegari et
     al. 2018): in stage 2 the wrist carries at least ``slip_ratio`` of what the grip can hold
@@ -97,8 +104,9 @@ class GradedReleasePolicy:
         Safety margin (N per pad).
     start_share, light_share, open_share : float
         Partner shares that start the graded grip, let go and open.
-    streak : int
-        Periods in a row a share must hold.
+    streak, light_streak : int
+        Periods in a row a share must hold to start grading and to open, and to let go (one
+        reading: the let-go grip still holds what the robot carries).
     slip_ratio : float
         The share of the grip's holding capacity the wrist's load must reach to count as a
         slip in stage 2.
@@ -109,10 +117,16 @@ class GradedReleasePolicy:
     light_ratio : float
         The let-go grip is taken only while the wrist's load is at most this share of what
         it can hold (``2 friction 1.9 N``): a heavy object waits for a larger share.
+    anticipation : float
+        The load is judged this many periods ahead, from its fall over the last period: the
+        grip takes about 2.5 periods to fall below 2 N (its 20 ms lag from 3-4 N), during
+        which the partner takes more of the load.
     max_excess : float
         A share below ``-max_excess`` or above ``1 + max_excess``, or a *collision*
         probability of ``collision_threshold`` or more, is not a transfer (a bump's palm, a
-        hit): the policy goes back to stage 1 and holds.
+        hit): the policy goes back to stage 1 and holds; so does a share that rose more
+        than ``max_rise`` in one period (a moving arm's inertia, not a hand: the KTH
+        transfer rises about 0.04 a period).
     detector : str or None
         The env's detector for the collision stop (default the bundled ``"wpt-rvm"``); None
         never stops.
@@ -130,14 +144,17 @@ class GradedReleasePolicy:
         gain: float = 0.75,
         margin: float = 1.0,
         start_share: float = 0.1,
-        light_share: float = 0.55,
+        light_share: float = 0.5,
         open_share: float = 0.85,
         streak: int = 2,
         slip_ratio: float = 0.9,
         fall_share: float = 0.1,
         friction: float = 1.0,
         max_excess: float = 0.15,
+        max_rise: float = 0.15,
         light_ratio: float = 0.8,
+        light_streak: int = 1,
+        anticipation: float = 2.5,
         detector: str | None = "wpt-rvm",
         collision_threshold: float = 0.8,
     ) -> None:
@@ -151,15 +168,18 @@ class GradedReleasePolicy:
             ("fall_share", fall_share, 0.0, 1.0),
             ("friction", friction, 0.01, 10.0),
             ("max_excess", max_excess, 0.0, 10.0),
+            ("max_rise", max_rise, 0.0, 10.0),
             ("light_ratio", light_ratio, 0.0, 1.0),
+            ("anticipation", anticipation, 0.0, 50.0),
             ("collision_threshold", collision_threshold, 0.0, 1.0),
         ):
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise ValueError(f"{key} must be a number, got {value!r}")
             if not low <= float(value) <= high:
                 raise ValueError(f"{key} must be in [{low}, {high}], got {value!r}")
-        if isinstance(streak, bool) or not isinstance(streak, int) or not 1 <= streak <= 50:
-            raise ValueError(f"streak must be an int in [1, 50], got {streak!r}")
+        for key, count in (("streak", streak), ("light_streak", light_streak)):
+            if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= 50:
+                raise ValueError(f"{key} must be an int in [1, 50], got {count!r}")
         if detector is not None and not isinstance(detector, str):
             raise ValueError(f"detector must be a model name or None, got {detector!r}")
         self.gain, self.margin = float(gain), float(margin)
@@ -167,7 +187,9 @@ class GradedReleasePolicy:
         self.open_share, self.streak = float(open_share), streak
         self.slip_ratio, self.fall_share = float(slip_ratio), float(fall_share)
         self.friction, self.max_excess = float(friction), float(max_excess)
-        self.light_ratio = float(light_ratio)
+        self.max_rise = float(max_rise)
+        self.light_ratio, self.light_streak = float(light_ratio), light_streak
+        self.anticipation = float(anticipation)
         self.detector, self.collision_threshold = detector, float(collision_threshold)
         self._memory: dict[int, dict[str, Any]] = {}
 
@@ -192,7 +214,10 @@ class GradedReleasePolicy:
             "fall_share": self.fall_share,
             "friction": self.friction,
             "max_excess": self.max_excess,
+            "max_rise": self.max_rise,
             "light_ratio": self.light_ratio,
+            "light_streak": self.light_streak,
+            "anticipation": self.anticipation,
             "detector": self.detector,
             "collision_threshold": self.collision_threshold,
         }
@@ -236,24 +261,35 @@ class GradedReleasePolicy:
         weight = max(float(obs[OBS.payload_weight][0]) - gripper, 1e-6)
         held = max(float(obs[OBS.held_load][0]) - gripper, 0.0)
         share = 1.0 - held / weight
+        last, memory["last_share"] = memory.get("last_share", share), share
         if stage != "hold" and (
             not -self.max_excess <= share <= 1.0 + self.max_excess
+            or share - last > self.max_rise
             or (self.detector is not None and obs[OBS.detector.start] >= self.collision_threshold)
         ):
             # not a transfer: a push or a hit (a bump's palm reads as a share far beyond 1)
             memory.clear()
             memory["stage"] = stage = "hold"
+            memory["last_share"] = share
         if stage == "hold":
             return self._hold(obs, memory, share)
+        memory["dwell"] = memory.get("dwell", 0) + 1  # periods in this stage
+        previous, memory["last_held"] = memory.get("last_held", held), held
         if stage == "graded":
             capacity = 2.0 * self.friction * float(obs[OBS_GRIP_MEASURED])
             if held >= self.slip_ratio * capacity:  # the pads slide: the partner let go
                 memory["stage"] = "slipped"
                 return ArmCommand.CONTINUE, HOLD_LEVEL
             light = 2.0 * self.friction * LADDER[1]  # what the let-go grip holds
-            ready = share >= self.light_share and held <= self.light_ratio * light
-            if self._count(memory, "light", ready) >= self.streak:
-                memory["stage"], memory["highest"] = "light", share
+            # the grip takes a few periods to fall below 2 N: judge the load it will hold
+            # then, from its fall over the last period
+            falling = max(previous - held, 0.0)
+            ahead = held - self.anticipation * falling
+            ready = share >= self.light_share and ahead <= self.light_ratio * light
+            ready = ready and memory["dwell"] > MIN_DWELL
+            if self._count(memory, "light", ready) >= self.light_streak:
+                memory["stage"], memory["highest"], memory["dwell"] = "light", share, 0
+                memory["opening"] = float(obs[OBS.gripper_opening][0])
                 return ArmCommand.CONTINUE, 1
             return ArmCommand.CONTINUE, min(level_for(self.gain * held + self.margin), HOLD_LEVEL)
         # stage "light": let go, still touching
@@ -262,27 +298,35 @@ class GradedReleasePolicy:
         capacity = 2.0 * self.friction * float(obs[OBS_GRIP_MEASURED])
         if share < highest - self.fall_share or held >= self.slip_ratio * capacity:
             # the partner's grasp gave way: follow the load again (a second slip holds)
-            memory["stage"], memory["light"] = "graded", 0
+            memory["stage"], memory["light"], memory["dwell"] = "graded", 0, 0
             return ArmCommand.CONTINUE, min(level_for(self.gain * held + self.margin), HOLD_LEVEL)
-        if self._count(memory, "open", share >= self.open_share) >= self.streak:
+        # the partner carries it, or took it away: the fingers close on nothing
+        gone = float(obs[OBS.gripper_opening][0]) < memory["opening"] - CLOSED_ON_NOTHING
+        carried = (share >= self.open_share or gone) and memory["dwell"] > MIN_DWELL
+        if self._count(memory, "open", carried) >= self.streak:
             memory["stage"] = "open"
             return ArmCommand.CONTINUE, 0
         return ArmCommand.CONTINUE, 1
 
     def _hold(self, obs: np.ndarray, memory: dict[str, Any], share: float) -> tuple[int, int]:
-        """Stage 1: hold; stop on a collision; start grading once the partner takes load."""
+        """Stage 1: hold; stop on a collision (once: the stop is latched by the env, and a
+        partner may still take the object from the stopped arm); start grading once the
+        partner takes load."""
         p_collision = float(obs[OBS.detector.start])
-        if self.detector is not None and (
-            memory.get("stopped") or p_collision >= self.collision_threshold
-        ):
-            memory["stopped"] = True
+        if self.detector is not None and p_collision >= self.collision_threshold:
+            memory["taking"] = 0
             return ArmCommand.STOP, HOLD_LEVEL
-        # the reading counts only once the arm presents the object at rest (phase "hold" for
-        # HOLD_SETTLE periods): a tracking arm's accelerations swing it by several newtons
-        presenting = obs[OBS.phase.start + PHASES.index("hold")] > 0.5
+        # the reading counts only once the arm presents the object at rest (phase "hold" or
+        # "stop" for HOLD_SETTLE periods): a moving arm's accelerations swing it by newtons
+        phase = obs[OBS.phase]
+        presenting = max(phase[PHASES.index("hold")], phase[PHASES.index("stop")]) > 0.5
         settled = self._count(memory, "presenting", bool(presenting)) >= HOLD_SETTLE
-        if self._count(memory, "taking", settled and share >= self.start_share) >= self.streak:
-            memory["stage"] = "graded"
+        last = memory.get("hold_share", share)
+        memory["hold_share"] = share
+        steady = share - last <= self.max_rise  # a swing, not a hand
+        taking = settled and steady and share >= self.start_share
+        if self._count(memory, "taking", taking) >= self.streak:
+            memory["stage"], memory["dwell"] = "graded", 0
         return ArmCommand.CONTINUE, HOLD_LEVEL
 
 

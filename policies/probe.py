@@ -1,0 +1,175 @@
+"""A scripted probe-then-release for a version whose action commands the grip (HandOver-v2).
+
+Passive readings cannot tell a weak grasp from a firm one before the weak one gives way: both
+lift the object as the load moves (``docs/reports/frontier``). A small tug can (Li, Shao & Hsu
+2026: a firm grasp resists a probe, a touch does not): the robot pulls the presented object
+:data:`~handover_gym.envs.spaces.PROBE_DEPTH` towards itself and back
+(:attr:`~handover_gym.envs.spaces.ArmCommand.PROBE`), and the wrist feels the partner's hand
+holding the object back. A firm grip transmits the pull to the partner's arm (its stiffness
+times the tug); a weak one slides, and a hand that only touches the object holds nothing back.
+
+The policy holds at the hold level until the partner carries ``probe_share`` of the weight,
+probes once, and lets go (grip level 0) as soon as the wrist's force has moved by
+``resist_force`` from where it was at the probe's start; a probe that ends without such
+resistance leaves the robot holding (the partner can still take it: a later rise of the share
+to ``release_share`` lets go). Everything it reads is in the observation.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from handover_gym.envs.spaces import (
+    GRAVITY,
+    GRIPPER_MASS,
+    HOLD_LEVEL,
+    OBS,
+    OBS_GRIP_MEASURED,
+    PHASES,
+    PROBE_TIME,
+    ArmCommand,
+)
+from handover_gym.policies.grip import HOLD_SETTLE
+
+#: Control periods a probe lasts (20 ms periods), plus two for the arm to start it.
+PROBE_PERIODS = round(PROBE_TIME / 0.02) + 2
+
+
+class ProbeReleasePolicy:
+    """Probe the partner's grasp with a small tug; let go once it resists.
+
+    Parameters
+    ----------
+    probe_share : float
+        Partner share (wrist reading) at which the robot probes, held for ``streak`` periods.
+    resist_force : float
+        Change of the wrist's compensated force (N, norm of the change from the probe's
+        start) that counts as the partner's grip holding the object back.
+    release_share : float
+        Without a resisting probe, the share that lets go all the same (the partner carries
+        the object), held for ``streak`` periods; above 1 never.
+    streak : int
+        Periods in a row a share must hold.
+    detector : str or None
+        The env's detector for the collision stop (default the bundled ``"wpt-rvm"``).
+    collision_threshold : float
+        A *collision* probability of at least this before the probe stops the arm.
+    """
+
+    name: ClassVar[str] = "probe-release"
+    needs_detector: ClassVar[bool] = False
+    commands_grip: ClassVar[bool] = True
+
+    def __init__(
+        self,
+        probe_share: float = 0.3,
+        resist_force: float = 6.0,
+        release_share: float = 0.95,
+        streak: int = 2,
+        detector: str | None = "wpt-rvm",
+        collision_threshold: float = 0.8,
+    ) -> None:
+        for key, value, low, high in (
+            ("probe_share", probe_share, 0.0, 1.0),
+            ("resist_force", resist_force, 0.0, 1000.0),
+            ("release_share", release_share, 0.0, 2.0),
+            ("collision_threshold", collision_threshold, 0.0, 1.0),
+        ):
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise ValueError(f"{key} must be a number, got {value!r}")
+            if not low <= float(value) <= high:
+                raise ValueError(f"{key} must be in [{low}, {high}], got {value!r}")
+        if isinstance(streak, bool) or not isinstance(streak, int) or not 1 <= streak <= 50:
+            raise ValueError(f"streak must be an int in [1, 50], got {streak!r}")
+        if detector is not None and not isinstance(detector, str):
+            raise ValueError(f"detector must be a model name or None, got {detector!r}")
+        self.probe_share, self.resist_force = float(probe_share), float(resist_force)
+        self.release_share, self.streak = float(release_share), streak
+        self.detector, self.collision_threshold = detector, float(collision_threshold)
+        self._memory: dict[int, dict[str, Any]] = {}
+
+    def reset(self) -> None:
+        """Forget the current episode(s)."""
+        self._memory.clear()
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """The detector it reads collisions from."""
+        return {"detector": self.detector}
+
+    def params(self) -> dict[str, Any]:
+        """The constructor arguments, for result-file headers."""
+        return {
+            "probe_share": self.probe_share,
+            "resist_force": self.resist_force,
+            "release_share": self.release_share,
+            "streak": self.streak,
+            "detector": self.detector,
+            "collision_threshold": self.collision_threshold,
+        }
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, Any]:
+        """``[arm, grip level]`` for one observation ``(31,)`` or a batch ``(n, 31)``."""
+        obs = np.asarray(observation, dtype=np.float64)
+        single = obs.ndim == 1
+        batch = obs[None] if single else obs
+        if batch.ndim != 2 or batch.shape[1] <= OBS_GRIP_MEASURED:
+            raise ValueError(
+                f"probe-release: expected observations of a grip-commanding version, shape "
+                f"({OBS_GRIP_MEASURED + 1},) or (n, {OBS_GRIP_MEASURED + 1}), got {obs.shape}"
+            )
+        starts = np.zeros(len(batch), bool) if episode_start is None else np.asarray(episode_start)
+        out = np.empty((len(batch), 2), dtype=np.int64)
+        for i, row in enumerate(batch):
+            if bool(np.broadcast_to(starts, (len(batch),))[i]):
+                self._memory.pop(i, None)
+            out[i] = self._step(row, self._memory.setdefault(i, {}))
+        return (out[0] if single else out), state
+
+    @staticmethod
+    def _count(memory: dict[str, Any], key: str, condition: bool) -> int:
+        memory[key] = memory.get(key, 0) + 1 if condition else 0
+        return int(memory[key])
+
+    def _step(self, obs: np.ndarray, memory: dict[str, Any]) -> tuple[int, int]:
+        if memory.get("released"):
+            return ArmCommand.CONTINUE, 0
+        gripper = GRIPPER_MASS * GRAVITY
+        weight = max(float(obs[OBS.payload_weight][0]) - gripper, 1e-6)
+        held = max(float(obs[OBS.held_load][0]) - gripper, 0.0)
+        share = 1.0 - held / weight
+        force = np.asarray(obs[OBS.wrench][:3], dtype=np.float64)
+        if self._count(memory, "carried", share >= self.release_share) >= self.streak:
+            memory["released"] = True
+            return ArmCommand.CONTINUE, 0
+        probe = memory.get("probe")  # periods since the probe started, and its start force
+        if probe is not None:
+            periods, start = probe
+            memory["probe"] = (periods + 1, start)
+            if float(np.linalg.norm(force - start)) >= self.resist_force:
+                memory["released"] = True  # the partner's grip holds the object back
+                return ArmCommand.CONTINUE, 0
+            if periods + 1 >= PROBE_PERIODS:
+                memory["probe"], memory["probed"] = None, True
+            return ArmCommand.CONTINUE, HOLD_LEVEL
+        if self.detector is not None and not memory.get("probed"):
+            if float(obs[OBS.detector.start]) >= self.collision_threshold:
+                return ArmCommand.STOP, HOLD_LEVEL
+        phase = obs[OBS.phase]
+        presenting = phase[PHASES.index("hold")] > 0.5
+        settled = self._count(memory, "presenting", bool(presenting)) >= HOLD_SETTLE
+        taking = settled and share >= self.probe_share and not memory.get("probed")
+        if self._count(memory, "taking", taking) >= self.streak:
+            memory["probe"] = (0, force)
+            return ArmCommand.PROBE, HOLD_LEVEL
+        return ArmCommand.CONTINUE, HOLD_LEVEL
+
+
+__all__ = ["PROBE_PERIODS", "ProbeReleasePolicy"]

@@ -1,0 +1,56 @@
+"""The scripted probe-then-release on HandOver-v2: a firm grip resists the probe and is
+handed the object; a weak grip does not and the robot keeps it; bad arguments and
+observations are refused."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from handover_gym.envs.handover import HandOverEnv
+from handover_gym.envs.scenario import Scenario, SensorNoise, calibrate_partner
+from handover_gym.envs.spaces import ArmCommand
+from handover_gym.policies import make_policy
+
+QUIET = SensorNoise(force_std=0.0, torque_std=0.0)
+
+
+def episode(behaviour: str, grasp_force: float = 20.0, **kw: object) -> tuple[dict, list[int]]:
+    env = HandOverEnv(version="v2", detector=None)
+    s = Scenario(behaviour=behaviour, grasp_force=grasp_force, noise=QUIET)
+    s = calibrate_partner(np.random.default_rng(0), s)
+    policy = make_policy("probe-release", detector=None, **kw)
+    obs, info = env.reset(seed=0, options={"scenario": s})
+    arms = []
+    for _ in range(400):
+        action, _ = policy.predict(obs)
+        arms.append(int(action[0]))
+        obs, _, terminated, _, info = env.step(action)
+        if terminated:
+            break
+    return info, arms
+
+
+def test_a_firm_grip_resists_the_probe_and_is_handed_the_object() -> None:
+    info, arms = episode("firm_grasp")
+    assert arms.count(ArmCommand.PROBE) == 1
+    assert info["outcome"] == "handed_over" and info["truth"]["regrips"] == 0
+
+
+def test_a_weak_grip_does_not_resist_and_the_robot_keeps_the_object() -> None:
+    info, arms = episode("weak_grasp", grasp_force=1.8)  # holds 70 % of the 5.2 N
+    assert arms.count(ArmCommand.PROBE) == 1
+    assert info["outcome"] == "kept" and info["release_time"] == float("inf")
+
+
+@pytest.mark.parametrize(
+    "kw", [{"probe_share": 2.0}, {"resist_force": "6"}, {"streak": 0}, {"detector": 3}]
+)
+def test_bad_arguments_are_refused(kw: dict) -> None:
+    with pytest.raises(ValueError):
+        make_policy("probe-release", **kw)
+
+
+def test_a_binary_versions_observation_is_refused() -> None:
+    with pytest.raises(ValueError, match="grip-commanding"):
+        make_policy("probe-release").predict(np.zeros(29))
