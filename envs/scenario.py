@@ -20,7 +20,6 @@ Sources of the figures:
 from __future__ import annotations
 
 import dataclasses
-import functools
 import json
 import math
 from collections.abc import Mapping, Sequence
@@ -71,6 +70,11 @@ MAX_TAKE_FRACTION = 10.0
 def object_mass(rings: int) -> float:
     """Mass of the object (kg) with ``rings`` bronze rings (0, 1 or 2)."""
     _check_choice("rings", rings, RINGS)
+    return _object_mass(rings)
+
+
+def _object_mass(rings: int) -> float:
+    """:func:`object_mass` of a checked ring count."""
     return BIDULE_MASS + rings * RING_MASS
 
 
@@ -309,11 +313,11 @@ class Scenario:
         """Weight (N) the partner's two-pad friction grip can hold: 2 μ F."""
         return grip_capacity(self.grasp_force)
 
-    @functools.cached_property
+    @property
     def weight(self) -> float:
-        """Weight of the object with its rings (N; computed once: the judge and the partner
-        ask for it every period)."""
-        return self.object_mass * GRAVITY
+        """Weight of the object with its rings (N; the ring count was checked at
+        construction: the judge and the partner ask for it every period)."""
+        return _object_mass(self.rings) * GRAVITY
 
     @property
     def pace(self) -> float:
