@@ -12,7 +12,8 @@ The policy holds at the hold level until the partner carries ``probe_share`` of 
 probes once, and lets go (grip level 0) as soon as the wrist's force has moved by
 ``resist_force`` from where it was at the probe's start; a probe that ends without such
 resistance leaves the robot holding (the partner can still take it: a later rise of the share
-to ``release_share`` lets go). Everything it reads is in the observation.
+to ``release_share`` lets go, as long as the reading is one a hand gives: at most 1.15 and
+no collision). Everything it reads is in the observation.
 """
 
 from __future__ import annotations
@@ -146,7 +147,11 @@ class ProbeReleasePolicy:
         held = max(float(obs[OBS.held_load][0]) - gripper, 0.0)
         share = 1.0 - held / weight
         force = np.asarray(obs[OBS.wrench][:3], dtype=np.float64)
-        if self._count(memory, "carried", share >= self.release_share) >= self.streak:
+        # after a probe that felt no resistance, a partner that carries the object all the
+        # same (a reading no bump or swing gives: at most 1.15, no collision) takes it
+        carried = memory.get("probed", False) and self.release_share <= share <= 1.15
+        carried = carried and float(obs[OBS.detector.start]) < self.collision_threshold
+        if self._count(memory, "carried", carried) >= self.streak:
             memory["released"] = True
             return ArmCommand.CONTINUE, 0
         probe = memory.get("probe")  # periods since the probe started, and its start force
