@@ -177,7 +177,6 @@ def test_a_binary_action_on_a_grip_observation_is_an_error() -> None:
         gate_stop(np.array([2, 2, 2]), np.zeros((3, GRIP_OBS)), 3.0)
 
 
-@pytest.mark.skipif(not BUNDLED_GRIP_POLICY.exists(), reason="no bundled grip policy yet")
 def test_the_bundled_grip_policy_loads_by_name() -> None:
     policy = make_policy("learned-grip")
     assert policy.commands_grip and policy.path == BUNDLED_GRIP_POLICY
