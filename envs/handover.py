@@ -686,11 +686,14 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
 
         scene.compensate_payload_gravity()
         gripper, gripper_force = self._gripper_setpoints(times)
-        # a force-controlled gripper that let go drives its fingers open at its speed (with
-        # v1's published world as it was: its fingers are not driven open, docs/changelog.md)
-        opening = self._gripper_force if self._released and self._grip else None
         sensordata = scene.run(
-            arm, gripper, hand, fingers, self.partner.grip_limits(times), gripper_force, opening
+            arm,
+            gripper,
+            hand,
+            fingers,
+            self.partner.grip_limits(times),
+            gripper_force,
+            self._opening_force(),
         )
         self._check_stable()
         rec = self._measure(sensordata, self._noise(n))
@@ -711,16 +714,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             pinch=rec.pinch_pos,
             partner_force=rec.partner_force,
         )
-        status = ArmStatus(
-            time=self._t,
-            phase=self._phase,
-            at_rest=self.generator.is_at_rest,
-            released=self._released,
-            stop_time=self._stop_time,
-            retract_time=self._retract_time,
-            regrips=self._regrips,
-            grip_command=self._grip_command if self._grip else math.inf,
-        )
+        status = self._arm_status()
         self.judge.record(period, status)
         self._partner_senses(rec, times)
 
@@ -792,6 +786,26 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         opening = np.maximum(since - unload, 0.0) * speed
         target = np.where(since < unload, GRIPPER_CLOSED, self._gripper_from - opening)
         return np.maximum(target, GRIPPER_OPEN), force
+
+    def _arm_status(self) -> ArmStatus:
+        """The robot's side of the period for the judge (its commands so far, its state)."""
+        return ArmStatus(
+            time=self._t,
+            phase=self._phase,
+            at_rest=self.generator.is_at_rest,
+            released=self._released,
+            stop_time=self._stop_time,
+            retract_time=self._retract_time,
+            regrips=self._regrips,
+            grip_command=self._grip_command if self._grip else math.inf,
+        )
+
+    def _opening_force(self) -> float | None:
+        """The force that drives the fingers open (N on the tendon; None: the squeeze limit
+        alike). A force-controlled gripper that let go drives them open at its speed; v1's
+        published world keeps its fingers as they were (not driven open,
+        ``docs/changelog.md``)."""
+        return self._gripper_force if self._released and self._grip else None
 
     def _check_stable(self) -> None:
         """An unstable simulation is an error, never an outcome: MuJoCo flags bad

@@ -21,8 +21,9 @@ gripper whose grip force the policy commands every control period (:data:`V2`):
   and the wrist, the finger opening and the measured grip show it. A policy can tighten again
   (a regrip) in time, or the object falls.
 - **Release, graded or not**: grip level 0 lets go (the force falls to zero, then the fingers
-  are driven open at the gripper's speed, and the arm retracts once at rest, as in v1); any level above
-  0 after a release closes the fingers again (a regrip, counted in ``info["truth"]``).
+  are driven open at the gripper's speed, and the arm retracts once at rest, as in v1); any
+  level above 0 after a release closes the fingers again (a regrip, counted in
+  ``info["truth"]``).
   HandOver-v1's binary release is the special case "hold at 35 N, then level 0".
 - **Probe**: arm command 1 pulls the presented object 1 cm towards the robot and back over
   0.5 s (``ArmCommand.PROBE``; the arm's jerk limits make a shorter tug much smaller); the

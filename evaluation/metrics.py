@@ -657,6 +657,42 @@ class Summary:
         }
 
 
+def _load_truth_scores(
+    results: Sequence[EpisodeResult],
+    grasped: Sequence[EpisodeResult],
+    collided: Sequence[EpisodeResult],
+) -> dict[str, Any]:
+    """The :data:`LOAD_TRUTH_SCORES` of :func:`summarise` (its docstring says over what)."""
+    return {
+        "has_load_truth": True,
+        "release_delay_from_contact": DelayStats.of(r.release_delay_from_contact for r in results),
+        "release_delay_from_onset": DelayStats.of(r.release_delay_from_onset for r in results),
+        "share_at_release": DelayStats.of(
+            r.share_at_release for r in results if r.release_time is not None
+        ),
+        "released_below_half_share": Rate.of(
+            flag for r in results if (flag := r.released_below_half_share) is not None
+        ),
+        "rest_delay": DelayStats.of(r.rest_delay for r in collided),
+        "travel_after_collision": DelayStats.of(r.travel_after_collision for r in collided),
+        "sensor_overload": Rate.of(
+            r.sensor_overload for r in results if r.sensor_overload is not None
+        ),
+        "release_complete_from_contact": DelayStats.of(
+            r.release_complete_from_contact for r in results
+        ),
+        "over_holding": DelayStats.of(
+            r.over_holding for r in results if r.release_time is not None
+        ),
+        "regripped": Rate.of(r.regrips > 0 for r in results if r.regrips is not None),
+        "release_complete_from_human": DelayStats.of(
+            r.release_complete_from_human for r in results
+        ),
+        "tug_peak": DelayStats.of(r.tug_peak for r in grasped),
+        "tug_time": DelayStats.of(r.tug_time for r in grasped),
+    }
+
+
 def summarise(results: Sequence[EpisodeResult]) -> Summary:
     """Score a set of episodes.
 
@@ -691,38 +727,11 @@ def summarise(results: Sequence[EpisodeResult]) -> Summary:
     grasped = [r for r in results if r.secure_grasp_time is not None]
     collided = [r for r in results if r.collided]
     outcomes = {o: sum(r.outcome == o for r in results) for o in OUTCOMES}
-    extended: dict[str, Any] = {}
-    if any(r.has_load_truth for r in results):
-        extended = {
-            "has_load_truth": True,
-            "release_delay_from_contact": DelayStats.of(
-                r.release_delay_from_contact for r in results
-            ),
-            "release_delay_from_onset": DelayStats.of(r.release_delay_from_onset for r in results),
-            "share_at_release": DelayStats.of(
-                r.share_at_release for r in results if r.release_time is not None
-            ),
-            "released_below_half_share": Rate.of(
-                flag for r in results if (flag := r.released_below_half_share) is not None
-            ),
-            "rest_delay": DelayStats.of(r.rest_delay for r in collided),
-            "travel_after_collision": DelayStats.of(r.travel_after_collision for r in collided),
-            "sensor_overload": Rate.of(
-                r.sensor_overload for r in results if r.sensor_overload is not None
-            ),
-            "release_complete_from_contact": DelayStats.of(
-                r.release_complete_from_contact for r in results
-            ),
-            "over_holding": DelayStats.of(
-                r.over_holding for r in results if r.release_time is not None
-            ),
-            "regripped": Rate.of(r.regrips > 0 for r in results if r.regrips is not None),
-            "release_complete_from_human": DelayStats.of(
-                r.release_complete_from_human for r in results
-            ),
-            "tug_peak": DelayStats.of(r.tug_peak for r in grasped),
-            "tug_time": DelayStats.of(r.tug_time for r in grasped),
-        }
+    extended = (
+        _load_truth_scores(results, grasped, collided)
+        if any(r.has_load_truth for r in results)
+        else {}
+    )
     return Summary(
         n=len(results),
         success=Rate.of(r.success for r in results),
