@@ -60,7 +60,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.signal import resample_poly
 
 from handover_gym.envs.calibration import (
@@ -119,7 +119,7 @@ FADE_S = 0.2
 RELEASE_LATE_S = 0.3
 
 
-def transfer_rotation(direction: Sequence[float], target: Sequence[float]) -> FloatArray:
+def transfer_rotation(direction: ArrayLike, target: ArrayLike) -> FloatArray:
     """The smallest rotation (3, 3) turning unit ``direction`` onto unit ``target``.
 
     >>> r = transfer_rotation([0.0, 1.0, 0.0], WRIST_TRANSFER_AXIS)
@@ -225,9 +225,9 @@ def kth_wrist(
                       onset + SHARE_BEFORE_WINDOW_S[1])  # fmt: skip
     share, swing = load_share_from_interaction(rec.t, rec.interaction[:, :3], onset)
     f_after = window_mean(rec.t, rec.interaction[:, :3], onset + 0.6, onset + 1.0)
-    rotation = _turn(WRIST_TRANSFER_AXIS, _number("twist_deg", twist_deg)) @ transfer_rotation(
-        f_after - pre[:3], WRIST_TRANSFER_AXIS
-    )
+    change: FloatArray = np.asarray(f_after, dtype=np.float64) - np.asarray(pre[:3])
+    turn: FloatArray = _turn(WRIST_TRANSFER_AXIS, _number("twist_deg", twist_deg))
+    rotation: FloatArray = turn @ transfer_rotation(change, WRIST_TRANSFER_AXIS)
     weight = KTH_BATON_MASS_KG * GRAVITY
     scale = weight / swing if scale is None else _positive("scale", scale)
     lever = np.asarray(lever_m, dtype=np.float64)
