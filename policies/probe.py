@@ -10,7 +10,8 @@ times the tug); a weak one slides, and a hand that only touches the object holds
 
 The policy holds at the hold level until the partner carries ``probe_share`` of the weight,
 probes once, and lets go (grip level 0) as soon as the wrist's force has moved by
-``resist_force`` from where it was at the probe's start; a probe that ends without such
+``resist_force`` from where it was at the probe's start (a collision call during the probe
+is a hit, not a grip: the arm stops and holds); a probe that ends without such
 resistance leaves the robot holding (the partner can still take it: a later rise of the share
 to ``release_share`` lets go, as long as the reading is one a hand gives: at most 1.15 and
 no collision). Everything it reads is in the observation.
@@ -34,6 +35,9 @@ from handover_gym.envs.spaces import (
 )
 from handover_gym.policies.grip import HOLD_SETTLE
 
+#: A share that rose more than this in one period is a swing of the reading, not a hand (as
+#: for :class:`~handover_gym.policies.grip.GradedReleasePolicy`'s ``max_rise``).
+MAX_RISE = 0.15
 #: Control periods a probe lasts (20 ms periods), plus two for the arm to start it.
 PROBE_PERIODS = round(PROBE_TIME / 0.02) + 2
 
@@ -154,7 +158,15 @@ class ProbeReleasePolicy:
         if self._count(memory, "carried", carried) >= self.streak:
             memory["released"] = True
             return ArmCommand.CONTINUE, 0
+        p_collision = float(obs[OBS.detector.start])
         probe = memory.get("probe")  # periods since the probe started, and its start force
+        if (
+            probe is not None
+            and self.detector is not None
+            and p_collision >= self.collision_threshold
+        ):
+            memory["probe"], memory["probed"] = None, True  # a hit, not a grip: hold and stop
+            return ArmCommand.STOP, HOLD_LEVEL
         if probe is not None:
             periods, start = probe
             memory["probe"] = (periods + 1, start)
@@ -165,12 +177,14 @@ class ProbeReleasePolicy:
                 memory["probe"], memory["probed"] = None, True
             return ArmCommand.CONTINUE, HOLD_LEVEL
         if self.detector is not None and not memory.get("probed"):
-            if float(obs[OBS.detector.start]) >= self.collision_threshold:
+            if p_collision >= self.collision_threshold:
                 return ArmCommand.STOP, HOLD_LEVEL
         phase = obs[OBS.phase]
         presenting = phase[PHASES.index("hold")] > 0.5
         settled = self._count(memory, "presenting", bool(presenting)) >= HOLD_SETTLE
-        taking = settled and share >= self.probe_share and not memory.get("probed")
+        last, memory["last_share"] = memory.get("last_share", share), share
+        steady = share - last <= MAX_RISE  # a moving arm's swing, not a hand taking the load
+        taking = settled and steady and share >= self.probe_share and not memory.get("probed")
         if self._count(memory, "taking", taking) >= self.streak:
             memory["probe"] = (0, force)
             return ArmCommand.PROBE, HOLD_LEVEL
