@@ -359,7 +359,17 @@ def conclusion_text(rows: Sequence[Mapping[str, Any]], summary: Mapping[str, Any
         ]
     for item in summary["against_frontier"]:
         row = by_name[(item["suite"], item["policy"])]
-        line = "" if item["frontier"] is None else f", where it drops {pct(item['frontier'])} %"
+        if row["delay"] is None:
+            parts.append(
+                f"`{_name(row)}` drops {_drops(row['dropped'])} and has no release "
+                f"{row['delay_measure']} to time: not on the chart."
+            )
+            continue
+        line = (
+            ""
+            if item["frontier"] is None
+            else f", where the v1 frontier drops {pct(item['frontier'])} %"
+        )
         parts.append(
             f"`{_name(row)}` drops {_drops(row['dropped'])} at {_delay(row['delay'])} "
             f"({row['delay_measure']}){line}: {POSITION_TEXT[item['position']]}."

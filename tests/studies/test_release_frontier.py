@@ -178,6 +178,7 @@ def test_conclusion_finds_the_smallest_safe_share_and_places_the_others() -> Non
     assert "is 0.9 (dropped 0.0 % [0.0, 27.8], 0 of 10)" in text
     assert "`fast (v2)` drops 0.0 % [0.0, 3.7], 0 of 101 at 0.580 s (completion)" in text
     assert "Within the benchmark's drop target (1 %): `s/o0.9`, `s2/fast`, `s/never`." in text
+    assert "`never` drops 0.0 % [0.0, 79.3], 0 of 1 and has no release command to time" in text
 
 
 def test_conclusion_says_when_no_share_is_safe() -> None:
