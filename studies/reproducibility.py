@@ -121,11 +121,11 @@ def _physics_trace(calls: list[list[str]]) -> Iterator[None]:
         calls.append([*inputs, _digest(out)])
         return out
 
-    HandOverScene.run = traced
+    setattr(HandOverScene, "run", traced)  # noqa: B010  (patched for the trace, then restored)
     try:
         yield
     finally:
-        HandOverScene.run = original
+        setattr(HandOverScene, "run", original)  # noqa: B010
 
 
 #: The traced quantities of one physics call, in the order ``_physics_trace`` stores them.
@@ -196,9 +196,9 @@ def _record(args: argparse.Namespace, calls: list[list[str]]) -> Any:
 
 
 def _inloop(loop: Any) -> dict[str, Any]:
+    import handover_gym.evaluation.detector_inloop as il
     from handover_gym.detectors import load_detector
     from handover_gym.detectors.replay import replay
-    from handover_gym.evaluation import detector_inloop as il
 
     bundled = load_detector("wpt-rvm")
     res = replay(loop, bundled, part="test")
