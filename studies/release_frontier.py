@@ -553,7 +553,7 @@ def plot(payload: Mapping[str, Any], path: str | Path) -> Path:
     measured delay (no release) cannot be drawn and are named under the axes."""
     from handover_gym.evaluation.report import _figure
 
-    fig = _figure(7.5, 5.0)
+    fig = _figure(10.0, 5.0)
     ax = fig.subplots()
     rows = payload["rows"]
     drawn = _draw_oracle(ax, rows) + _draw_others(ax, rows)
@@ -579,7 +579,7 @@ def plot(payload: Mapping[str, Any], path: str | Path) -> Path:
         [] if payload["v2_suite"] is None else [payload["v2_suite"]["name"]]
     )
     ax.set_title("release frontier on " + " and ".join(names))
-    ax.legend(fontsize="small")
+    fig.legend(fontsize="small", loc="outside right upper")
     fig.savefig(path, dpi=120)
     return Path(path)
 
