@@ -16,6 +16,7 @@ array([[0, 9],
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
@@ -62,6 +63,44 @@ def level_for(force: float) -> int:
     (1, 4, 11)
     """
     return min(max(int(np.searchsorted(LADDER, force)), 1), len(LADDER) - 1)
+
+
+def count_streak(memory: dict[str, Any], key: str, condition: bool) -> int:
+    """Periods in a row ``condition`` held (kept in ``memory[key]``).
+
+    >>> m = {}
+    >>> [count_streak(m, "k", c) for c in (True, True, False, True)]
+    [1, 2, 0, 1]
+    """
+    memory[key] = memory.get(key, 0) + 1 if condition else 0
+    return int(memory[key])
+
+
+def predict_batch(
+    name: str,
+    observation: np.ndarray,
+    episode_start: np.ndarray | None,
+    memory: dict[int, dict[str, Any]],
+    step: Callable[[np.ndarray, dict[str, Any]], tuple[int, int]],
+) -> np.ndarray:
+    """A stateful grip policy's ``predict`` over one observation ``(31,)`` or a batch
+    ``(n, 31)``: ``step(row, memory of the entry)`` per entry, an entry's memory forgotten
+    where ``episode_start`` says its episode starts; ``[arm, grip level]`` (2,) or (n, 2)."""
+    obs = np.asarray(observation, dtype=np.float64)
+    single = obs.ndim == 1
+    batch = obs[None] if single else obs
+    if batch.ndim != 2 or batch.shape[1] <= OBS_GRIP_MEASURED:
+        raise ValueError(
+            f"{name}: expected observations of a grip-commanding version, shape "
+            f"({OBS_GRIP_MEASURED + 1},) or (n, {OBS_GRIP_MEASURED + 1}), got {obs.shape}"
+        )
+    starts = np.zeros(len(batch), bool) if episode_start is None else np.asarray(episode_start)
+    out = np.empty((len(batch), 2), dtype=np.int64)
+    for i, row in enumerate(batch):
+        if bool(np.broadcast_to(starts, (len(batch),))[i]):
+            memory.pop(i, None)
+        out[i] = step(row, memory.setdefault(i, {}))
+    return out[0] if single else out
 
 
 class GradedReleasePolicy:
@@ -230,26 +269,10 @@ class GradedReleasePolicy:
         deterministic: bool = False,
     ) -> tuple[np.ndarray, Any]:
         """``[arm, grip level]`` for one observation ``(31,)`` or a batch ``(n, 31)``."""
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        batch = obs[None] if single else obs
-        if batch.ndim != 2 or batch.shape[1] <= OBS_GRIP_MEASURED:
-            raise ValueError(
-                f"graded-release: expected observations of a grip-commanding version, shape "
-                f"({OBS_GRIP_MEASURED + 1},) or (n, {OBS_GRIP_MEASURED + 1}), got {obs.shape}"
-            )
-        starts = np.zeros(len(batch), bool) if episode_start is None else np.asarray(episode_start)
-        out = np.empty((len(batch), 2), dtype=np.int64)
-        for i, row in enumerate(batch):
-            if bool(np.broadcast_to(starts, (len(batch),))[i]):
-                self._memory.pop(i, None)
-            out[i] = self._step(row, self._memory.setdefault(i, {}))
-        return (out[0] if single else out), state
+        actions = predict_batch(self.name, observation, episode_start, self._memory, self._step)
+        return actions, state
 
-    def _count(self, memory: dict[str, Any], key: str, condition: bool) -> int:
-        """Periods in a row ``condition`` held (kept in ``memory[key]``)."""
-        memory[key] = memory.get(key, 0) + 1 if condition else 0
-        return int(memory[key])
+    _count = staticmethod(count_streak)
 
     def _step(self, obs: np.ndarray, memory: dict[str, Any]) -> tuple[int, int]:
         stage = memory.setdefault("stage", "hold")
@@ -330,4 +353,11 @@ class GradedReleasePolicy:
         return ArmCommand.CONTINUE, HOLD_LEVEL
 
 
-__all__ = ["LADDER", "GradedReleasePolicy", "binary_as_grip", "level_for"]
+__all__ = [
+    "LADDER",
+    "GradedReleasePolicy",
+    "binary_as_grip",
+    "count_streak",
+    "level_for",
+    "predict_batch",
+]

@@ -28,12 +28,11 @@ from handover_gym.envs.spaces import (
     GRIPPER_MASS,
     HOLD_LEVEL,
     OBS,
-    OBS_GRIP_MEASURED,
     PHASES,
     PROBE_TIME,
     ArmCommand,
 )
-from handover_gym.policies.grip import HOLD_SETTLE
+from handover_gym.policies.grip import HOLD_SETTLE, count_streak, predict_batch
 
 #: A share that rose more than this in one period is a swing of the reading, not a hand (as
 #: for :class:`~handover_gym.policies.grip.GradedReleasePolicy`'s ``max_rise``).
@@ -122,26 +121,10 @@ class ProbeReleasePolicy:
         deterministic: bool = False,
     ) -> tuple[np.ndarray, Any]:
         """``[arm, grip level]`` for one observation ``(31,)`` or a batch ``(n, 31)``."""
-        obs = np.asarray(observation, dtype=np.float64)
-        single = obs.ndim == 1
-        batch = obs[None] if single else obs
-        if batch.ndim != 2 or batch.shape[1] <= OBS_GRIP_MEASURED:
-            raise ValueError(
-                f"probe-release: expected observations of a grip-commanding version, shape "
-                f"({OBS_GRIP_MEASURED + 1},) or (n, {OBS_GRIP_MEASURED + 1}), got {obs.shape}"
-            )
-        starts = np.zeros(len(batch), bool) if episode_start is None else np.asarray(episode_start)
-        out = np.empty((len(batch), 2), dtype=np.int64)
-        for i, row in enumerate(batch):
-            if bool(np.broadcast_to(starts, (len(batch),))[i]):
-                self._memory.pop(i, None)
-            out[i] = self._step(row, self._memory.setdefault(i, {}))
-        return (out[0] if single else out), state
+        actions = predict_batch(self.name, observation, episode_start, self._memory, self._step)
+        return actions, state
 
-    @staticmethod
-    def _count(memory: dict[str, Any], key: str, condition: bool) -> int:
-        memory[key] = memory.get(key, 0) + 1 if condition else 0
-        return int(memory[key])
+    _count = staticmethod(count_streak)
 
     def _step(self, obs: np.ndarray, memory: dict[str, Any]) -> tuple[int, int]:
         if memory.get("released"):
