@@ -80,6 +80,19 @@ class ContactIndex(NamedTuple):
         )
 
 
+def pull_beyond_share(force: FloatArray, weight: float) -> FloatArray:
+    """A partner's pull beyond its share of the weight (N), per sample: the norm of its force
+    on the object (k, 3; world, N) less the upward part that carries the weight,
+    ``|F - clip(F_z, 0, W) z|`` (the tug of war; the KTH figure is
+    :func:`~handover_gym.envs.calibration.measure_kth_tug`).
+
+    >>> pull_beyond_share(np.array([[3.0, 0.0, 2.0], [0.0, 0.0, 9.0]]), 5.0).tolist()
+    [3.0, 4.0]
+    """
+    lift = np.clip(force[:, 2], 0.0, weight)
+    return np.sqrt(force[:, 0] ** 2 + force[:, 1] ** 2 + (force[:, 2] - lift) ** 2)
+
+
 class PeriodPhysics(NamedTuple):
     """What the judge reads of one control period (``k`` physics samples)."""
 
@@ -294,8 +307,7 @@ class EpisodeJudge:
         assert force is not None
         if not _any(force[-1], axis=None) and not _any(force[0], axis=None):
             return  # the partner does not touch the object (its force is exactly zero)
-        lift = np.clip(force[:, 2], 0.0, self.load.weight)
-        beyond = np.sqrt(force[:, 0] ** 2 + force[:, 1] ** 2 + (force[:, 2] - lift) ** 2)
+        beyond = pull_beyond_share(force, self.load.weight)
         holding = _max(period.pads, axis=1) > CONTACT_THRESHOLD
         if not _any(holding, axis=None):
             return
@@ -477,4 +489,5 @@ __all__ = [
     "EpisodeJudge",
     "EpisodeTruth",
     "PeriodPhysics",
+    "pull_beyond_share",
 ]

@@ -40,6 +40,7 @@ from handover_gym.envs.judge import (
     REST_CONFIRM,
     TUG_THRESHOLD,
     ContactIndex,
+    pull_beyond_share,
 )
 from handover_gym.envs.receive_scenario import ReceiveScenario
 from handover_gym.envs.spaces import event_time
@@ -160,9 +161,7 @@ class ReceiveJudge:
         both = giver_grips & (period.pads.max(axis=1) > CONTACT_THRESHOLD)
         if not both.any():
             return
-        force = period.giver_force[both]
-        lift = np.clip(force[:, 2], 0.0, self.weight)
-        beyond = np.sqrt(force[:, 0] ** 2 + force[:, 1] ** 2 + (force[:, 2] - lift) ** 2)
+        beyond = pull_beyond_share(period.giver_force[both], self.weight)
         self.tug_peak = max(self.tug_peak, float(beyond.max()))
         self.tug_duration += float(np.count_nonzero(beyond > TUG_THRESHOLD)) * self._dt
 
