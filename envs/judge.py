@@ -262,7 +262,7 @@ class EpisodeJudge:
                 if let_go.any():
                     self.release_complete = float(times[np.argmax(let_go)])
         self.regrips = arm.regrips
-        if period.partner_force is not None and not arm.released:
+        if period.partner_force is not None:
             self._track_tug(period)
         carried = period.partner_lift >= CARRIED_SHARE * self.load.weight
         if _any(carried, axis=None):
@@ -299,16 +299,18 @@ class EpisodeJudge:
 
     def _track_tug(self, period: PeriodPhysics) -> None:
         """The partner's pull beyond its share of the weight while the robot grips the object
-        (before the release command; its pads touching): the norm of the partner's force on
-        the object less the upward part that carries the weight, ``|F - clip(F_z, 0, W) z|``
-        (the KTH figure, ``measure_kth_tug``). After the release the opening fingers may
-        still drag on the object the partner takes away: that is not a tug of war."""
+        (a pad pressing :data:`RELEASED_GRIP` or more: the window of the KTH figure,
+        ``measure_kth_tug``, from the taker's first touch to the giver's grip below 2 N): the
+        norm of the partner's force on the object less the upward part that carries the
+        weight, ``|F - clip(F_z, 0, W) z|``. A grip let go below 2 N (a graded release's
+        light grip, the opening fingers dragging on the object the partner takes away) is
+        not a tug of war; a regrip is one again."""
         force = period.partner_force
         assert force is not None
         if not _any(force[-1], axis=None) and not _any(force[0], axis=None):
             return  # the partner does not touch the object (its force is exactly zero)
         beyond = pull_beyond_share(force, self.load.weight)
-        holding = _max(period.pads, axis=1) > CONTACT_THRESHOLD
+        holding = _max(period.pads, axis=1) >= RELEASED_GRIP
         if not _any(holding, axis=None):
             return
         pull = beyond[holding]

@@ -47,7 +47,12 @@ from handover_gym.detectors.fileio import atomic_write, machine, read_regular_fi
 from handover_gym.envs import DEFAULT_ENV_ID
 from handover_gym.envs.provenance import env_code_digest
 from handover_gym.evaluation.metrics import summarise
-from handover_gym.evaluation.runner import PolicySpec, package_versions, read_results, run_suite
+from handover_gym.evaluation.runner import (
+    PolicySpec,
+    package_versions,
+    read_results,
+    run_suite,
+)
 from handover_gym.evaluation.seeds import seed_range
 from handover_gym.evaluation.suites import load_suite
 from handover_gym.evaluation.sweep import import_tune, load_sweep, run_sweep
@@ -410,7 +415,9 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=seed_range("training").seeds.start)
     p.add_argument("--detector", default="wpt-rvm", help="detector in the observation")
     p.add_argument(
-        "--env-id", default=DEFAULT_ENV_ID, help=f"hand-over env to train on ({DEFAULT_ENV_ID})"
+        "--env-id",
+        default=DEFAULT_ENV_ID,
+        help=f"hand-over env to train on ({DEFAULT_ENV_ID})",
     )
     p.add_argument("--env-kwargs", default="{}", help="JSON object of extra env arguments")
     p.add_argument("--net-arch", default="64,64", help="hidden layer sizes, comma-separated")
@@ -433,6 +440,21 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
         "policy was trained",
     )
     p.add_argument(
+        "--warm-start",
+        default=None,
+        metavar="POLICY",
+        help="fit the model to this policy's episodes (a policy spec, e.g. graded-release) "
+        "before training it: behaviour cloning of the actor, the critic fitted to the "
+        "returns (evaluation/warm_start.py)",
+    )
+    p.add_argument(
+        "--warm-start-episodes",
+        type=int,
+        default=300,
+        help="demonstration episodes (training-block seeds seed + 5000 + i)",
+    )
+    p.add_argument("--warm-start-epochs", type=int, default=30, help="behaviour-cloning epochs")
+    p.add_argument(
         "--set",
         action="append",
         default=[],
@@ -449,7 +471,10 @@ def _add_output_options(p: argparse.ArgumentParser) -> None:
         help="output .zip path (with --sweep: the sweep folder, default runs/sweeps/<name>)",
     )
     p.add_argument(
-        "--checkpoint-freq", type=int, default=20_000, help="checkpoint every N steps (0: off)"
+        "--checkpoint-freq",
+        type=int,
+        default=20_000,
+        help="checkpoint every N steps (0: off)",
     )
     p.add_argument(
         "--checkpoint-dir",
@@ -458,7 +483,9 @@ def _add_output_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--tensorboard", default=None, metavar="DIR", help="TensorBoard log folder")
     p.add_argument(
-        "--eval-suite", default="quick", help="suite for the card's evaluation score ('' skips)"
+        "--eval-suite",
+        default="quick",
+        help="suite for the card's evaluation score ('' skips)",
     )
     p.add_argument("--no-progress", action="store_true")
 
@@ -747,6 +774,9 @@ def train(
     env_id: str = DEFAULT_ENV_ID,
     command: list[str] | None = None,
     envs: int = 1,
+    warm_start: str | None = None,
+    warm_start_episodes: int = 300,
+    warm_start_epochs: int = 30,
 ) -> Path:
     """Train and save a policy zip plus its JSON card; return the zip path.
 
@@ -755,12 +785,19 @@ def train(
     steps N envs, one per worker subprocess, with ``SubprocVecEnv`` (start method
     :data:`SUBPROC_START_METHOD`); ``n_envs`` must then be None or N. Either way env ``i`` is
     seeded ``seed + i`` at its first reset and carries the same Monitor and action-gate wrappers.
+    ``warm_start`` names a teacher policy (a policy spec, e.g. ``"graded-release"``) whose
+    ``warm_start_episodes`` episodes the model is fitted to for ``warm_start_epochs`` epochs
+    before PPO trains it (:mod:`handover_gym.evaluation.warm_start`).
     """
     given = dict(locals())  # the arguments as called, before any other local is bound
     import torch
 
     # everything is checked before anything is built or written (as check_sweep_trials does)
-    n_envs, kwargs, params, arch = _prepare(**{k: v for k, v in given.items() if k != "command"})
+    warm_keys = ("command", "warm_start", "warm_start_episodes", "warm_start_epochs")
+    n_envs, kwargs, params, arch = _prepare(
+        **{k: v for k, v in given.items() if k not in warm_keys}
+    )
+    teacher = _teacher(warm_start, warm_start_episodes, seed)
     torch.set_num_threads(1)
     out_path = Path(out)
     out_path.parent.mkdir(parents=True, exist_ok=True)
@@ -774,13 +811,24 @@ def train(
             device="cpu",
             verbose=0,
             tensorboard_log=tensorboard,
-            policy_kwargs={"net_arch": arch, "activation_fn": activation_class(activation)},
+            policy_kwargs={
+                "net_arch": arch,
+                "activation_fn": activation_class(activation),
+            },
             **params,
         )
         callback = _callbacks(
             timesteps, progress, checkpoint_freq, checkpoint_dir, n_envs, out_path
         )
-        machine_info = {**machine(), "env_code_digest": env_code_digest()}  # at the start
+        machine_info = {
+            **machine(),
+            "env_code_digest": env_code_digest(),
+        }  # at the start
+        warm = None
+        if teacher is not None:
+            demo = dict(episodes=warm_start_episodes, epochs=warm_start_epochs, seed=seed)
+            warm = _warm_start(model, teacher, env_id, kwargs, stop_gate, release_gate, demo)
+            warm["teacher"] = warm_start
         start = time.perf_counter()
         model.learn(total_timesteps=timesteps, callback=callback)
         training_time = time.perf_counter() - start
@@ -799,12 +847,62 @@ def train(
         given,
         machine_info,
     )
+    card["warm_start"] = warm
     _write_card(out_path, card)
     LearnedPolicy.load(out_path)  # the file loads the way users load it (no unpickling)
     if eval_suite:
         card["evaluation"] = evaluate(out_path, eval_suite)
         _write_card(out_path, card)
     return out_path
+
+
+def _teacher(spec: str | None, episodes: int, seed: int) -> Any:
+    """The warm start's teacher built from its policy spec (None without a warm start); the
+    episode count and seeds checked (:mod:`handover_gym.evaluation.warm_start`)."""
+    if spec is None:
+        return None
+    from handover_gym.evaluation import warm_start
+    from handover_gym.policies import make_policy, parse_policy_spec
+
+    warm_start.check_counts(episodes, seed)
+    name, policy_kwargs = parse_policy_spec(spec)
+    return make_policy(name, **policy_kwargs)
+
+
+def _warm_start(
+    model: BaseAlgorithm,
+    teacher: Any,
+    env_id: str,
+    kwargs: dict[str, Any],
+    stop_gate: float | None,
+    release_gate: float | None,
+    demo: dict[str, int],
+) -> dict[str, Any]:
+    """Fit ``model`` to the teacher's demonstrations (``demo``: episodes, epochs, seed); the
+    figures the card records."""
+    from handover_gym.evaluation import warm_start
+
+    env = make_env(env_id, **kwargs)
+    try:
+        demos = warm_start.collect_demonstrations(
+            env,
+            teacher,
+            demo["episodes"],
+            demo["seed"],
+            gamma=float(getattr(model, "gamma", 0.99)),
+            stop_gate=stop_gate,
+            release_gate=release_gate,
+        )
+    finally:
+        env.close()
+    fit = warm_start.pretrain(model, demos, epochs=demo["epochs"], seed=demo["seed"])
+    return {
+        "episodes": demos.episodes,
+        "seeds": list(demos.seeds),
+        "outcomes": demos.outcomes,
+        "demonstration_seconds": round(demos.seconds, 1),
+        "fit": fit,
+    }
 
 
 def _write_card(zip_path: Path, card: dict[str, Any]) -> None:
@@ -888,6 +986,9 @@ def main(argv: list[str] | None = None) -> int:
         eval_suite=args.eval_suite or None,
         progress=not args.no_progress,
         command=raw,
+        warm_start=args.warm_start,
+        warm_start_episodes=args.warm_start_episodes,
+        warm_start_epochs=args.warm_start_epochs,
     )
     card = json.loads(card_path(path).read_text())
     print(f"saved {path} and {card_path(path).name}")

@@ -1,0 +1,204 @@
+"""Behaviour cloning of a scripted policy into an SB3 policy before PPO trains it
+(``handover-gym train-policy --warm-start NAME``).
+
+PPO from a random start on HandOver-v2 has to find, by chance, a sequence of grip levels that
+lets go of the object without dropping it; 60,000 steps of it never let go (the first
+``learned-grip``). A warm start is the usual remedy (DAPG, Rajeswaran et al. 2018; the
+"BC then RL" baselines of the imitation literature): the actor is first fitted to a
+teacher's actions, the critic to the teacher's discounted returns, and PPO then improves on
+the teacher with the env's own reward. What is learned still comes from the observation only:
+the teacher's internal state (its stage, its streak counters) is not shown to the student.
+
+The demonstrations are episodes of the training env, played by the teacher on seeds of the
+``training`` block (:mod:`handover_gym.evaluation.seeds`): seed ``seed +``
+:data:`DEMO_SEED_OFFSET` ``+ i`` for episode ``i`` (never a suite's). Each recorded action is
+the one the env executed: the teacher's, through the same action gates the training applies
+(:func:`~handover_gym.policies.learned.gate_stop`,
+:func:`~handover_gym.policies.learned.gate_release`).
+
+>>> discounted_returns(np.array([0.0, 0.0, 1.0]), gamma=0.5).tolist()
+[0.25, 0.5, 1.0]
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from handover_gym.evaluation.seeds import seed_range
+from handover_gym.policies.learned import gate_release, gate_stop
+
+__all__ = [
+    "DEMO_SEED_OFFSET",
+    "Demonstrations",
+    "check_counts",
+    "collect_demonstrations",
+    "discounted_returns",
+    "pretrain",
+]
+
+#: Demonstration episode ``i`` plays seed ``seed + DEMO_SEED_OFFSET + i`` (training block).
+DEMO_SEED_OFFSET = 5_000
+#: Most demonstration episodes (the training block holds the seeds).
+MAX_DEMO_EPISODES = 4_000
+#: Most behaviour-cloning epochs.
+MAX_EPOCHS = 500
+
+
+@dataclass(frozen=True)
+class Demonstrations:
+    """A teacher's episodes as arrays: one row per env step.
+
+    ``observations`` (n, obs_dim) float32, ``actions`` (n,) or (n, k) int64 (as executed),
+    ``returns`` (n,) float32 (the discounted return from each step), ``episodes`` and the
+    first and last seed played, ``outcomes`` (outcome name -> count).
+    """
+
+    observations: np.ndarray
+    actions: np.ndarray
+    returns: np.ndarray
+    episodes: int
+    seeds: tuple[int, int]
+    outcomes: dict[str, int]
+    seconds: float
+
+
+def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """The discounted return from every step of one episode (``G_t = r_t + gamma G_{t+1}``)."""
+    out = np.empty(len(rewards), dtype=np.float64)
+    acc = 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        acc = float(rewards[t]) + gamma * acc
+        out[t] = acc
+    return out
+
+
+def check_counts(episodes: int, seed: int) -> None:
+    if isinstance(episodes, bool) or not isinstance(episodes, int):
+        raise ValueError(f"warm-start episodes must be an int, got {episodes!r}")
+    if not 1 <= episodes <= MAX_DEMO_EPISODES:
+        raise ValueError(f"warm-start episodes must be in [1, {MAX_DEMO_EPISODES}], got {episodes}")
+    block = seed_range("training").seeds
+    first, last = seed + DEMO_SEED_OFFSET, seed + DEMO_SEED_OFFSET + episodes - 1
+    if first not in block or last not in block:
+        raise ValueError(
+            f"the demonstrations' seeds {first}-{last} (seed + {DEMO_SEED_OFFSET} + i) leave "
+            f"the training block {block.start}-{block.stop - 1}; lower --seed or the episodes"
+        )
+
+
+def collect_demonstrations(
+    env: Any,
+    teacher: Any,
+    episodes: int,
+    seed: int,
+    gamma: float,
+    stop_gate: float | None = None,
+    release_gate: float | None = None,
+    progress: bool = False,
+) -> Demonstrations:
+    """Play ``episodes`` episodes of ``env`` (a Gymnasium env, not wrapped in the gates) with
+    ``teacher`` (a policy with ``predict`` and ``reset``) and record what was executed."""
+    from tqdm import tqdm
+
+    check_counts(episodes, seed)
+    start = time.perf_counter()
+    observations: list[np.ndarray] = []
+    actions: list[np.ndarray] = []
+    returns: list[np.ndarray] = []
+    outcomes: dict[str, int] = {}
+    first = seed + DEMO_SEED_OFFSET
+    for i in tqdm(range(episodes), desc="demonstrations", disable=not progress):
+        teacher.reset()
+        obs, _ = env.reset(seed=first + i)
+        rewards: list[float] = []
+        done = False
+        info: dict[str, Any] = {}
+        while not done:
+            action, _ = teacher.predict(obs, deterministic=True)
+            action = gate_release(gate_stop(np.asarray(action), obs, stop_gate), obs, release_gate)
+            observations.append(np.asarray(obs, dtype=np.float32))
+            actions.append(np.asarray(action, dtype=np.int64))
+            obs, reward, terminated, truncated, info = env.step(
+                int(action) if np.ndim(action) == 0 else action
+            )
+            rewards.append(float(reward))
+            done = bool(terminated or truncated)
+        returns.append(discounted_returns(np.asarray(rewards), gamma))
+        outcome = str(info.get("outcome") or "truncated")
+        outcomes[outcome] = outcomes.get(outcome, 0) + 1
+    return Demonstrations(
+        observations=np.stack(observations),
+        actions=np.stack(actions),
+        returns=np.concatenate(returns).astype(np.float32),
+        episodes=episodes,
+        seeds=(first, first + episodes - 1),
+        outcomes=dict(sorted(outcomes.items())),
+        seconds=time.perf_counter() - start,
+    )
+
+
+def pretrain(
+    model: Any,
+    demos: Demonstrations,
+    epochs: int = 30,
+    batch_size: int = 256,
+    learning_rate: float = 1e-3,
+    value_weight: float = 0.5,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Fit ``model.policy`` (an SB3 actor-critic) to ``demos``: the actor by maximum likelihood
+    of the executed actions, the critic to the discounted returns (weight ``value_weight``).
+
+    Returns the figures the policy card records: epochs, steps, the final mean negative
+    log-likelihood and value loss, and the share of steps whose most likely action (every
+    part of it) is the teacher's.
+    """
+    import torch
+    import torch.nn.functional as F
+
+    if isinstance(epochs, bool) or not isinstance(epochs, int) or not 1 <= epochs <= MAX_EPOCHS:
+        raise ValueError(f"warm-start epochs must be an int in [1, {MAX_EPOCHS}], got {epochs!r}")
+    policy = model.policy
+    obs = torch.as_tensor(demos.observations)
+    act = torch.as_tensor(demos.actions)
+    ret = torch.as_tensor(demos.returns)
+    n = len(obs)
+    generator = torch.Generator().manual_seed(int(seed))
+    optimizer = torch.optim.Adam(policy.parameters(), lr=float(learning_rate))
+    policy.set_training_mode(True)
+    start = time.perf_counter()
+    nll = value_loss = float("nan")
+    for _ in range(epochs):
+        order = torch.randperm(n, generator=generator)
+        nll_sum = value_sum = 0.0
+        for begin in range(0, n, batch_size):
+            idx = order[begin : begin + batch_size]
+            values, log_prob, _ = policy.evaluate_actions(obs[idx], act[idx])
+            v_loss = F.mse_loss(values.flatten(), ret[idx])
+            loss = -log_prob.mean() + value_weight * v_loss
+            optimizer.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(policy.parameters(), 0.5)
+            optimizer.step()
+            nll_sum += float(-log_prob.detach().sum())
+            value_sum += float(v_loss.detach()) * len(idx)
+        nll, value_loss = nll_sum / n, value_sum / n
+    policy.set_training_mode(False)
+    with torch.no_grad():
+        mode = policy.get_distribution(obs).mode()
+    agree = (mode.reshape(act.shape) == act).reshape(n, -1).all(dim=1)
+    return {
+        "epochs": epochs,
+        "steps": n,
+        "batch_size": batch_size,
+        "learning_rate": learning_rate,
+        "value_weight": value_weight,
+        "final_nll": round(nll, 4),
+        "final_value_loss": round(value_loss, 4),
+        "action_agreement": round(float(agree.float().mean()), 4),
+        "seconds": round(time.perf_counter() - start, 1),
+    }
