@@ -37,10 +37,11 @@ fast partner with two rings, a slow one with none, each orientation), ``quick`` 
 couple of dozen episodes); the same designs on HandOver-v0 stay as ``standard-v0``,
 ``collisions-v0``, ``weak-grasps-v0`` (``quick`` version 0 ran on v0; version 1 runs on v1),
 and on HandOver-v2 (the grip as the action) as ``standard-v2``, ``collisions-v2``,
-``weak-grasps-v2``. Each v1 and v2 suite uses its v0 twin's seeds, so every version draws the
-same partner behaviour, pace, object, orientation and obstacle for each episode. Each family
-draws its seeds from its own block of :data:`~handover_gym.evaluation.seeds.SEED_RANGES`; a
-file without ``env_id`` plays :data:`~handover_gym.envs.DEFAULT_ENV_ID` (HandOver-v1).
+``weak-grasps-v2`` and ``heldout-v2`` (``heldout-v1``'s episodes). Each v1 and v2 suite
+uses its v0 twin's seeds, so every version draws the same partner behaviour, pace, object,
+orientation and obstacle for each episode. Each family draws its seeds from its own block
+of :data:`~handover_gym.evaluation.seeds.SEED_RANGES`; a file without ``env_id`` plays
+:data:`~handover_gym.envs.DEFAULT_ENV_ID` (HandOver-v1).
 :func:`generate_builtin` rebuilds the files; a test checks the
 shipped files against it. A user passes a path to a file of their own instead of a name.
 """
@@ -85,6 +86,7 @@ BUILTIN_SUITES: tuple[str, ...] = (
     "standard-v2",
     "collisions-v2",
     "weak-grasps-v2",
+    "heldout-v2",
 )
 DEFAULT_SUITE = "standard-v1"
 #: Largest suite file read (bytes; the bundled suites are at most 28 kB).
@@ -610,6 +612,16 @@ def generate_builtin() -> dict[str, Suite]:
             f"{HELDOUT_SEED0}+, outside every other suite and training."
         ),
         env_id=v1_id,
+        episodes=heldout_episodes(),
+    )
+    suites["heldout-v2"] = Suite(
+        name="heldout-v2",
+        version=0,
+        description=(
+            "heldout-v1's held-out conditions and seeds on HandOver-v2 (the grip as the "
+            "action): the grip-commanding policies' generalisation table."
+        ),
+        env_id=v2_id,
         episodes=heldout_episodes(),
     )
     return {name: suites[name] for name in BUILTIN_SUITES}

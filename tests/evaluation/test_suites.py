@@ -136,7 +136,8 @@ def test_heldout_seeds_are_disjoint_from_every_other_suite_and_training() -> Non
     held = {e.seed for e in load_suite("heldout-v1").episodes}
     assert len(held) == len(load_suite("heldout-v1"))
     for name in BUILTIN_SUITES:
-        if name == "heldout-v1":
+        if name.startswith("heldout-v"):  # one design on each version
+            assert {e.seed for e in load_suite(name).episodes} == held, name
             continue
         other = {e.seed for e in load_suite(name).episodes}
         assert not held & other, name
