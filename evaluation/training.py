@@ -56,6 +56,12 @@ from handover_gym.evaluation.runner import (
 from handover_gym.evaluation.seeds import seed_range
 from handover_gym.evaluation.suites import load_suite
 from handover_gym.evaluation.sweep import import_tune, load_sweep, run_sweep
+from handover_gym.evaluation.wide_training import (
+    CONDITIONS,
+    check_conditions,
+    conditions_card,
+    wrap_conditions,
+)
 from handover_gym.policies.learned import LearnedPolicy, gate_release, gate_stop
 from handover_gym.policies.policy_file import (
     DEFAULT_ACTIVATION,
@@ -420,6 +426,13 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
         help=f"hand-over env to train on ({DEFAULT_ENV_ID})",
     )
     p.add_argument("--env-kwargs", default="{}", help="JSON object of extra env arguments")
+    p.add_argument(
+        "--conditions",
+        choices=CONDITIONS,
+        default="env",
+        help="env (default): each episode the env's own draw; wide: drawn wider than the "
+        "suites (evaluation/wide_training.py)",
+    )
     p.add_argument("--net-arch", default="64,64", help="hidden layer sizes, comma-separated")
     p.add_argument(
         "--stop-gate",
@@ -533,6 +546,7 @@ SWEEP_SETS = (
     "net_arch",
     "stop_gate",
     "release_gate",
+    "conditions",
     "set",
     "checkpoint_freq",
     "checkpoint_dir",
@@ -651,9 +665,11 @@ def _vec_env(
     envs: int,
     stop_gate: float | None,
     release_gate: float | None,
+    conditions: str = "env",
 ) -> Any:
     """The seeded vectorised envs: ``n_envs`` in this process, or one per worker subprocess
-    when ``envs > 1``, each wrapped in the action gates when a gate is set."""
+    when ``envs > 1``, each wrapped for its ``conditions`` and in the action gates when a gate
+    is set (:func:`_wrap`)."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -667,9 +683,22 @@ def _vec_env(
         env_kwargs=kwargs,
         vec_env_cls=SubprocVecEnv if subproc else DummyVecEnv,
         vec_env_kwargs={"start_method": SUBPROC_START_METHOD} if subproc else None,
-        wrapper_class=cast(Any, ActionGates) if gated else None,
-        wrapper_kwargs={"gate": stop_gate, "release_gate": release_gate} if gated else None,
+        wrapper_class=cast(Any, _wrap),
+        wrapper_kwargs={
+            "gate": stop_gate,
+            "release_gate": release_gate,
+            "gated": gated,
+            "conditions": conditions,
+        },
     )
+
+
+def _wrap(
+    env: gym.Env, gate: float | None, release_gate: float | None, gated: bool, conditions: str
+) -> gym.Env:
+    """One training env's wrappers: its conditions inside, the action gates outside."""
+    env = wrap_conditions(env, conditions)
+    return ActionGates(env, gate, release_gate) if gated else env
 
 
 def _callbacks(
@@ -735,6 +764,7 @@ def _card(
         ),
         "stop_gate": a["stop_gate"],
         "release_gate": a["release_gate"],
+        "training_conditions": conditions_card(a["conditions"]),
         "hyperparameters": params,
         "env_id": a["env_id"],
         "env_kwargs": {k: v for k, v in kwargs.items() if k != "detector"},
@@ -764,6 +794,7 @@ def train(
     net_arch: list[int] | None = None,
     stop_gate: float | None = 3.0,
     release_gate: float | None = None,
+    conditions: str = "env",
     hyperparameters: dict[str, Any] | None = None,
     out: str | Path = "runs/policies/release.zip",
     checkpoint_freq: int = 20_000,
@@ -785,6 +816,7 @@ def train(
     steps N envs, one per worker subprocess, with ``SubprocVecEnv`` (start method
     :data:`SUBPROC_START_METHOD`); ``n_envs`` must then be None or N. Either way env ``i`` is
     seeded ``seed + i`` at its first reset and carries the same Monitor and action-gate wrappers.
+    ``conditions`` is ``--conditions`` (:data:`~handover_gym.evaluation.wide_training.CONDITIONS`).
     ``warm_start`` names a teacher policy (a policy spec, e.g. ``"graded-release"``) whose
     ``warm_start_episodes`` episodes the model is fitted to for ``warm_start_epochs`` epochs
     before PPO trains it (:mod:`handover_gym.evaluation.warm_start`).
@@ -798,11 +830,12 @@ def train(
         **{k: v for k, v in given.items() if k not in warm_keys}
     )
     teacher = _teacher(warm_start, warm_start_episodes, seed)
+    check_conditions(conditions)
     torch.set_num_threads(1)
     out_path = Path(out)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     activation = DEFAULT_ACTIVATION[algo]  # SB3's MlpPolicy default, written down in the card
-    vec = _vec_env(env_id, kwargs, n_envs, seed, envs, stop_gate, release_gate)
+    vec = _vec_env(env_id, kwargs, n_envs, seed, envs, stop_gate, release_gate, conditions)
     try:  # the env workers stop also when training fails
         model = ALGO_CLASSES[algo](
             "MlpPolicy",
@@ -978,6 +1011,7 @@ def main(argv: list[str] | None = None) -> int:
         net_arch=net_arch,
         stop_gate=None if args.stop_gate < 0 else args.stop_gate,
         release_gate=None if args.release_gate < 0 else args.release_gate,
+        conditions=args.conditions,
         hyperparameters=params,
         out=args.out,
         checkpoint_freq=args.checkpoint_freq,
