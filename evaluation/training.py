@@ -47,12 +47,7 @@ from handover_gym.detectors.fileio import atomic_write, machine, read_regular_fi
 from handover_gym.envs import DEFAULT_ENV_ID
 from handover_gym.envs.provenance import env_code_digest
 from handover_gym.evaluation.metrics import summarise
-from handover_gym.evaluation.runner import (
-    PolicySpec,
-    package_versions,
-    read_results,
-    run_suite,
-)
+from handover_gym.evaluation.runner import PolicySpec, package_versions, read_results, run_suite
 from handover_gym.evaluation.seeds import seed_range
 from handover_gym.evaluation.suites import load_suite
 from handover_gym.evaluation.sweep import import_tune, load_sweep, run_sweep
@@ -421,9 +416,7 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=seed_range("training").seeds.start)
     p.add_argument("--detector", default="wpt-rvm", help="detector in the observation")
     p.add_argument(
-        "--env-id",
-        default=DEFAULT_ENV_ID,
-        help=f"hand-over env to train on ({DEFAULT_ENV_ID})",
+        "--env-id", default=DEFAULT_ENV_ID, help=f"hand-over env to train on ({DEFAULT_ENV_ID})"
     )
     p.add_argument("--env-kwargs", default="{}", help="JSON object of extra env arguments")
     p.add_argument(
@@ -484,10 +477,7 @@ def _add_output_options(p: argparse.ArgumentParser) -> None:
         help="output .zip path (with --sweep: the sweep folder, default runs/sweeps/<name>)",
     )
     p.add_argument(
-        "--checkpoint-freq",
-        type=int,
-        default=20_000,
-        help="checkpoint every N steps (0: off)",
+        "--checkpoint-freq", type=int, default=20_000, help="checkpoint every N steps (0: off)"
     )
     p.add_argument(
         "--checkpoint-dir",
@@ -496,9 +486,7 @@ def _add_output_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--tensorboard", default=None, metavar="DIR", help="TensorBoard log folder")
     p.add_argument(
-        "--eval-suite",
-        default="quick",
-        help="suite for the card's evaluation score ('' skips)",
+        "--eval-suite", default="quick", help="suite for the card's evaluation score ('' skips)"
     )
     p.add_argument("--no-progress", action="store_true")
 
@@ -844,19 +832,13 @@ def train(
             device="cpu",
             verbose=0,
             tensorboard_log=tensorboard,
-            policy_kwargs={
-                "net_arch": arch,
-                "activation_fn": activation_class(activation),
-            },
+            policy_kwargs={"net_arch": arch, "activation_fn": activation_class(activation)},
             **params,
         )
         callback = _callbacks(
             timesteps, progress, checkpoint_freq, checkpoint_dir, n_envs, out_path
         )
-        machine_info = {
-            **machine(),
-            "env_code_digest": env_code_digest(),
-        }  # at the start
+        machine_info = {**machine(), "env_code_digest": env_code_digest()}  # at the start
         warm = None
         if teacher is not None:
             demo = dict(episodes=warm_start_episodes, epochs=warm_start_epochs, seed=seed)
