@@ -2,29 +2,30 @@
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
-import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol, SupportsFloat, cast
+from typing import Any, SupportsFloat, cast
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from handover_gym.detectors import check_probability_vector
+from handover_gym.envs.env_base import (
+    SceneEnv,
+    SimulationUnstable,
+    checked_frame_skip,
+    episode_scenario,
+    own_detector,
+)
 from handover_gym.envs.gripper import GripDriver, GripperSpec
 from handover_gym.envs.handover_scene import (
-    ARM_JOINTS,
     CONTACT_NAMES,
     GRIPPER_CLOSED,
     GRIPPER_OPEN,
     HOME_Q,
     STANDOFF,
-    HandOverScene,
     PeriodRecord,
     SceneOptions,
 )
@@ -40,7 +41,6 @@ from handover_gym.envs.partner import SLIP_SPEED, PartnerController
 from handover_gym.envs.scenario import Scenario, ScenarioDistribution, draw_scenario
 from handover_gym.envs.sensor import SensorSpec
 from handover_gym.envs.spaces import (
-    DETECTOR_CLASSES,
     GRAVITY,
     GRIP_LADDER_N,
     HOLD_LEVEL,
@@ -53,6 +53,7 @@ from handover_gym.envs.spaces import (
     Action,
     ArmCommand,
     action_space,
+    check_arm_and_level,
     event_time,
     grip_action_space,
     is_success,
@@ -61,7 +62,7 @@ from handover_gym.envs.spaces import (
 )
 from handover_gym.envs.wrench import einsum, inertial_wrench
 from handover_gym.envs.wrist import STATIC_WINDOW, EstimatedWrist
-from handover_gym.trajectories import ArmLimits, DampedLeastSquaresIK, JointTrajectoryGenerator
+from handover_gym.trajectories import ArmLimits
 
 FloatArray = NDArray[np.float64]
 
@@ -235,49 +236,7 @@ def resolve_version(version: HandOverVersion | Mapping[str, Any] | str) -> HandO
     )
 
 
-class Detector(Protocol):
-    """Streaming detector protocol (docs/interfaces.md)."""
-
-    classes_: Sequence[str]
-    rate_hz: float
-
-    def reset(self) -> None: ...
-
-    def push(self, samples: FloatArray, t0: float, dt: float) -> list[tuple[float, FloatArray]]: ...
-
-    @property
-    def probabilities(self) -> FloatArray: ...
-
-
-def own_detector(detector: object) -> Detector | None:
-    """The env's own streaming detector for ``detector``: loaded afresh from a bundled name or
-    a model path, or a copy of a given detector object (never shared between envs)."""
-    if detector is None:
-        return None
-    if isinstance(detector, str | os.PathLike):
-        from handover_gym.detectors import load_detector
-
-        try:
-            own: Any = load_detector(detector)
-        except (ValueError, OSError) as err:
-            raise ValueError(f"detector={str(detector)!r}: {err}") from err
-    else:
-        for attr in ("push", "reset", "probabilities", "classes_"):
-            if not hasattr(detector, attr):
-                raise TypeError(
-                    f"detector must be None, a model name or path, or a streaming detector "
-                    f"(missing {attr!r}); got {type(detector).__name__}"
-                )
-        own = copy.deepcopy(detector)
-    classes = tuple(own.classes_)
-    if classes != DETECTOR_CLASSES:
-        raise ValueError(
-            f"detector classes must be {DETECTOR_CLASSES} in this order, got {classes}"
-        )
-    return cast(Detector, own)
-
-
-class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
+class HandOverEnv(SceneEnv[NDArray[np.float32], np.int64]):
     """Robot-to-human hand-over with a wrist force/torque sensor (MuJoCo, Ruckig).
 
     ## Description
@@ -421,7 +380,14 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
     See each version's page; v0 and v1 are configurations of this one class.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012 (gym API)
+    _COPY_REFUSED = (
+        "a HandOverEnv cannot be pickled or copied after reset() (its MuJoCo state, "
+        "partner and detector buffers are not copied): copy it before reset(), or "
+        "build one with the same arguments and replay the scenario "
+        "(reset(options={'scenario': info['scenario']}))"
+    )
+    judge: EpisodeJudge
+    scenario: Scenario | None
 
     def __init__(
         self,
@@ -466,57 +432,28 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             slip_response=partner_slip_response,
         )
         self.collision_reflex = _checked_reflex(collision_reflex)
-        frame_skip = _checked_frame_skip(frame_skip)
+        frame_skip = checked_frame_skip(frame_skip)
         _check_bounded(
             collision_deadline=(collision_deadline, 60.0),
             outcome_weight=(outcome_weight, MAX_WEIGHT),
             delay_weight=(delay_weight, MAX_WEIGHT),
             force_weight=(force_weight, MAX_WEIGHT),
         )
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode={render_mode!r} is not one of {self.metadata['render_modes']}"
-            )
         self.frame_skip = frame_skip
         self.collision_deadline = float(collision_deadline)
         self.outcome_weight = float(outcome_weight)
         self.delay_weight = float(delay_weight)
         self.force_weight = float(force_weight)
-        self.render_mode = render_mode
-        self.width, self.height, self.camera = width, height, camera
 
         version = self.version
-        self.scene = HandOverScene(_scene_options(version))
-        _check_render(self.scene.model, width, height, camera)  # here, not at the first render
-        self.dt_physics = float(self.scene.model.opt.timestep)
-        self.control_dt = self.dt_physics * frame_skip
-        self.generator = self._arm_generator(version, max_velocity, max_acceleration, max_jerk)
+        self._build_scene(_scene_options(version), render_mode, width, height, camera)
+        self._build_arm(max_velocity, max_acceleration, max_jerk, version.brake_limits)
         self.wrist = None if version.sensor is None else EstimatedWrist(version.sensor)
-        self.ik = DampedLeastSquaresIK(
-            self.scene.model, "pinch", ARM_JOINTS, damping=1e-2, max_iterations=2
-        )
         self.detector = own_detector(detector)
         self._contacts = ContactIndex.from_names(CONTACT_NAMES)
 
         self._set_spaces(version.gripper is not None)
-        self._renderer: mujoco.Renderer | None = None
-        self.scenario: Scenario | None = None
-
-    def _arm_generator(
-        self, version: HandOverVersion, velocity: float, acceleration: float, jerk: float
-    ) -> JointTrajectoryGenerator:
-        """Ruckig for the 7 joints at the physics rate: the tracking limits (rad/s, rad/s²,
-        rad/s³) and, for a stop, the version's arm's braking limits."""
-        return JointTrajectoryGenerator(
-            7,
-            max_velocity=[velocity] * 7,
-            max_acceleration=[acceleration] * 7,
-            max_jerk=[jerk] * 7,
-            dt=self.dt_physics,
-            q_min=self.scene.arm_range[:, 0],
-            q_max=self.scene.arm_range[:, 1],
-            **_brake_kwargs(version.brake_limits),
-        )
+        self.scenario = None
 
     def _set_spaces(self, grip: bool) -> None:
         """The action and observation spaces of the version (``grip``: it commands the grip)
@@ -542,27 +479,11 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             )
         return ScenarioDistribution.create(**narrowing, calibrated_partner=calibrated)
 
-    # ------------------------------------------------------------------ pickling
-    def __reduce__(self) -> tuple[Any, ...]:
-        """Pickle (and ``copy.deepcopy``) rebuild the env from its arguments; mid-episode
-        that would silently give a fresh env, so it is refused."""
-        if self.scenario is not None:
-            raise TypeError(
-                "a HandOverEnv cannot be pickled or copied after reset() (its MuJoCo state, "
-                "partner and detector buffers are not copied): copy it before reset(), or "
-                "build one with the same arguments and replay the scenario "
-                "(reset(options={'scenario': info['scenario']}))"
-            )
-        return (_rebuild, (type(self), self._init_kwargs))
-
     # ------------------------------------------------------------------ reset
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        seed = _checked_seed(seed)
-        if options is not None and not isinstance(options, Mapping):
-            raise TypeError(f"options must be None or a dict, got {type(options).__name__}")
-        super().reset(seed=seed)
+        self._start_reset(seed, options)
         self.scenario = s = self._episode_scenario(options)
         scene = self.scene
 
@@ -600,7 +521,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
                 self.version.gripper, self.dt_physics, self._grip_command
             )
         self._reflex_pending = False
-        self._unstable_seen = scene.warning_counts[_UNSTABLE].copy()
+        self._watch_stability()
         self._overload = False
         self._relative_height: float | None = None  # the object above the partner's hand
         self._t = 0.0
@@ -647,26 +568,16 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
     def _episode_scenario(self, options: Mapping[str, Any] | None) -> Scenario:
         """The episode's scenario: ``options["scenario"]`` (a Scenario or its dict) replayed,
         or one drawn from ``self.np_random``; any other option is a ValueError."""
-        options = dict(options or {})
-        scenario = options.pop("scenario", None)
-        if options:
-            raise ValueError(f"unknown reset options {sorted(options)}; known: ['scenario']")
-        if scenario is None:
-            return draw_scenario(self.np_random, self.distribution)
-        if isinstance(scenario, dict):
-            return Scenario.from_dict(scenario)
-        if not isinstance(scenario, Scenario):
-            raise TypeError(f"scenario must be a Scenario or dict, got {type(scenario).__name__}")
-        return scenario
+        return episode_scenario(
+            options, Scenario, lambda: draw_scenario(self.np_random, self.distribution)
+        )
 
     # ------------------------------------------------------------------ step
     def step(
         self, action: Any
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
-        if self.scenario is None:
-            raise RuntimeError("call reset() before step()")
-        if self.judge.outcome is not None:
-            raise RuntimeError("the episode has ended; call reset()")
+        self._check_running()
+        assert self.scenario is not None
         action = self._take_action(action)
         scene = self.scene
         t = self._t
@@ -718,12 +629,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         self.judge.record(period, status)
         self._partner_senses(rec, times)
 
-        decisions: list[tuple[float, FloatArray]] = []
-        if self.detector is not None:
-            decisions = self.detector.push(rec.wrench, float(times[0]), dt)
-            for _, probs in decisions:
-                check_probability_vector(probs, len(DETECTOR_CLASSES), "the detector's output")
-
+        decisions = self._detect(rec.wrench, float(times[0]))
         peak = float(np.maximum.reduce(force_norm))  # .max(), unwrapped
         if self.collision_reflex is not None and peak > self.collision_reflex:
             self._reflex_pending = True
@@ -806,17 +712,6 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         published world keeps its fingers as they were (not driven open,
         ``docs/changelog.md``)."""
         return self._gripper_force if self._released and self._grip else None
-
-    def _check_stable(self) -> None:
-        """An unstable simulation is an error, never an outcome: MuJoCo flags bad
-        accelerations (and resets its state) when the physics diverges."""
-        grown = self.scene.warning_counts[_UNSTABLE] > self._unstable_seen
-        if np.logical_or.reduce(grown):  # .any(), unwrapped
-            kind = _UNSTABLE[int(np.argmax(grown))]
-            raise SimulationUnstable(
-                f"the simulation became unstable at t = {self._t:.3f} s "
-                f"({mujoco.mjtWarning(kind).name}); scenario: {self.scenario}"
-            )
 
     def _commanded_grip(self, times: FloatArray) -> tuple[FloatArray, FloatArray]:
         """A force-controlled gripper's tendon set-points and force limits: the force as its
@@ -943,11 +838,6 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         if self._phase == "hold" and self._probe_start is None and not self._released:
             self._probe_start = t
 
-    def _grip_measured(self) -> float:
-        """The grip force the gripper's motor applies (N per pad): its current, the tendon
-        actuator's force over the two pads."""
-        return 0.5 * abs(float(self.scene.data.actuator_force[self.scene.gripper_act]))
-
     def _apply_action(self, action: Action, t: float) -> None:
         gen = self.generator
         if action == Action.RELEASE and not self._released:
@@ -1049,10 +939,6 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         self._noise_ready = (self._noise_block, noise[n:])
         return noise[:n]
 
-    def outcome_at_time_limit(self) -> str:
-        """The outcome of the episode if a time limit cuts it now (see ``Episode End``)."""
-        return self.judge.outcome_at_time_limit()
-
     # ------------------------------------------------------------------ obs / info
     def _observation(
         self, wrench: FloatArray, held_load: FloatArray, force_peak: float, torque_peak: float
@@ -1095,10 +981,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
         scene = self.scene
         assert self.scenario is not None
         grip = float(np.minimum.reduce(scene.partner_squeeze()))  # np.min, unwrapped
-        truth = self.judge.truth()._asdict()
-        truth["collision_times"] = list(truth["collision_times"])
-        truth["collision_objects"] = list(truth["collision_objects"])
-        truth["load_transfer_times"] = list(truth["load_transfer_times"])
+        truth = self._truth_dict("load_transfer_times")
         truth.update(
             partner_state=self.partner.phase,
             partner_holding=bool(self.scenario.grip_holds(grip)),
@@ -1106,12 +989,7 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             object_height=float(scene.data.xpos[scene.object_body][2]),
             behaviour=self.scenario.behaviour,
         )
-        return {
-            "ft": wrench,
-            "ft_raw": wrench_raw,
-            "ft_time": times,
-            "time": self._t,
-            "phase": self._phase,
+        own = {
             "release_time": event_time(self._release_time),
             "stop_time": event_time(self._stop_time),
             "retract_time": event_time(self._retract_time),
@@ -1121,43 +999,8 @@ class HandOverEnv(gym.Env[NDArray[np.float32], np.int64]):
             "reflex": self._reflex_pending,
             "grip_command": float(self._grip_command),
             "grip_force": self._grip_measured(),
-            "outcome": truth["outcome"],
-            "truth": truth,
-            "detector": {
-                "times": [float(tt) for tt, _ in decisions],
-                "probabilities": [[float(p) for p in probs] for _, probs in decisions],
-            },
         }
-
-    # ------------------------------------------------------------------ render / close
-    def render(self) -> NDArray[np.uint8] | None:
-        if self.render_mode is None:
-            gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
-            return None
-        if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.scene.model, self.height, self.width)
-        self._renderer.update_scene(self.scene.data, camera=self.camera)
-        return self._renderer.render()
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-
-def _rebuild(cls: type[HandOverEnv], kwargs: dict[str, Any]) -> HandOverEnv:
-    return cls(**kwargs)
-
-
-def _checked_seed(seed: Any) -> int | None:
-    """A reset seed: None or an int >= 0 (NumPy integers too, not bools)."""
-    if seed is not None and (
-        not isinstance(seed, int | np.integer) or isinstance(seed, bool | np.bool_)
-    ):
-        raise TypeError(f"seed must be None or an int >= 0, got {type(seed).__name__}")
-    if seed is not None and seed < 0:
-        raise ValueError(f"seed must be None or an int >= 0, got {seed!r}")
-    return None if seed is None else int(seed)
+        return self._info_layout(wrench, wrench_raw, times, truth, decisions, own)
 
 
 def _checked_reflex(collision_reflex: Any) -> float | None:
@@ -1174,21 +1017,6 @@ def _checked_reflex(collision_reflex: Any) -> float | None:
     return None if collision_reflex is None else float(collision_reflex)
 
 
-def _checked_frame_skip(frame_skip: Any) -> int:
-    """The control period in physics steps, an int in [1, :data:`MAX_FRAME_SKIP`]."""
-    if (
-        isinstance(frame_skip, bool)
-        or not isinstance(frame_skip, int | np.integer)
-        or not 1 <= frame_skip <= MAX_FRAME_SKIP
-    ):
-        raise ValueError(
-            f"frame_skip must be an int in [1, {MAX_FRAME_SKIP}] (physics steps of 1 ms per "
-            f"env step: at most the static window measured before an episode), got "
-            f"{frame_skip!r}"
-        )
-    return int(frame_skip)
-
-
 def _check_bounded(**values: tuple[Any, float]) -> None:
     """Each ``name=(value, high)`` a number in ``[0, high]``, in the order given."""
     for name, (value, high) in values.items():
@@ -1198,37 +1026,6 @@ def _check_bounded(**values: tuple[Any, float]) -> None:
             or not 0 <= value <= high
         ):
             raise ValueError(f"{name} must be a number in [0, {high:g}], got {value!r}")
-
-
-def _check_render(model: mujoco.MjModel, width: Any, height: Any, camera: Any) -> None:
-    """The render size within the scene's offscreen buffer, a camera the scene has."""
-    for name, size, limit in (
-        ("width", width, model.vis.global_.offwidth),
-        ("height", height, model.vis.global_.offheight),
-    ):
-        if isinstance(size, bool) or not isinstance(size, int | np.integer):
-            raise TypeError(f"{name} must be an int (px), got {type(size).__name__}")
-        if not 1 <= size <= limit:
-            raise ValueError(
-                f"{name} must be in [1, {limit}] px (the scene's offscreen buffer), got {size!r}"
-            )
-    cameras = [model.camera(i).name for i in range(model.ncam)]
-    if not isinstance(camera, str) or camera not in cameras:
-        raise ValueError(f"camera must be one of {cameras}, got {camera!r}")
-
-
-#: MuJoCo's warnings of a diverging simulation.
-_UNSTABLE = np.array(
-    [
-        int(mujoco.mjtWarning.mjWARN_BADQACC),
-        int(mujoco.mjtWarning.mjWARN_BADQPOS),
-        int(mujoco.mjtWarning.mjWARN_BADQVEL),
-    ]
-)
-
-
-class SimulationUnstable(RuntimeError):
-    """The physics diverged: the episode cannot be scored."""
 
 
 def _scene_options(version: HandOverVersion) -> SceneOptions:
@@ -1241,33 +1038,13 @@ def _scene_options(version: HandOverVersion) -> SceneOptions:
     )
 
 
-def _brake_kwargs(limits: ArmLimits | None) -> dict[str, Any]:
-    """The generator's braking limits from a real arm's datasheet (none: tracking limits)."""
-    if limits is None:
-        return {}
-    return {
-        "brake_acceleration": list(limits.max_acceleration),
-        "brake_jerk": list(limits.max_jerk),
-    }
-
-
 _ACTIONS = tuple(Action(i) for i in range(4))
 
 
 def _check_grip_action(action: Any) -> tuple[ArmCommand, int]:
     """A grip-commanding version's action as (arm command, grip level); anything but two
     integers (arm in [0, 3], level in [0, 11]) is a ValueError."""
-    arr = np.asarray(action)
-    levels = len(GRIP_LADDER_N)
-    if arr.shape != (2,) or arr.dtype.kind not in "iu":
-        raise ValueError(
-            f"action must be two ints [arm in 0..3, grip level in 0..{levels - 1}], got {action!r}"
-        )
-    arm, level = int(arr[0]), int(arr[1])
-    if not 0 <= arm < len(ArmCommand) or not 0 <= level < levels:
-        raise ValueError(
-            f"action must be two ints [arm in 0..3, grip level in 0..{levels - 1}], got {action!r}"
-        )
+    arm, level = check_arm_and_level(action, len(ArmCommand))
     return ArmCommand(arm), level
 
 

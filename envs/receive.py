@@ -6,35 +6,30 @@ from collections.abc import Mapping, Sequence
 from typing import Any, SupportsFloat, cast
 
 import gymnasium as gym
-import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from handover_gym.detectors import check_probability_vector
+from handover_gym.envs.env_base import (
+    SceneEnv,
+    checked_frame_skip,
+    episode_scenario,
+    own_detector,
+)
 from handover_gym.envs.giver import FINGER_CLOSED, GiverController
 from handover_gym.envs.gripper import ROBOTIQ_2F85, GripDriver
 from handover_gym.envs.handover import (
-    _UNSTABLE,
     GRIPPER_SPAN,
     WORKSPACE_HIGH,
     WORKSPACE_LOW,
-    SimulationUnstable,
-    _brake_kwargs,
-    _check_render,
-    _checked_frame_skip,
-    _checked_seed,
     _scene_options,
-    own_detector,
 )
 from handover_gym.envs.handover_scene import (
-    ARM_JOINTS,
     CONTACT_NAMES,
     GRIPPER_CLOSED,
     GRIPPER_OPEN,
     HOME_Q,
     STANDOFF,
     TABLE_DIP,
-    HandOverScene,
 )
 from handover_gym.envs.handover_v2 import V2
 from handover_gym.envs.judge import ContactIndex
@@ -54,10 +49,9 @@ from handover_gym.envs.receive_spaces import (
     receive_observation_space,
     receive_saturation_bounds,
 )
-from handover_gym.envs.spaces import DETECTOR_CLASSES, GRAVITY, GRIP_LADDER_N
+from handover_gym.envs.spaces import GRAVITY, GRIP_LADDER_N
 from handover_gym.envs.wrench import inertial_wrench
 from handover_gym.envs.wrist import STATIC_WINDOW, EstimatedWrist
-from handover_gym.trajectories import DampedLeastSquaresIK, JointTrajectoryGenerator
 
 FloatArray = NDArray[np.float64]
 
@@ -70,7 +64,7 @@ RETRACT_BACKOFF = 0.15
 BACKOFF_IK_CALLS = 25
 
 
-class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
+class ReceiveEnv(SceneEnv[NDArray[np.float32], NDArray[np.int64]]):
     """Human-to-robot hand-over: the robot takes the object from a giver (MuJoCo, Ruckig).
 
     ## Description
@@ -171,7 +165,12 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
     - v0: the first version (``docs/changelog.md``).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012 (gym API)
+    _COPY_REFUSED = (
+        "a ReceiveEnv cannot be pickled or copied after reset(): copy it before "
+        "reset(), or replay the scenario (reset(options={'scenario': info['scenario']}))"
+    )
+    judge: ReceiveJudge
+    scenario: ReceiveScenario | None
 
     def __init__(
         self,
@@ -204,58 +203,24 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
             obstacle_probability=obstacle_probability,
             noise_scale=noise_scale,
         )
-        self.frame_skip = _checked_frame_skip(frame_skip)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode={render_mode!r} is not one of {self.metadata['render_modes']}"
-            )
-        self.render_mode = render_mode
-        self.width, self.height, self.camera = width, height, camera
+        self.frame_skip = checked_frame_skip(frame_skip)
         self.version = V2
-        self.scene = HandOverScene(_scene_options(V2))
-        _check_render(self.scene.model, width, height, camera)
-        self.dt_physics = float(self.scene.model.opt.timestep)
-        self.control_dt = self.dt_physics * self.frame_skip
-        self.generator = JointTrajectoryGenerator(
-            7,
-            max_velocity=[max_velocity] * 7,
-            max_acceleration=[max_acceleration] * 7,
-            max_jerk=[max_jerk] * 7,
-            dt=self.dt_physics,
-            q_min=self.scene.arm_range[:, 0],
-            q_max=self.scene.arm_range[:, 1],
-            **_brake_kwargs(V2.brake_limits),
-        )
+        self._build_scene(_scene_options(V2), render_mode, width, height, camera)
+        self._build_arm(max_velocity, max_acceleration, max_jerk, V2.brake_limits)
         assert V2.sensor is not None
         self.wrist = EstimatedWrist(V2.sensor)
-        self.ik = DampedLeastSquaresIK(
-            self.scene.model, "pinch", ARM_JOINTS, damping=1e-2, max_iterations=2
-        )
         self.detector = own_detector(detector)
         self._contacts = ContactIndex.from_names(CONTACT_NAMES)
         self.action_space = cast("gym.spaces.Space[NDArray[np.int64]]", receive_action_space())
         self.observation_space = receive_observation_space()
         self._obs_low, self._obs_high = receive_saturation_bounds()
-        self._renderer: mujoco.Renderer | None = None
-        self.scenario: ReceiveScenario | None = None
-
-    def __reduce__(self) -> tuple[Any, ...]:
-        """Pickle rebuilds the env from its arguments; refused mid-episode (as HandOver)."""
-        if self.scenario is not None:
-            raise TypeError(
-                "a ReceiveEnv cannot be pickled or copied after reset(): copy it before "
-                "reset(), or replay the scenario (reset(options={'scenario': info['scenario']}))"
-            )
-        return (_rebuild, (type(self), self._init_kwargs))
+        self.scenario = None
 
     # ------------------------------------------------------------------ reset
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        seed = _checked_seed(seed)
-        if options is not None and not isinstance(options, Mapping):
-            raise TypeError(f"options must be None or a dict, got {type(options).__name__}")
-        super().reset(seed=seed)
+        self._start_reset(seed, options)
         self.scenario = s = self._episode_scenario(options)
         self.giver = self._place(s)
         self.generator.reset(np.array(HOME_Q))
@@ -277,7 +242,7 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
         self._stop_time: float | None = None
         self._backoff: FloatArray | None = None
         self._retract_step = -1
-        self._unstable_seen = self.scene.warning_counts[_UNSTABLE].copy()
+        self._watch_stability()
         scene = self.scene
         self.judge = ReceiveJudge(s, self._contacts, float(scene.data.xpos[scene.object_body][2]))
         if self.detector is not None:
@@ -290,19 +255,13 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
         return obs, info
 
     def _episode_scenario(self, options: Mapping[str, Any] | None) -> ReceiveScenario:
-        options = dict(options or {})
-        scenario = options.pop("scenario", None)
-        if options:
-            raise ValueError(f"unknown reset options {sorted(options)}; known: ['scenario']")
-        if scenario is None:
-            return draw_receive_scenario(self.np_random, self.distribution)
-        if isinstance(scenario, dict):
-            return ReceiveScenario.from_dict(scenario)
-        if not isinstance(scenario, ReceiveScenario):
-            raise TypeError(
-                f"scenario must be a ReceiveScenario or dict, got {type(scenario).__name__}"
-            )
-        return scenario
+        """The episode's scenario: ``options["scenario"]`` (a ReceiveScenario or its dict)
+        replayed, or one drawn from ``self.np_random``; any other option is a ValueError."""
+        return episode_scenario(
+            options,
+            ReceiveScenario,
+            lambda: draw_receive_scenario(self.np_random, self.distribution),
+        )
 
     def _place(self, s: ReceiveScenario) -> GiverController:
         """Place the episode (HandOver's geometry, the object in the giver's hand) and build
@@ -369,10 +328,8 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
     def step(
         self, action: Any
     ) -> tuple[NDArray[np.float32], SupportsFloat, bool, bool, dict[str, Any]]:
-        if self.scenario is None:
-            raise RuntimeError("call reset() before step()")
-        if self.judge.outcome is not None:
-            raise RuntimeError("the episode has ended; call reset()")
+        self._check_running()
+        assert self.scenario is not None
         arm_command, level = check_receive_action(action)
         self._apply(arm_command, GRIP_LADDER_N[level])
         scene, n, dt = self.scene, self.frame_skip, self.dt_physics
@@ -393,11 +350,7 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
         self._steps += 1
         self._t = self._steps * n * dt
         outcome = self._judge(sensordata, rec, times)
-        decisions: list[tuple[float, FloatArray]] = []
-        if self.detector is not None:
-            decisions = self.detector.push(rec.wrench, float(times[0]), dt)
-            for _, probs in decisions:
-                check_probability_vector(probs, len(DETECTOR_CLASSES), "the detector's output")
+        decisions = self._detect(rec.wrench, float(times[0]))
         reward = 0.0
         if outcome is not None:
             good = is_receive_success(
@@ -515,19 +468,6 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
         self.judge.record(period, status)
         return self.judge.decide(period, status, self.giver.phase)
 
-    def _check_stable(self) -> None:
-        grown = self.scene.warning_counts[_UNSTABLE] > self._unstable_seen
-        if grown.any():
-            kind = _UNSTABLE[int(np.argmax(grown))]
-            raise SimulationUnstable(
-                f"the simulation became unstable at t = {self._t:.3f} s "
-                f"({mujoco.mjtWarning(kind).name}); scenario: {self.scenario}"
-            )
-
-    def outcome_at_time_limit(self) -> str:
-        """The outcome of the episode if a time limit cuts it now (``timeout``)."""
-        return self.judge.outcome_at_time_limit()
-
     # ------------------------------------------------------------------ obs / info
     def _observation(self, wrench: FloatArray, held_load: FloatArray) -> NDArray[np.float32]:
         scene = self.scene
@@ -549,9 +489,6 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
         np.minimum(np.maximum(obs, self._obs_low, out=obs), self._obs_high, out=obs)
         return obs.astype(np.float32)
 
-    def _grip_measured(self) -> float:
-        return 0.5 * abs(float(self.scene.data.actuator_force[self.scene.gripper_act]))
-
     def _info(
         self,
         wrench: FloatArray,
@@ -559,46 +496,15 @@ class ReceiveEnv(gym.Env[NDArray[np.float32], NDArray[np.int64]]):
         times: FloatArray,
         decisions: list[tuple[float, FloatArray]],
     ) -> dict[str, Any]:
-        truth = self.judge.truth()._asdict()
-        truth["collision_times"] = list(truth["collision_times"])
-        truth["collision_objects"] = list(truth["collision_objects"])
+        truth = self._truth_dict()
         assert self.scenario is not None
         truth.update(giver=self.scenario.giver, giver_phase=self.giver.phase)
-        return {
-            "ft": wrench,
-            "ft_raw": wrench_raw,
-            "ft_time": times,
-            "time": self._t,
-            "phase": self._phase,
+        own = {
             "grip_command": float(self._grip_command),
             "grip_force": self._grip_measured(),
             "giver_phase": self.giver.phase,
-            "outcome": truth["outcome"],
-            "truth": truth,
-            "detector": {
-                "times": [float(tt) for tt, _ in decisions],
-                "probabilities": [[float(p) for p in probs] for _, probs in decisions],
-            },
         }
-
-    # ------------------------------------------------------------------ render / close
-    def render(self) -> NDArray[np.uint8] | None:
-        if self.render_mode is None:
-            gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array'")
-            return None
-        if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.scene.model, self.height, self.width)
-        self._renderer.update_scene(self.scene.data, camera=self.camera)
-        return self._renderer.render()
-
-    def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-
-def _rebuild(cls: type[ReceiveEnv], kwargs: dict[str, Any]) -> ReceiveEnv:
-    return cls(**kwargs)
+        return self._info_layout(wrench, wrench_raw, times, truth, decisions, own)
 
 
 __all__ = ["ReceiveEnv"]

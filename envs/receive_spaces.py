@@ -29,8 +29,11 @@ from handover_gym.envs.spaces import (
     DETECTOR_CLASSES,
     FORCE_RANGE,
     GRIP_LADDER_N,
-    TORQUE_RANGE,
     ObsEntry,
+    block_bounds,
+    block_slices,
+    check_arm_and_level,
+    saturate_torques,
 )
 
 # -- actions --------------------------------------------------------------------------------
@@ -140,35 +143,23 @@ class ReceiveObsIndex(NamedTuple):
     detector: slice
 
 
-def _slices() -> ReceiveObsIndex:
-    start, out = 0, {}
-    for entry in RECEIVE_OBS_ENTRIES:
-        out[entry.name] = slice(start, start + entry.length)
-        start += entry.length
-    return ReceiveObsIndex(**out)
-
-
 #: Where each block lives in the Receive observation.
-RECEIVE_OBS: ReceiveObsIndex = _slices()
+RECEIVE_OBS: ReceiveObsIndex = ReceiveObsIndex(**block_slices(RECEIVE_OBS_ENTRIES))
 RECEIVE_OBS_SIZE: int = RECEIVE_OBS[-1].stop
 
 
 def receive_saturation_bounds() -> tuple[np.ndarray, np.ndarray]:
     """Element-wise ``(low, high)`` the env clips observations to (float64): the block
     bounds, with the torque components of the wrench blocks at ±:data:`TORQUE_RANGE`."""
-    low = np.concatenate([np.full(e.length, e.low) for e in RECEIVE_OBS_ENTRIES])
-    high = np.concatenate([np.full(e.length, e.high) for e in RECEIVE_OBS_ENTRIES])
-    for where in (RECEIVE_OBS.wrench, RECEIVE_OBS.wrench_mean):
-        torques = slice(where.start + 3, where.stop)
-        low[torques], high[torques] = -TORQUE_RANGE, TORQUE_RANGE
+    low, high = block_bounds(RECEIVE_OBS_ENTRIES, np.float64)
+    saturate_torques(low, high, (RECEIVE_OBS.wrench, RECEIVE_OBS.wrench_mean))
     return low, high
 
 
 def receive_observation_space() -> spaces.Box[np.float32]:
     """The Receive observation space (``Box(27,)`` float32, the documented block bounds)."""
-    low = np.concatenate([np.full(e.length, e.low) for e in RECEIVE_OBS_ENTRIES])
-    high = np.concatenate([np.full(e.length, e.high) for e in RECEIVE_OBS_ENTRIES])
-    return spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
+    low, high = block_bounds(RECEIVE_OBS_ENTRIES, np.float32)
+    return spaces.Box(low, high, dtype=np.float32)
 
 
 def receive_action_space() -> spaces.MultiDiscrete:
@@ -180,16 +171,7 @@ def receive_action_space() -> spaces.MultiDiscrete:
 def check_receive_action(action: object) -> tuple[ReceiveArm, int]:
     """A Receive action as (arm command, grip level); anything but two integers (arm in
     [0, 2], level in [0, 11]) is a ValueError."""
-    arr = np.asarray(action)
-    levels = len(GRIP_LADDER_N)
-    message = (
-        f"action must be two ints [arm in 0..2, grip level in 0..{levels - 1}], got {action!r}"
-    )
-    if arr.shape != (2,) or arr.dtype.kind not in "iu":
-        raise ValueError(message)
-    arm, level = int(arr[0]), int(arr[1])
-    if not 0 <= arm < len(ReceiveArm) or not 0 <= level < levels:
-        raise ValueError(message)
+    arm, level = check_arm_and_level(action, len(ReceiveArm))
     return ReceiveArm(arm), level
 
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from enum import IntEnum
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from gymnasium import spaces
@@ -297,16 +297,64 @@ class ObsIndex(NamedTuple):
     detector: slice
 
 
-def _slices() -> ObsIndex:
+def block_slices(entries: Sequence[ObsEntry]) -> dict[str, slice]:
+    """Where each block of an observation laid out as ``entries`` lives, by name.
+
+    >>> block_slices(OBS_ENTRIES[:2])
+    {'wrench': slice(0, 6, None), 'wrench_mean': slice(6, 12, None)}
+    """
     start, out = 0, {}
-    for entry in OBS_ENTRIES:
+    for entry in entries:
         out[entry.name] = slice(start, start + entry.length)
         start += entry.length
-    return ObsIndex(**out)
+    return out
+
+
+def block_bounds(
+    entries: Sequence[ObsEntry], dtype: type[np.floating[Any]]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Element-wise ``(low, high)`` of an observation laid out as ``entries``: each block's
+    bounds, as ``dtype``."""
+    size = sum(e.length for e in entries)
+    low = np.empty(size, dtype=dtype)
+    high = np.empty(size, dtype=dtype)
+    start = 0
+    for entry in entries:
+        low[start : start + entry.length] = entry.low
+        high[start : start + entry.length] = entry.high
+        start += entry.length
+    return low, high
+
+
+def saturate_torques(low: np.ndarray, high: np.ndarray, wrenches: Sequence[slice]) -> None:
+    """Set the torque components (the last three) of the ``wrenches`` blocks of the bounds
+    ``low`` and ``high`` to ±:data:`TORQUE_RANGE`, in place."""
+    for where in wrenches:
+        torques = slice(where.start + 3, where.stop)
+        low[torques], high[torques] = -TORQUE_RANGE, TORQUE_RANGE
+
+
+def check_arm_and_level(action: object, arms: int) -> tuple[int, int]:
+    """A two-part action as ``(arm, grip level)``; anything but two integers (arm in
+    [0, ``arms`` - 1], level in [0, 11]: :data:`GRIP_LADDER_N`) is a ValueError.
+
+    >>> check_arm_and_level([1, 11], 4)
+    (1, 11)
+    """
+    arr = np.asarray(action)
+    levels = len(GRIP_LADDER_N)
+    if arr.shape == (2,) and arr.dtype.kind in "iu":
+        arm, level = int(arr[0]), int(arr[1])
+        if 0 <= arm < arms and 0 <= level < levels:
+            return arm, level
+    raise ValueError(
+        f"action must be two ints [arm in 0..{arms - 1}, grip level in 0..{levels - 1}], "
+        f"got {action!r}"
+    )
 
 
 #: Where each block lives in the observation vector.
-OBS: ObsIndex = _slices()
+OBS: ObsIndex = ObsIndex(**block_slices(OBS_ENTRIES))
 OBS_SIZE: int = OBS[-1].stop
 
 
@@ -316,23 +364,10 @@ def obs_entries(grip: bool = False) -> tuple[ObsEntry, ...]:
     return OBS_ENTRIES + GRIP_OBS_ENTRIES if grip else OBS_ENTRIES
 
 
-def _block_bounds(grip: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    entries = obs_entries(grip)
-    size = sum(e.length for e in entries)
-    low = np.empty(size, dtype=np.float32)
-    high = np.empty(size, dtype=np.float32)
-    start = 0
-    for entry in entries:
-        low[start : start + entry.length] = entry.low
-        high[start : start + entry.length] = entry.high
-        start += entry.length
-    return low, high
-
-
 def observation_space(grip: bool = False) -> spaces.Box[np.float32]:
     """The hand-over observation space (``Box(29,)`` float32, the documented block bounds;
     ``Box(31,)`` with the grip blocks)."""
-    low, high = _block_bounds(grip)
+    low, high = block_bounds(obs_entries(grip), np.float32)
     return spaces.Box(low, high, dtype=np.float32)
 
 
@@ -342,11 +377,9 @@ def saturation_bounds(grip: bool = False) -> tuple[np.ndarray, np.ndarray]:
     The block bounds of :func:`observation_space`, with the torque components of ``wrench``
     and ``wrench_mean`` at ±:data:`TORQUE_RANGE`.
     """
-    low32, high32 = _block_bounds(grip)
+    low32, high32 = block_bounds(obs_entries(grip), np.float32)
     low, high = low32.astype(np.float64), high32.astype(np.float64)
-    for where in (OBS.wrench, OBS.wrench_mean):
-        torques = slice(where.start + 3, where.stop)
-        low[torques], high[torques] = -TORQUE_RANGE, TORQUE_RANGE
+    saturate_torques(low, high, (OBS.wrench, OBS.wrench_mean))
     return low, high
 
 
@@ -399,6 +432,9 @@ __all__ = [
     "ObsEntry",
     "ObsIndex",
     "action_space",
+    "block_bounds",
+    "block_slices",
+    "check_arm_and_level",
     "event_time",
     "expected_outcome",
     "grip_action_space",
@@ -408,5 +444,6 @@ __all__ = [
     "obs_entries",
     "observation_space",
     "obstacle_hits",
+    "saturate_torques",
     "saturation_bounds",
 ]
