@@ -461,6 +461,13 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--warm-start-epochs", type=int, default=30, help="behaviour-cloning epochs")
     p.add_argument(
+        "--warm-start-rounds",
+        type=int,
+        default=0,
+        help="DAgger rounds after the teacher's episodes: as many episodes of the model's own, "
+        "labelled by the teacher, each followed by a fit to all gathered (default 0)",
+    )
+    p.add_argument(
         "--set",
         action="append",
         default=[],
@@ -796,6 +803,7 @@ def train(
     warm_start: str | None = None,
     warm_start_episodes: int = 300,
     warm_start_epochs: int = 30,
+    warm_start_rounds: int = 0,
 ) -> Path:
     """Train and save a policy zip plus its JSON card; return the zip path.
 
@@ -807,17 +815,24 @@ def train(
     ``conditions`` is ``--conditions`` (:data:`~handover_gym.evaluation.wide_training.CONDITIONS`).
     ``warm_start`` names a teacher policy (a policy spec, e.g. ``"graded-release"``) whose
     ``warm_start_episodes`` episodes the model is fitted to for ``warm_start_epochs`` epochs
-    before PPO trains it (:mod:`handover_gym.evaluation.warm_start`).
+    before PPO trains it, then ``warm_start_rounds`` times as many episodes of the model's
+    own, labelled by the teacher (DAgger; :mod:`handover_gym.evaluation.warm_start`).
     """
     given = dict(locals())  # the arguments as called, before any other local is bound
     import torch
 
     # everything is checked before anything is built or written (as check_sweep_trials does)
-    warm_keys = ("command", "warm_start", "warm_start_episodes", "warm_start_epochs")
+    warm_keys = (
+        "command",
+        "warm_start",
+        "warm_start_episodes",
+        "warm_start_epochs",
+        "warm_start_rounds",
+    )
     n_envs, kwargs, params, arch = _prepare(
         **{k: v for k, v in given.items() if k not in warm_keys}
     )
-    teacher = _teacher(warm_start, warm_start_episodes, seed)
+    teacher = _teacher(warm_start, warm_start_episodes, warm_start_rounds, seed)
     check_conditions(conditions)
     torch.set_num_threads(1)
     out_path = Path(out)
@@ -841,7 +856,12 @@ def train(
         machine_info = {**machine(), "env_code_digest": env_code_digest()}  # at the start
         warm = None
         if teacher is not None:
-            demo = dict(episodes=warm_start_episodes, epochs=warm_start_epochs, seed=seed)
+            demo = dict(
+                episodes=warm_start_episodes,
+                epochs=warm_start_epochs,
+                rounds=warm_start_rounds,
+                seed=seed,
+            )
             warm = _warm_start(model, teacher, env_id, kwargs, stop_gate, release_gate, demo)
             warm["teacher"] = warm_start
         start = time.perf_counter()
@@ -871,15 +891,20 @@ def train(
     return out_path
 
 
-def _teacher(spec: str | None, episodes: int, seed: int) -> Any:
+def _teacher(spec: str | None, episodes: int, rounds: int, seed: int) -> Any:
     """The warm start's teacher built from its policy spec (None without a warm start); the
-    episode count and seeds checked (:mod:`handover_gym.evaluation.warm_start`)."""
+    episode count, rounds and seeds checked (:mod:`handover_gym.evaluation.warm_start`)."""
+    if isinstance(rounds, bool) or not isinstance(rounds, int) or not 0 <= rounds <= 20:
+        raise ValueError(f"warm-start rounds must be an int in [0, 20], got {rounds!r}")
     if spec is None:
+        if rounds:
+            raise ValueError("warm-start rounds need a warm-start teacher (--warm-start)")
         return None
     from handover_gym.evaluation import warm_start
     from handover_gym.policies import make_policy, parse_policy_spec
 
     warm_start.check_counts(episodes, seed)
+    warm_start.check_counts(episodes * (1 + rounds), seed)
     name, policy_kwargs = parse_policy_spec(spec)
     return make_policy(name, **policy_kwargs)
 
@@ -893,31 +918,42 @@ def _warm_start(
     release_gate: float | None,
     demo: dict[str, int],
 ) -> dict[str, Any]:
-    """Fit ``model`` to the teacher's demonstrations (``demo``: episodes, epochs, seed); the
-    figures the card records."""
+    """Fit ``model`` to the teacher's demonstrations, then to ``demo["rounds"]`` rounds of its
+    own episodes labelled by the teacher (``demo``: episodes per round, epochs, rounds,
+    seed); the figures the card records, per round."""
     from handover_gym.evaluation import warm_start
 
     env = make_env(env_id, **kwargs)
+    gamma = float(getattr(model, "gamma", 0.99))
+    rounds: list[dict[str, Any]] = []
+    demos = None
     try:
-        demos = warm_start.collect_demonstrations(
-            env,
-            teacher,
-            demo["episodes"],
-            demo["seed"],
-            gamma=float(getattr(model, "gamma", 0.99)),
-            stop_gate=stop_gate,
-            release_gate=release_gate,
-        )
+        for r in range(demo["rounds"] + 1):
+            new = warm_start.collect_demonstrations(
+                env,
+                teacher,
+                demo["episodes"],
+                demo["seed"],
+                gamma=gamma,
+                stop_gate=stop_gate,
+                release_gate=release_gate,
+                student=model if r > 0 else None,
+                first_episode=r * demo["episodes"],
+            )
+            demos = new if demos is None else warm_start.merge(demos, new)
+            fit = warm_start.pretrain(model, demos, epochs=demo["epochs"], seed=demo["seed"] + r)
+            rounds.append(
+                {
+                    "played_by": "student" if r > 0 else "teacher",
+                    "seeds": list(new.seeds),
+                    "outcomes": new.outcomes,
+                    "seconds": round(new.seconds, 1),
+                    "fit": fit,
+                }
+            )
     finally:
         env.close()
-    fit = warm_start.pretrain(model, demos, epochs=demo["epochs"], seed=demo["seed"])
-    return {
-        "episodes": demos.episodes,
-        "seeds": list(demos.seeds),
-        "outcomes": demos.outcomes,
-        "demonstration_seconds": round(demos.seconds, 1),
-        "fit": fit,
-    }
+    return {"episodes_per_round": demo["episodes"], "epochs": demo["epochs"], "rounds": rounds}
 
 
 def _write_card(zip_path: Path, card: dict[str, Any]) -> None:
@@ -1005,6 +1041,7 @@ def main(argv: list[str] | None = None) -> int:
         warm_start=args.warm_start,
         warm_start_episodes=args.warm_start_episodes,
         warm_start_epochs=args.warm_start_epochs,
+        warm_start_rounds=args.warm_start_rounds,
     )
     card = json.loads(card_path(path).read_text())
     print(f"saved {path} and {card_path(path).name}")

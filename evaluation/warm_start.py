@@ -9,12 +9,17 @@ teacher's actions, the critic to the teacher's discounted returns, and PPO then 
 the teacher with the env's own reward. What is learned still comes from the observation only:
 the teacher's internal state (its stage, its streak counters) is not shown to the student.
 
-The demonstrations are episodes of the training env, played by the teacher on seeds of the
-``training`` block (:mod:`handover_gym.evaluation.seeds`): seed ``seed +``
-:data:`DEMO_SEED_OFFSET` ``+ i`` for episode ``i`` (never a suite's). Each recorded action is
-the one the env executed: the teacher's, through the same action gates the training applies
+The demonstrations are episodes of the training env on seeds of the ``training`` block
+(:mod:`handover_gym.evaluation.seeds`): seed ``seed +`` :data:`DEMO_SEED_OFFSET` ``+ i`` for
+the ``i``-th episode over all rounds (never a suite's). Each label is the teacher's action
+through the same action gates the training applies
 (:func:`~handover_gym.policies.learned.gate_stop`,
-:func:`~handover_gym.policies.learned.gate_release`).
+:func:`~handover_gym.policies.learned.gate_release`). Cloning the teacher's own episodes alone
+leaves the student where a small early difference takes it (it holds on at 35 N into states
+the teacher never visits, and never lets go: 75 % failures to let go on standard-v2 after
+300 episodes at 99 % agreement per step); so, as in DAgger (Ross, Gordon & Bagnell 2011), the
+next ``rounds`` play the student's actions while the teacher, fed the same observations,
+labels them, and the student is fitted again to everything gathered.
 
 >>> discounted_returns(np.array([0.0, 0.0, 1.0]), gamma=0.5).tolist()
 [0.25, 0.5, 1.0]
@@ -37,6 +42,7 @@ __all__ = [
     "check_counts",
     "collect_demonstrations",
     "discounted_returns",
+    "merge",
     "pretrain",
 ]
 
@@ -99,18 +105,25 @@ def collect_demonstrations(
     stop_gate: float | None = None,
     release_gate: float | None = None,
     progress: bool = False,
+    student: Any = None,
+    first_episode: int = 0,
 ) -> Demonstrations:
-    """Play ``episodes`` episodes of ``env`` (a Gymnasium env, not wrapped in the gates) with
-    ``teacher`` (a policy with ``predict`` and ``reset``) and record what was executed."""
+    """Play ``episodes`` episodes of ``env`` (a Gymnasium env, not wrapped in the gates) and
+    label every step with ``teacher``'s action (a policy with ``predict`` and ``reset``).
+
+    Without ``student`` the teacher's actions are executed; with one (anything with SB3's
+    ``predict``) the student's are, and the teacher, fed the same observations, only labels.
+    Episode ``k`` plays seed ``seed + DEMO_SEED_OFFSET + first_episode + k``."""
     from tqdm import tqdm
 
     check_counts(episodes, seed)
+    check_counts(first_episode + episodes, seed)
     start = time.perf_counter()
     observations: list[np.ndarray] = []
     actions: list[np.ndarray] = []
     returns: list[np.ndarray] = []
     outcomes: dict[str, int] = {}
-    first = seed + DEMO_SEED_OFFSET
+    first = seed + DEMO_SEED_OFFSET + first_episode
     for i in tqdm(range(episodes), desc="demonstrations", disable=not progress):
         teacher.reset()
         obs, _ = env.reset(seed=first + i)
@@ -118,10 +131,16 @@ def collect_demonstrations(
         done = False
         info: dict[str, Any] = {}
         while not done:
-            action, _ = teacher.predict(obs, deterministic=True)
-            action = gate_release(gate_stop(np.asarray(action), obs, stop_gate), obs, release_gate)
+            label = _gated(
+                teacher.predict(obs, deterministic=True)[0], obs, stop_gate, release_gate
+            )
+            action = label
+            if student is not None:
+                action = _gated(
+                    student.predict(obs, deterministic=True)[0], obs, stop_gate, release_gate
+                )
             observations.append(np.asarray(obs, dtype=np.float32))
-            actions.append(np.asarray(action, dtype=np.int64))
+            actions.append(np.asarray(label, dtype=np.int64))
             obs, reward, terminated, truncated, info = env.step(
                 int(action) if np.ndim(action) == 0 else action
             )
@@ -138,6 +157,27 @@ def collect_demonstrations(
         seeds=(first, first + episodes - 1),
         outcomes=dict(sorted(outcomes.items())),
         seconds=time.perf_counter() - start,
+    )
+
+
+def _gated(action: Any, obs: np.ndarray, stop_gate: float | None, share: float | None) -> Any:
+    """``action`` through the training's action gates."""
+    return gate_release(gate_stop(np.asarray(action), obs, stop_gate), obs, share)
+
+
+def merge(a: Demonstrations, b: Demonstrations) -> Demonstrations:
+    """Two sets of demonstrations as one (the seeds span both)."""
+    outcomes = dict(a.outcomes)
+    for key, count in b.outcomes.items():
+        outcomes[key] = outcomes.get(key, 0) + count
+    return Demonstrations(
+        observations=np.concatenate([a.observations, b.observations]),
+        actions=np.concatenate([a.actions, b.actions]),
+        returns=np.concatenate([a.returns, b.returns]),
+        episodes=a.episodes + b.episodes,
+        seeds=(min(a.seeds[0], b.seeds[0]), max(a.seeds[1], b.seeds[1])),
+        outcomes=dict(sorted(outcomes.items())),
+        seconds=a.seconds + b.seconds,
     )
 
 

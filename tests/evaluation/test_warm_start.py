@@ -71,3 +71,35 @@ def test_pretrain_fits_the_teachers_actions() -> None:
     assert after["final_value_loss"] < before["final_value_loss"]
     with pytest.raises(ValueError, match="epochs"):
         warm_start.pretrain(model, demos, epochs=0)
+
+
+class _Holder:
+    """A student that always holds at 35 N and tracks (``[0, 9]``)."""
+
+    def predict(self, obs: np.ndarray, deterministic: bool = True) -> tuple[np.ndarray, None]:
+        return np.array([0, 9]), None
+
+
+def test_a_students_round_executes_its_actions_and_keeps_the_teachers_labels() -> None:
+    env = gym.make("handover_gym/HandOver-v2", detector=None, behaviours=("firm_grasp",))
+    teacher = make_policy("graded-release", detector=None)
+    demos = warm_start.collect_demonstrations(
+        env, teacher, 1, seed=0, gamma=0.99, student=_Holder(), first_episode=3
+    )
+    start = warm_start.DEMO_SEED_OFFSET + 3
+    assert demos.seeds == (start, start)
+    # the student never let go, so the object was never handed over; the teacher, fed the
+    # same observations, would have lowered the grip
+    assert "handed_over" not in demos.outcomes
+    assert set(demos.actions[:, 1].tolist()) - {9}
+    both = warm_start.merge(demos, demos)
+    assert len(both.actions) == 2 * len(demos.actions) and both.episodes == 2
+
+
+def test_rounds_without_a_teacher_are_refused(tmp_path) -> None:
+    with pytest.raises(ValueError, match="need a warm-start teacher"):
+        train(timesteps=64, warm_start_rounds=1, out=tmp_path / "p.zip")
+    with pytest.raises(ValueError, match="rounds must be"):
+        train(
+            timesteps=64, warm_start="graded-release", warm_start_rounds=-1, out=tmp_path / "p.zip"
+        )
