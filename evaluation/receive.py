@@ -145,16 +145,22 @@ def play_episode(env: Any, policy: Any, seed: int) -> ReceiveResult:
     )
 
 
-def run_receive_suite(suite: Mapping[str, Any], policy_name: str) -> list[ReceiveResult]:
-    """Every episode of ``suite`` played serially by the named policy."""
+def run_receive_suite(
+    suite: Mapping[str, Any], policy_name: str, policy: Any = None
+) -> list[ReceiveResult]:
+    """Every episode of ``suite`` played serially by the named policy (``policy``: one already
+    built, e.g. a learned policy from its own file). A policy that names its env arguments
+    (``env_kwargs()``: a learned one's detector, from its card) plays envs built with them."""
     if policy_name not in RECEIVE_POLICIES:
         raise ValueError(f"policy must be one of {sorted(RECEIVE_POLICIES)}, got {policy_name!r}")
-    policy = RECEIVE_POLICIES[policy_name]()
+    if policy is None:
+        policy = RECEIVE_POLICIES[policy_name]()
+    own = policy.env_kwargs() if hasattr(policy, "env_kwargs") else {}
     base = dict(suite.get("env_kwargs", {}))
     results = []
     envs: dict[str, Any] = {}
     for ep in suite["episodes"]:
-        kwargs = {**base, **ep.get("env_kwargs", {})}
+        kwargs = {**base, **ep.get("env_kwargs", {}), **own}
         key = json.dumps(kwargs, sort_keys=True)
         if key not in envs:
             envs[key] = gym.make(

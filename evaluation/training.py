@@ -2,7 +2,9 @@
 
 Trains PPO or DQN on HandOver-v1 (``--env-id``) with detector probabilities in the observation
 (on a version whose action commands the grip, HandOver-v2, PPO on its ``MultiDiscrete``
-``[arm, grip level]`` as SB3 takes it), on
+``[arm, grip level]`` as SB3 takes it; on Receive-v0, ``--env-id handover_gym/Receive-v0``,
+PPO on its ``MultiDiscrete([3, 12])``, without the action gates, which read HandOver's
+observation, and scored on a Receive suite), on
 vectorised, seeded envs (in this process, or with ``--envs N`` in N worker subprocesses),
 with a tqdm progress bar and periodic checkpoints (TensorBoard only
 when ``--tensorboard DIR`` is given). Writes SB3's zip and our JSON policy card beside it
@@ -46,7 +48,14 @@ import handover_gym.envs  # noqa: F401  (registers the ids, also in spawned env 
 from handover_gym.detectors.fileio import atomic_write, machine, read_regular_file
 from handover_gym.envs import DEFAULT_ENV_ID
 from handover_gym.envs.provenance import env_code_digest
+from handover_gym.envs.receive import ReceiveEnv
 from handover_gym.evaluation.metrics import summarise
+from handover_gym.evaluation.receive import (
+    ReceiveResult,
+    is_receive_suite,
+    load_receive_suite,
+    run_receive_suite,
+)
 from handover_gym.evaluation.runner import PolicySpec, package_versions, read_results, run_suite
 from handover_gym.evaluation.seeds import seed_range
 from handover_gym.evaluation.suites import load_suite
@@ -57,8 +66,14 @@ from handover_gym.evaluation.wide_training import (
     conditions_card,
     wrap_conditions,
 )
-from handover_gym.policies.learned import LearnedPolicy, gate_release, gate_stop
+from handover_gym.policies.learned import (
+    LearnedPolicy,
+    gate_release,
+    gate_stop,
+    load_receive_policy,
+)
 from handover_gym.policies.policy_file import (
+    CONTRACTS,
     DEFAULT_ACTIVATION,
     MAX_LAYERS,
     MAX_WEIGHTS_BYTES,
@@ -70,6 +85,7 @@ from handover_gym.policies.policy_file import (
     check_network_size,
     network_fields,
     read_zip_member,
+    spaces_contract,
 )
 from handover_gym.policies.scripted import LOAD_SHARE_GATE
 
@@ -360,12 +376,16 @@ def check_train_arguments(
         raise ValueError(f"--checkpoint-freq must be an integer, got {checkpoint_freq!r}")
     arch = check_net_arch(algo, net_arch)
     check_hyperparameters(algo, params, n_envs)
-    if eval_suite:
-        try:
-            load_suite(eval_suite)
-        except ValueError as err:
-            raise ValueError(f"--eval-suite: {err}") from None
     check_env_id(env_id, "--env-id")
+    receive = is_receive_env(env_id)
+    if receive and (stop_gate is not None or release_gate is not None):
+        raise ValueError(
+            f"--env-id {env_id}: the stop and release gates read HandOver's observation layout, "
+            f"not Receive-v0's; give --stop-gate -1 and --release-gate -1 (got {stop_gate!r} "
+            f"and {release_gate!r})"
+        )
+    if eval_suite:
+        _check_eval_suite(eval_suite, env_id, receive)
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"--env-kwargs must be a JSON object, got {env_kwargs!r}")
     if build_env:
@@ -373,24 +393,55 @@ def check_train_arguments(
     return arch
 
 
+def is_receive_env(env_id: str) -> bool:
+    """Whether ``env_id`` is registered with Receive-v0's env class (the robot takes the
+    object), whose observation the action gates cannot read and whose suites are Receive's."""
+    entry = gym.spec(env_id).entry_point
+    return entry is ReceiveEnv or entry == f"{ReceiveEnv.__module__}:{ReceiveEnv.__name__}"
+
+
+def _check_eval_suite(eval_suite: str, env_id: str, receive: bool) -> None:
+    """``--eval-suite`` loads and is of the env's direction (a Receive suite for Receive-v0,
+    a HandOver one otherwise); ``ValueError`` naming it."""
+    if is_receive_suite(eval_suite) != receive:
+        raise ValueError(
+            f"--eval-suite {eval_suite}: a {'HandOver' if receive else 'Receive'} suite cannot "
+            f"score a policy of {env_id}; give "
+            f"{'standard-receive-v0 or heldout-receive-v0' if receive else 'a HandOver suite'}"
+            ", or '' to skip the evaluation"
+        )
+    try:
+        (load_receive_suite if receive else load_suite)(eval_suite)
+    except ValueError as err:
+        raise ValueError(f"--eval-suite: {err}") from None
+
+
 def _check_env(algo: str, arch: list[int], env_id: str, env_kwargs: dict[str, Any]) -> None:
-    """Build the env once (and close it): a bad env argument or detector fails here; an
-    action that commands the grip (``MultiDiscrete``) needs PPO (SB3's DQN takes a
-    ``Discrete`` one only), and the network is bounded on that env's spaces."""
+    """Build the env once (and close it): a bad env argument or detector fails here; its
+    spaces must be a policy contract's (a card of other spaces would not load); an action
+    that commands the grip (``MultiDiscrete``) needs PPO (SB3's DQN takes a ``Discrete`` one
+    only), and the network is bounded on that env's spaces."""
     try:
         env = make_env(env_id, **env_kwargs)
-        grip = isinstance(env.action_space, gym.spaces.MultiDiscrete)
+        contract = spaces_contract(env.observation_space, env.action_space)
+        spaces = (env.observation_space, env.action_space)
         env.close()
     except (TypeError, ValueError, gym.error.Error) as err:
         message = " ".join(str(err).split())
         raise ValueError(f"--env-id {env_id} with --env-kwargs / --detector: {message}") from None
+    if contract is None or (contract == "receive") != is_receive_env(env_id):
+        raise ValueError(
+            f"--env-id {env_id}: its spaces {spaces[0]} and {spaces[1]} are no policy "
+            f"contract's ({', '.join(CONTRACTS)}, policies/policy_file.py): the policy "
+            "would not load"
+        )
+    grip = contract != "release"
     if grip and algo != "ppo":
         raise ValueError(
             f"--algo {algo}: {env_id}'s action commands the grip (MultiDiscrete [arm, grip "
             "level]), which SB3's DQN does not take; use --algo ppo"
         )
-    if grip:
-        check_network_size(algo, arch, "--net-arch", grip=True)
+    check_network_size(algo, arch, "--net-arch", contract)
 
 
 def _add_training_options(p: argparse.ArgumentParser) -> None:
@@ -433,7 +484,7 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
         default=3.0,
         help="no 'stop'/'retract' while the compensated force is <= this (N), in training and "
         "acting; "
-        "a negative value disables the gate",
+        "a negative value disables the gate (HandOver only: Receive-v0 takes -1)",
     )
     p.add_argument(
         "--release-gate",
@@ -449,7 +500,8 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
         "--warm-start",
         default=None,
         metavar="POLICY",
-        help="fit the model to this policy's episodes (a policy spec, e.g. graded-release) "
+        help="fit the model to this policy's episodes (a policy spec, e.g. graded-release; "
+        "receive-scripted on Receive-v0) "
         "before training it: behaviour cloning of the actor, the critic fitted to the "
         "returns (evaluation/warm_start.py)",
     )
@@ -493,7 +545,10 @@ def _add_output_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--tensorboard", default=None, metavar="DIR", help="TensorBoard log folder")
     p.add_argument(
-        "--eval-suite", default="quick", help="suite for the card's evaluation score ('' skips)"
+        "--eval-suite",
+        default="quick",
+        help="suite for the card's evaluation score ('' skips; a Receive suite such as "
+        "standard-receive-v0 for Receive-v0)",
     )
     p.add_argument("--no-progress", action="store_true")
 
@@ -520,7 +575,9 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="handover-gym train-policy",
         description="Train a release policy for HandOver-v1 (or a grip policy for HandOver-v2, "
-        "--env-id handover_gym/HandOver-v2) with stable-baselines3.",
+        "--env-id handover_gym/HandOver-v2, or a Receive-v0 policy, --env-id "
+        "handover_gym/Receive-v0 --stop-gate -1 --eval-suite standard-receive-v0) with "
+        "stable-baselines3.",
     )
     _add_training_options(p)
     _add_output_options(p)
@@ -832,7 +889,7 @@ def train(
     n_envs, kwargs, params, arch = _prepare(
         **{k: v for k, v in given.items() if k not in warm_keys}
     )
-    teacher = _teacher(warm_start, warm_start_episodes, warm_start_rounds, seed)
+    teacher = _teacher(warm_start, warm_start_episodes, warm_start_rounds, seed, env_id)
     check_conditions(conditions)
     torch.set_num_threads(1)
     out_path = Path(out)
@@ -891,9 +948,11 @@ def train(
     return out_path
 
 
-def _teacher(spec: str | None, episodes: int, rounds: int, seed: int) -> Any:
+def _teacher(spec: str | None, episodes: int, rounds: int, seed: int, env_id: str) -> Any:
     """The warm start's teacher built from its policy spec (None without a warm start); the
-    episode count, rounds and seeds checked (:mod:`handover_gym.evaluation.warm_start`)."""
+    episode count, rounds and seeds checked (:mod:`handover_gym.evaluation.warm_start`). It
+    must be a policy of ``env_id``'s direction (a Receive policy for Receive-v0) that acts on
+    the observation alone (no ``observe_info``: the demonstrations feed it no truth)."""
     if isinstance(rounds, bool) or not isinstance(rounds, int) or not 0 <= rounds <= 20:
         raise ValueError(f"warm-start rounds must be an int in [0, 20], got {rounds!r}")
     if spec is None:
@@ -905,8 +964,22 @@ def _teacher(spec: str | None, episodes: int, rounds: int, seed: int) -> Any:
 
     warm_start.check_counts(episodes, seed)
     warm_start.check_counts(episodes * (1 + rounds), seed)
+    from handover_gym.policies.receive import RECEIVE_POLICIES
+
     name, policy_kwargs = parse_policy_spec(spec)
-    return make_policy(name, **policy_kwargs)
+    receive = is_receive_env(env_id)
+    if (name in RECEIVE_POLICIES) != receive:
+        known = sorted(RECEIVE_POLICIES) if receive else "the HandOver policies"
+        raise ValueError(
+            f"--warm-start {spec}: not a policy of {env_id} (its teacher must be one of {known})"
+        )
+    teacher = make_policy(name, **policy_kwargs)
+    if hasattr(teacher, "observe_info"):
+        raise ValueError(
+            f"--warm-start {spec}: it reads the truth (observe_info), which the demonstrations "
+            "do not feed it; a teacher acts on the observation alone"
+        )
+    return teacher
 
 
 def _warm_start(
@@ -961,7 +1034,18 @@ def _write_card(zip_path: Path, card: dict[str, Any]) -> None:
 
 
 def evaluate(zip_path: str | Path, suite_name: str) -> dict[str, Any]:
-    """Score a saved policy on a suite with the benchmark runner (for the card)."""
+    """Score a saved policy on a suite with the benchmark runner (for the card); a Receive
+    suite with Receive's runner (:func:`~handover_gym.evaluation.receive.receive_scores`)."""
+    if is_receive_suite(suite_name):
+        receive_suite = load_receive_suite(suite_name)
+        played = run_receive_suite(
+            receive_suite, "receive-learned", policy=load_receive_policy(zip_path)
+        )
+        return {
+            "suite": receive_suite["name"],
+            "suite_version": receive_suite.get("version"),
+            **_receive_scores(played),
+        }
     suite = load_suite(suite_name)
     spec = PolicySpec("learned", {"path": str(zip_path)})
     with tempfile.TemporaryDirectory() as tmp:
@@ -984,6 +1068,23 @@ def evaluate(zip_path: str | Path, suite_name: str) -> dict[str, Any]:
         ),
     }
     return scores
+
+
+def _receive_scores(results: list[ReceiveResult]) -> dict[str, Any]:
+    """A Receive suite's figures for the card: the statuses' rates, the median time from the
+    giver's release to the retraction (s) and the largest tug of war (N)."""
+    n = len(results)
+    delays = [r.release_to_retract for r in results if r.release_to_retract is not None]
+    return {
+        "n": n,
+        "success": sum(r.success for r in results) / n,
+        **{
+            key: sum(r.outcome == key for r in results) / n
+            for key in ("hand_contact", "dropped", "timeout")
+        },
+        "median_release_to_retract": float(np.median(delays)) if delays else None,
+        "tug_peak_max": max(r.tug_peak for r in results),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,6 +9,7 @@ deterministic=False) -> (action, state)`` and a ``reset()``. Build one by name::
     policy = make_policy("learned")                       # the bundled SB3 policy
     policy = make_policy("learned", path="my_policy.zip")  # a zip you trained (+ its card)
     policy = make_policy("learned-grip")  # the bundled PPO that commands the grip (v2)
+    policy = make_policy("receive-learned")  # the bundled Receive-v0 PPO
 
 or from a spec string, as the benchmark's ``--policies`` takes them:
 ``"detector-trigger:threshold=0.6,consecutive=3"``.
@@ -23,6 +24,7 @@ from handover_gym.detectors.fileio import json_depth
 from handover_gym.policies.grip import GradedReleasePolicy
 from handover_gym.policies.learned import BUNDLED_GRIP_POLICY, LearnedPolicy
 from handover_gym.policies.probe import ProbeReleasePolicy
+from handover_gym.policies.receive import RECEIVE_POLICIES
 from handover_gym.policies.reference import SensorLimitedOraclePolicy
 from handover_gym.policies.scripted import (
     SCRIPTED_POLICIES,
@@ -56,6 +58,7 @@ _SCRIPTED_AND_REFERENCE = {
     SensorLimitedOraclePolicy.name: SensorLimitedOraclePolicy,
     GradedReleasePolicy.name: GradedReleasePolicy,
     ProbeReleasePolicy.name: ProbeReleasePolicy,
+    **RECEIVE_POLICIES,  # Receive-v0's (``receive-*``), the warm start's teachers among them
 }
 #: Every name :func:`make_policy` knows.
 POLICY_NAMES: tuple[str, ...] = (*_SCRIPTED_AND_REFERENCE, "learned", "learned-grip")

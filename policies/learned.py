@@ -6,7 +6,10 @@ with ``torch.load(weights_only=True)`` and everything else (algorithm, network, 
 gate, detector) from the card, and builds the SB3 policy object itself: nothing in either file
 is ever unpickled, so a crafted file cannot run code (:mod:`handover_gym.policies.policy_file`
 describes the card format and the checks). This module never searches for files; it opens the
-path it is given, or the bundled policy.
+path it is given, or a bundled policy. A card's spaces name the contract it acts on
+(:data:`~handover_gym.policies.policy_file.CONTRACTS`): HandOver's binary release, a
+grip-commanding HandOver version's, or Receive-v0's (:func:`load_receive_policy`,
+``receive-learned``); each plays its own observations only.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from handover_gym.envs.receive_spaces import RECEIVE_OBS_SIZE
 from handover_gym.envs.spaces import HOLD_LEVEL, OBS, OBS_SIZE, Action, ArmCommand
 from handover_gym.policies.grip import binary_as_grip
 from handover_gym.policies.policy_file import PolicyCard, load_policy_file
@@ -27,8 +31,25 @@ BUNDLED_POLICY = Path(__file__).resolve().parent / "models" / "release_ppo.zip"
 #: The bundled policy for a version whose action commands the grip (HandOver-v2): PPO on
 #: ``[arm, grip level]`` (``make_policy("learned-grip")``; its card holds the command).
 BUNDLED_GRIP_POLICY = Path(__file__).resolve().parent / "models" / "grip_ppo.zip"
+#: The bundled Receive-v0 policy: PPO on ``[arm, grip level]``, warm-started from
+#: ``receive-scripted`` (``receive-learned``; its card holds the command).
+BUNDLED_RECEIVE_POLICY = Path(__file__).resolve().parent / "models" / "receive_ppo.zip"
+#: Observation lengths of HandOver's layouts, the only ones the action gates read.
+_GATED_SIZES = (OBS_SIZE, OBS_SIZE + 2)
 #: SB3's DQN ``exploration_final_eps`` default: a DQN acting non-greedily explores this often.
 _DQN_DEFAULT_EPS = 0.05
+
+
+def _check_gated_layout(observation: np.ndarray, gate: str) -> None:
+    """The gates read HandOver's observation (29 entries, 31 on a grip-commanding version):
+    any other length, Receive-v0's 27 among them, is a ``ValueError``, not a wrong gate."""
+    size = np.asarray(observation).shape[-1:]
+    if size not in ((n,) for n in _GATED_SIZES):
+        raise ValueError(
+            f"the {gate} reads HandOver's observation layout ({' or '.join(map(str, _GATED_SIZES))}"
+            f" entries), got observations of shape {np.asarray(observation).shape}; Receive-v0 "
+            f"({RECEIVE_OBS_SIZE} entries) has no gate: give it none"
+        )
 
 
 def _commands_grip(action: np.ndarray, observation: np.ndarray) -> bool:
@@ -62,6 +83,7 @@ def gate_stop(action: np.ndarray, observation: np.ndarray, gate: float | None) -
     """
     if gate is None:
         return action
+    _check_gated_layout(observation, "stop gate")
     force = np.asarray(observation)[..., OBS.force_peak][..., 0]
     action = np.asarray(action).copy()
     if _commands_grip(action, observation):
@@ -103,6 +125,7 @@ def gate_release(action: np.ndarray, observation: np.ndarray, share: float | Non
     """
     if share is None:
         return action
+    _check_gated_layout(observation, "release gate")
     passed = np.asarray(partner_share(observation)) >= share
     action = np.asarray(action).copy()
     if _commands_grip(action, observation):
@@ -247,8 +270,16 @@ class LearnedPolicy:
         """
         greedy = self.deterministic or deterministic
         full = np.asarray(observation)
+        receive = self.card.contract == "receive"
+        if receive != (full.shape[-1:] == (RECEIVE_OBS_SIZE,)):
+            raise ValueError(
+                f"policy {str(self.path)!r} acts on {'Receive-v0' if receive else 'HandOver'}'s "
+                f"observations ({RECEIVE_OBS_SIZE if receive else OBS_SIZE} entries"
+                f"{'' if receive else f', {OBS_SIZE + 2} on a grip-commanding version'}), "
+                f"not on observations of shape {full.shape}"
+            )
         grip_version = full.shape[-1] > OBS_SIZE
-        if self.card.commands_grip and not grip_version:
+        if self.card.commands_grip and not (grip_version or receive):
             raise ValueError(
                 f"policy {str(self.path)!r} commands the grip ([arm, grip level]): it plays a "
                 f"version whose action does (HandOver-v2), not observations of shape {full.shape}"
@@ -275,3 +306,22 @@ class LearnedPolicy:
 
     def __repr__(self) -> str:
         return f"LearnedPolicy({str(self.path)!r}, algo={self.card.algo!r})"
+
+
+def load_receive_policy(
+    path: str | Path | None = None, *, deterministic: bool = True
+) -> LearnedPolicy:
+    """A learned Receive-v0 policy (``receive-learned``): :meth:`LearnedPolicy.load` of
+    ``path`` (default :data:`BUNDLED_RECEIVE_POLICY`), refused with a ``ValueError`` unless
+    its card's spaces are Receive-v0's.
+    """
+    policy = LearnedPolicy.load(
+        BUNDLED_RECEIVE_POLICY if path is None else path, deterministic=deterministic
+    )
+    if policy.card.contract != "receive":
+        raise ValueError(
+            f"policy {str(policy.path)!r} is a HandOver policy (contract "
+            f"{policy.card.contract!r}), not a Receive-v0 one: train one with 'handover-gym "
+            "train-policy --env-id handover_gym/Receive-v0'"
+        )
+    return policy

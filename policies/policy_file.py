@@ -13,8 +13,9 @@ runs whatever code a crafted file carries. This module never does:
   containers only) and must be a flat mapping of names to finite floating-point tensors;
 - the algorithm, the network (class, layer sizes, activation) and the spaces come from the
   card (JSON, at most :data:`MAX_CARD_BYTES` and :data:`MAX_JSON_DEPTH` levels deep); the
-  spaces must be the contract's (:func:`handover_gym.envs.spaces.observation_space`,
-  :func:`~handover_gym.envs.spaces.action_space`), which also builds them (no MuJoCo);
+  spaces must be one of the :data:`CONTRACTS`' (HandOver's binary release, its
+  grip-commanding version's, Receive-v0's: :func:`contract_spaces`), which also builds
+  them (no MuJoCo);
 - the SB3 policy object is built from the card and given the weights with a strict
   ``load_state_dict`` (every name and shape must match).
 
@@ -33,14 +34,19 @@ Version 2 (``"format_version": 2``) has these fields that loading reads; everyth
 ``activation_fn``              one of :data:`ACTIVATIONS` (``"tanh"``, ``"relu"``, ...)
 ``share_features_extractor``   PPO only, bool (SB3's default ``true``)
 ``observation_space``          ``{"shape": [29], "dtype": "float32"}`` (``[31]`` for a policy
-                               that commands the grip)
+                               that commands the grip, ``[27]`` for a Receive-v0 policy)
 ``action_space``               ``{"n": 4}`` (the binary release), or ``{"nvec": [4, 12]}``:
                                ``[arm, grip level]`` of a version whose action commands the
                                grip (HandOver-v2, :func:`~handover_gym.envs.spaces.
-                               grip_action_space`; PPO only)
-``stop_gate``                  N or ``null`` (see :func:`~handover_gym.policies.learned.gate_stop`)
+                               grip_action_space`; PPO only), or ``{"nvec": [3, 12]}``:
+                               Receive-v0's ``[arm, grip level]`` (:func:`~handover_gym.envs.
+                               receive_spaces.receive_action_space`; PPO only); the pair
+                               names the card's contract (:data:`CONTRACTS`)
+``stop_gate``                  N or ``null`` (see :func:`~handover_gym.policies.learned.gate_stop`;
+                               a Receive-v0 card's is ``null``: the gate reads HandOver's layout)
 ``release_gate``               share in (0, 1] or ``null``; absent: ``null`` (see
-                               :func:`~handover_gym.policies.learned.gate_release`)
+                               :func:`~handover_gym.policies.learned.gate_release`; a
+                               Receive-v0 card's is ``null``)
 ``detector``                   the detector the policy was trained with, or ``null``
                                (absent: ``"wpt-rvm"``)
 ``weights``                    ``{"member": "policy.pth", "sha256": <hex>, "bytes": <int>}``:
@@ -66,6 +72,7 @@ from pathlib import Path
 from typing import Any
 
 from handover_gym.detectors.fileio import parse_json_bytes, read_regular_file
+from handover_gym.envs.receive_spaces import receive_action_space, receive_observation_space
 from handover_gym.envs.spaces import action_space, grip_action_space, observation_space
 
 CARD_FORMAT = "handover-gym/policy-card"
@@ -167,8 +174,14 @@ class PolicyCard:
     weights_sha256: str | None
     version: int
     fields: dict[str, Any]
-    #: Its action is ``[arm, grip level]`` (a grip-commanding version's), not a binary one.
-    commands_grip: bool = False
+    #: The contract its spaces are (:data:`CONTRACTS`).
+    contract: str = "release"
+
+    @property
+    def commands_grip(self) -> bool:
+        """Its action is ``[arm, grip level]`` (a grip-commanding HandOver version's or
+        Receive-v0's), not a binary one."""
+        return self.contract != "release"
 
 
 def _layers(value: Any, source: str, key: str) -> list[int]:
@@ -198,20 +211,31 @@ def _mlp_parameters(n_in: int, layers: list[int], n_out: int) -> int:
     return sum((a + 1) * b for a, b in itertools.pairwise(sizes))
 
 
-def contract_spaces(grip: bool = False) -> tuple[Any, Any]:
-    """The ``(observation_space, action_space)`` of the contract a policy acts on: the binary
-    release's (``Box(29,)``, ``Discrete(4)``), or with ``grip`` a grip-commanding version's
-    (``Box(31,)``, ``MultiDiscrete([4, 12])``)."""
-    if grip:
+#: The contracts a policy may act on, by name: HandOver's binary release (``Box(29,)``,
+#: ``Discrete(4)``), a grip-commanding HandOver version's (``Box(31,)``,
+#: ``MultiDiscrete([4, 12])``) and Receive-v0's (``Box(27,)``, ``MultiDiscrete([3, 12])``).
+CONTRACTS: tuple[str, ...] = ("release", "grip", "receive")
+
+
+def contract_spaces(contract: str = "release") -> tuple[Any, Any]:
+    """The ``(observation_space, action_space)`` of the contract named ``contract`` (one of
+    :data:`CONTRACTS`); another name is a ``ValueError`` listing them."""
+    if contract == "release":
+        return observation_space(), action_space()
+    if contract == "grip":
         return observation_space(grip=True), grip_action_space()
-    return observation_space(), action_space()
+    if contract == "receive":
+        return receive_observation_space(), receive_action_space()
+    raise ValueError(f"unknown policy contract {contract!r}; known: {', '.join(CONTRACTS)}")
 
 
 def space_fields(obs_space: Any, act_space: Any) -> tuple[dict[str, Any], dict[str, Any]]:
     """A card's ``observation_space`` and ``action_space`` fields for two spaces.
 
-    >>> space_fields(*contract_spaces(grip=True))
+    >>> space_fields(*contract_spaces("grip"))
     ({'shape': [31], 'dtype': 'float32'}, {'nvec': [4, 12]})
+    >>> space_fields(*contract_spaces("receive"))
+    ({'shape': [27], 'dtype': 'float32'}, {'nvec': [3, 12]})
     """
     obs = {
         "shape": list(getattr(obs_space, "shape", None) or ()),
@@ -224,10 +248,10 @@ def space_fields(obs_space: Any, act_space: Any) -> tuple[dict[str, Any], dict[s
 
 
 def parameter_count(
-    algo: str, net_arch: list[int] | dict[str, list[int]], grip: bool = False
+    algo: str, net_arch: list[int] | dict[str, list[int]], contract: str = "release"
 ) -> int:
-    """Parameters of the SB3 network ``algo`` builds with ``net_arch`` on the env's spaces
-    (``grip``: a grip-commanding version's, :func:`contract_spaces`).
+    """Parameters of the SB3 network ``algo`` builds with ``net_arch`` on the spaces of
+    ``contract`` (:func:`contract_spaces`).
 
     PPO: the policy and value heads (``net_arch`` for both, or ``{"pi": ..., "vf": ...}``;
     a ``MultiDiscrete`` action has one logit per value of each part); DQN: the Q-network and
@@ -238,10 +262,12 @@ def parameter_count(
     ...     (a + 1) * b for a, b in [(29, 64), (64, 64), (64, 4), (29, 64), (64, 64), (64, 1)]
     ... )
     True
-    >>> parameter_count("ppo", [8], grip=True) == (31 + 1) * 8 + (8 + 1) * 16 + (31 + 1) * 8 + 9
+    >>> parameter_count("ppo", [8], "grip") == (31 + 1) * 8 + (8 + 1) * 16 + (31 + 1) * 8 + 9
+    True
+    >>> parameter_count("ppo", [8], "receive") == (27 + 1) * 8 + (8 + 1) * 15 + (27 + 1) * 8 + 9
     True
     """
-    obs_space, act_space = contract_spaces(grip)
+    obs_space, act_space = contract_spaces(contract)
     n_in = int(obs_space.shape[0])
     nvec = getattr(act_space, "nvec", None)
     n_actions = int(sum(nvec)) if nvec is not None else int(act_space.n)
@@ -257,10 +283,10 @@ def check_network_size(
     algo: str,
     net_arch: list[int] | dict[str, list[int]],
     what: str = "net_arch",
-    grip: bool = False,
+    contract: str = "release",
 ) -> int:
     """``parameter_count`` if it is at most :data:`MAX_PARAMETERS`, else ``ValueError``."""
-    count = parameter_count(algo, net_arch, grip)
+    count = parameter_count(algo, net_arch, contract)
     if count > MAX_PARAMETERS:
         raise ValueError(
             f"{what} {net_arch!r} makes a {algo} network of {count} parameters, above the "
@@ -269,35 +295,50 @@ def check_network_size(
     return count
 
 
-def _check_spaces(card: Mapping[str, Any], algo: str, source: str) -> bool:
-    """The card's spaces are one of the contract's layouts (:func:`contract_spaces`); return
-    whether it is the grip-commanding one. ``ValueError`` naming both otherwise."""
+def spaces_contract(obs_space: Any, act_space: Any) -> str | None:
+    """The name of the contract (:data:`CONTRACTS`) whose spaces ``obs_space`` and
+    ``act_space`` are, judged as a card records them (:func:`space_fields`); None if none.
+
+    >>> spaces_contract(*contract_spaces("receive"))
+    'receive'
+    """
+    got = space_fields(obs_space, act_space)
+    for name in CONTRACTS:
+        if got == space_fields(*contract_spaces(name)):
+            return name
+    return None
+
+
+def _check_spaces(card: Mapping[str, Any], algo: str, source: str) -> str:
+    """The card's spaces are exactly one contract's (:data:`CONTRACTS`); return its name.
+    ``ValueError`` naming what the card holds and every contract's spaces otherwise."""
     got_obs, got_act = card.get("observation_space"), card.get("action_space")
-    grip = isinstance(got_act, dict) and "nvec" in got_act
-    want_obs, want_act = space_fields(*contract_spaces(grip))
-    problems = []
-    if not isinstance(got_obs, dict) or {k: got_obs.get(k) for k in want_obs} != want_obs:
-        problems.append(f"observation space {got_obs!r} is not the env's {want_obs}")
-    if not isinstance(got_act, dict) or {k: got_act.get(k) for k in want_act} != want_act:
-        binary, grip_act = (
-            space_fields(*contract_spaces())[1],
-            space_fields(*contract_spaces(True))[1],
+    contract = None
+    for name in CONTRACTS:
+        want_obs, want_act = space_fields(*contract_spaces(name))
+        if (
+            isinstance(got_obs, dict)
+            and isinstance(got_act, dict)
+            and {k: got_obs.get(k) for k in want_obs} == want_obs
+            and {k: got_act.get(k) for k in ("n", "nvec") if k in got_act} == want_act
+        ):
+            contract = name
+    if contract is None:
+        known = "; ".join(
+            f"{name}: observation {obs}, action {act}"
+            for name, (obs, act) in ((n, space_fields(*contract_spaces(n))) for n in CONTRACTS)
         )
-        problems.append(
-            f"action space {got_act!r} is neither the binary release's {binary} nor the "
-            f"grip-commanding version's {grip_act}"
-        )
-    if problems:
         raise ValueError(
-            f"policy {source} does not fit the env: {'; '.join(problems)}. Train a policy for "
+            f"policy {source} does not fit the env: its observation space {got_obs!r} and "
+            f"action space {got_act!r} are no contract's ({known}). Train a policy for "
             "this env with 'handover-gym train-policy'."
         )
-    if grip and algo != "ppo":
+    if contract != "release" and algo != "ppo":
         raise ValueError(
             f"policy card {source}: a {algo} policy cannot command the grip (SB3's {algo} "
             "takes a Discrete action only); PPO can"
         )
-    return grip
+    return contract
 
 
 def parse_card(fields: Any, source: str) -> PolicyCard:
@@ -322,8 +363,8 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
     if "net_arch" not in fields:
         raise ValueError(f"policy card {source}: net_arch is missing")
     net_arch = _net_arch(fields["net_arch"], algo, source)
-    grip = _check_spaces(fields, algo, source)
-    check_network_size(algo, net_arch, f"policy card {source}: net_arch", grip)
+    contract = _check_spaces(fields, algo, source)
+    check_network_size(algo, net_arch, f"policy card {source}: net_arch", contract)
     activation = fields.get("activation_fn", DEFAULT_ACTIVATION[algo] if version == 1 else None)
     if activation not in ACTIVATIONS:
         raise ValueError(
@@ -346,6 +387,11 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
         type(release) not in (int, float) or not math.isfinite(release) or not 0 < release <= 1
     ):
         raise ValueError(f"policy card {source}: release_gate must be null or a share in (0, 1]")
+    if contract == "receive" and (gate is not None or release is not None):
+        raise ValueError(
+            f"policy card {source}: a Receive-v0 policy's stop_gate and release_gate must be "
+            f"null (the gates read HandOver's observation layout), got {gate!r} and {release!r}"
+        )
     detector = fields.get("detector", "wpt-rvm")  # absent: the bundled detector
     if detector is not None and (not isinstance(detector, str) or not detector):
         raise ValueError(f"policy card {source}: detector must be null or a non-empty string")
@@ -374,7 +420,7 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
         weights_sha256=sha,
         version=version,
         fields=fields,
-        commands_grip=grip,
+        contract=contract,
     )
 
 
@@ -423,6 +469,11 @@ def network_fields(
     if algo == "ppo":
         fields["share_features_extractor"] = bool(share_features_extractor)
     obs_space, act_space = spaces if spaces is not None else contract_spaces()
+    if spaces_contract(obs_space, act_space) is None:
+        raise ValueError(
+            f"spaces {space_fields(obs_space, act_space)} are no policy contract's "
+            f"({', '.join(CONTRACTS)}): a card of them would not load"
+        )
     fields["observation_space"], fields["action_space"] = space_fields(obs_space, act_space)
     fields["weights"] = {
         "member": WEIGHTS_MEMBER,
@@ -531,7 +582,7 @@ def new_network(card: PolicyCard, source: str) -> Any:
     """The SB3 policy object the card describes, with fresh weights (its size was bounded by
     :func:`check_network_size` when the card was read)."""
     activation = activation_class(card.activation_fn)
-    obs_space, act_space = contract_spaces(card.commands_grip)
+    obs_space, act_space = contract_spaces(card.contract)
     policy: Any
     if card.algo == "ppo":
         from stable_baselines3.common.policies import ActorCriticPolicy

@@ -198,9 +198,19 @@ class SensorReceiveOraclePolicy(ScriptedReceivePolicy):
         return carried >= self.carry_share * self._weight
 
 
-#: The Receive policies by name (``handover-gym benchmark --suite standard-receive-v0``).
-RECEIVE_POLICIES: dict[str, type[_ReceiveBase]] = {
+def load_learned(path: str | None = None, deterministic: bool = True) -> Any:
+    """``receive-learned``: the bundled Receive-v0 PPO, or the one at ``path``
+    (:func:`~handover_gym.policies.learned.load_receive_policy`; nothing is unpickled)."""
+    from handover_gym.policies.learned import load_receive_policy
+
+    return load_receive_policy(path, deterministic=deterministic)
+
+
+#: The Receive policies by name (``handover-gym benchmark --suite standard-receive-v0``), each
+#: a class or a loader called with the policy's keyword arguments.
+RECEIVE_POLICIES: dict[str, Any] = {
     "receive-scripted": ScriptedReceivePolicy,
+    "receive-learned": load_learned,
     "receive-oracle": ReceiveOraclePolicy,
     "receive-sensor-oracle": SensorReceiveOraclePolicy,
 }

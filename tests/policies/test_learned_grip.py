@@ -56,7 +56,7 @@ def write_grip_policy(
     zip_path = folder / "grip.zip"
     with zipfile.ZipFile(zip_path, "w") as z:
         z.writestr(pf.WEIGHTS_MEMBER, weights)
-    fields = pf.network_fields(algo, [8], "tanh", weights, spaces=pf.contract_spaces(grip=True))
+    fields = pf.network_fields(algo, [8], "tanh", weights, spaces=pf.contract_spaces("grip"))
     fields.update({"stop_gate": None, "detector": "wpt-rvm", **(card or {})})
     pf.card_path(zip_path).write_text(json.dumps(fields))
     return zip_path
@@ -96,10 +96,10 @@ def test_a_binary_card_still_loads_as_binary(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("card", "message"),
     [
-        ({"action_space": {"nvec": [4, 11]}}, "neither the binary release's"),
+        ({"action_space": {"nvec": [4, 11]}}, "no contract's"),
         ({"action_space": {"nvec": [4, 12]}, "observation_space": {"shape": [29]}}, "fit the env"),
         ({"observation_space": {"shape": [31], "dtype": "float32"}, "action_space": {"n": 4}}, ""),
-        ({"action_space": {"n": 12}}, "neither the binary release's"),
+        ({"action_space": {"n": 12}}, "no contract's"),
     ],
 )
 def test_a_card_whose_spaces_do_not_match_is_refused(
@@ -133,7 +133,7 @@ def test_a_grip_policy_refuses_a_binary_versions_observation(tmp_path: Path) -> 
 
 def test_parameter_count_of_a_grip_network_is_the_networks() -> None:
     network = grip_network((16, 8))
-    assert pf.parameter_count("ppo", [16, 8], grip=True) == sum(
+    assert pf.parameter_count("ppo", [16, 8], "grip") == sum(
         p.numel() for p in network.parameters()
     )
 
