@@ -31,7 +31,9 @@ The pure functions take arrays (tested on synthetic data and on KTH); only
 by default) adds the rows of :mod:`~handover_gym.evaluation.physics_grip`: its gripper
 against the datasheet and its stated lag, slip against friction, the probe by partner
 behaviour, the partner's slip response against Cole & Abbs 1988 and the tug of war against
-KTH (``docs/calibration.md`` section 9).
+KTH (``docs/calibration.md`` section 9). ``--giver-episodes`` Receive-v0 hand-overs add the
+rows of :mod:`~handover_gym.evaluation.physics_giver`: the giver's release onset, duration
+and let-go share and its grip over weight against the KTH giver (section 10).
 """
 
 from __future__ import annotations
@@ -732,6 +734,13 @@ def _parser() -> argparse.ArgumentParser:
         help="grip-commanding version whose gripper, slip, probe, slip response and tug are "
         "measured ('none': skip them; default: %(default)s)",
     )
+    p.add_argument(
+        "--giver-episodes",
+        type=int,
+        default=24,
+        help="Receive-v0 hand-overs whose giver is measured against the KTH giver "
+        "(0: skip; default: %(default)s)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -740,6 +749,12 @@ def _grip_rows(version: str, seed: int) -> list[Row]:
     from handover_gym.evaluation.physics_grip import grip_rows
 
     return grip_rows(version, seed)
+
+
+def _giver_rows(episodes: int, seed: int) -> list[Row]:
+    from handover_gym.evaluation.physics_giver import giver_rows, measure_giver
+
+    return giver_rows(measure_giver(episodes, seed))
 
 
 def _grip_version_problem(version: str) -> str | None:
@@ -761,14 +776,23 @@ def main(
     argv: list[str] | None = None,
     run: Callable[..., list[EpisodeTrace]] = run_episodes,
     grip: Callable[[str, int], list[Row]] = _grip_rows,
+    giver: Callable[[int, int], list[Row]] = _giver_rows,
 ) -> int:
     """Run the report; returns 0 if every row with a pass/fail passes, 1 otherwise, 2 on bad
-    input. ``run`` is the episode runner and ``grip`` the grip-commanding version's rows
-    (``grip(version, seed)``), both replaceable in tests."""
+    input. ``run`` is the episode runner, ``grip`` the grip-commanding version's rows
+    (``grip(version, seed)``) and ``giver`` Receive-v0's giver rows (``giver(episodes,
+    seed)``), all replaceable in tests."""
     args = _parser().parse_args(argv)
     if args.episodes < 1:
         print(
             f"handover-gym validate-physics: error: --episodes must be >= 1, got {args.episodes}",
+            file=sys.stderr,
+        )
+        return 2
+    if args.giver_episodes < 0:
+        print(
+            "handover-gym validate-physics: error: --giver-episodes must be >= 0 (0: skip), "
+            f"got {args.giver_episodes}",
             file=sys.stderr,
         )
         return 2
@@ -778,6 +802,8 @@ def main(
         return 2
     traces = run(args.env_id, args.episodes, args.seed, not args.no_progress)
     extra = [] if args.grip_version == "none" else grip(args.grip_version, args.seed)
+    if args.giver_episodes > 0:
+        extra += giver(args.giver_episodes, args.seed)
     meta = {
         "command": "handover-gym validate-physics "
         + " ".join(argv if argv is not None else sys.argv[1:]),
@@ -785,6 +811,7 @@ def main(
         "episodes": args.episodes,
         "seed": args.seed,
         "grip_version": args.grip_version,
+        "giver_episodes": args.giver_episodes,
         "protocol": [
             (group, {k: list(v) for k, v in kw.items()}, pol) for group, kw, pol in PROTOCOL
         ],

@@ -241,7 +241,8 @@ def reference_line() -> str:
         f"KTH reference (envs/calibration.py): the taker's grip 10-90 % in "
         f"{kth.grip_rise_s:.3f} s, peak {kth.peak_ratio:.2f} x the weight (measure_kth); the "
         f"partners' tug peak {tug.peak_n:.2f} N, {tug.peak_n / tug.weight_n:.2f} x the weight "
-        f"(measure_kth_tug)."
+        f"(measure_kth_tug), {tug.peak_n:.2f} +/- {tug.floor_n:.2f} N with its sensor's floor "
+        f"(kth_tug_band)."
     )
 
 
@@ -250,6 +251,21 @@ TARGET_SUCCESS = 0.95
 TARGET_DROPS = 0.01
 TARGET_HAND_CONTACT = 0.02
 TARGET_TIMING_S = 0.1
+
+
+def kth_tug_band() -> tuple[float, float]:
+    """The KTH partners' tug of war as a band (N): their peak pull beyond the load's transfer
+    plus or minus the same measure's largest reading before anybody touches the baton
+    (:func:`~handover_gym.envs.calibration.measure_kth_tug`: ``peak_n`` and ``floor_n``, the
+    interaction sensor's own deviation and the baton's swing), the one trial's figure known to
+    within what its sensor reads at rest. The target "no tug beyond the KTH taker's band" is
+    every exchange's peak at most the upper edge.
+
+    >>> [round(x, 2) for x in kth_tug_band()]
+    [0.7, 3.22]
+    """
+    tug = measure_kth_tug()
+    return tug.peak_n - tug.floor_n, tug.peak_n + tug.floor_n
 
 
 def target_lines(board: Mapping[str, Sequence[ReceiveResult]]) -> list[str]:
@@ -266,6 +282,7 @@ def target_lines(board: Mapping[str, Sequence[ReceiveResult]]) -> list[str]:
         return sum(r.outcome == outcome for r in rs) / n
 
     kth_tug = measure_kth_tug().peak_n
+    low, high = kth_tug_band()
     exchanges = [r.tug_peak for r in rs if r.giver in RELEASING_GIVERS and not r.collided]
     tug = max(exchanges, default=0.0)
     tug_median = statistics.median(exchanges) if exchanges else 0.0
@@ -282,9 +299,11 @@ def target_lines(board: Mapping[str, Sequence[ReceiveResult]]) -> list[str]:
             pct(share("hand_contact")) + " %",
         ),
         (
-            "tug peak within the KTH partners' (releasing givers, no obstacle hit; largest)",
-            tug <= kth_tug,
-            f"{tug:.2f} N (median {tug_median:.2f} N) vs {kth_tug:.2f} N",
+            "tug peak within the KTH partners' band (releasing givers, no obstacle hit; "
+            "largest at most its upper edge)",
+            tug <= high,
+            f"{tug:.2f} N (median {tug_median:.2f} N) vs {kth_tug:.2f} N, band "
+            f"{low:.2f}-{high:.2f} N (kth_tug_band)",
         ),
     ]
     mine = _median([r.release_to_retract for r in rs])
@@ -355,9 +374,11 @@ __all__ = [
     "RECEIVE_SUITES",
     "ReceiveResult",
     "is_receive_suite",
+    "kth_tug_band",
     "leaderboard_rows",
     "load_receive_suite",
     "main",
     "play_episode",
     "run_receive_suite",
+    "target_lines",
 ]

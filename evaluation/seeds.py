@@ -74,6 +74,15 @@ SEED_RANGES: dict[str, SeedRange] = dict(
         ),
         _block("receive-heldout", 30_100_000, 30_200_000, "the heldout-receive-v0 suite"),
         _block(
+            "receive-training",
+            30_200_000,
+            30_300_000,
+            "Receive-v0's training episodes: the scripted policy's collision rule, soft close, "
+            "plateau and give-back were chosen on seeds 30200000-30279999 (and on "
+            "standard-receive-v0); validate-physics's giver rows play 30290000 onwards "
+            "(evaluation/physics_giver.py, SEED_OFFSET)",
+        ),
+        _block(
             "sensitivity",
             900_000,
             1_000_000,

@@ -215,11 +215,16 @@ def test_main_writes_the_report_with_a_fake_runner(tmp_path: Path) -> None:
 
     out = tmp_path / "physics"
     argv = ["--episodes", "12", "--out", str(out), "--no-progress"]
-    code = pr.main(argv, run=fake_run, grip=fake_grip)
+
+    def fake_giver(episodes: int, seed: int) -> list[pr.Row]:
+        return [pr.Row(f"giver of {episodes} hand-overs, seed {seed}", "1", "1", "test", True)]
+
+    code = pr.main([*argv, "--giver-episodes", "5"], run=fake_run, grip=fake_grip, giver=fake_giver)
     assert code == 0
     text = (out / "README.md").read_text()
     assert "| quantity |" in text and "**FAIL**" not in text
     assert "| gripper of v2, seed 0 |" in text
+    assert "| giver of 5 hand-overs, seed 0 |" in text and '"giver_episodes": 5' in text
     for name in ("profiles.png", "distributions.png", "noise_spectrum.png"):
         assert (out / name).stat().st_size > 1000
     assert "![profiles](profiles.png)" in text
@@ -230,9 +235,10 @@ def test_main_fails_on_bad_collisions_and_rejects_bad_input(tmp_path: Path) -> N
         rng = np.random.default_rng(seed)
         return [_synthetic_trace(rng, collision=1.5, peak=400.0, rest_after=0.4) for _ in range(4)]
 
-    argv = ["--episodes", "4", "--out", str(tmp_path), "--no-progress"]
+    argv = ["--episodes", "4", "--out", str(tmp_path), "--no-progress", "--giver-episodes", "0"]
     assert pr.main(argv, run=fake_run, grip=lambda version, seed: []) == 1
     assert pr.main(["--episodes", "0", "--out", str(tmp_path)], run=fake_run) == 2
+    assert pr.main([*argv, "--giver-episodes", "-1"], run=fake_run) == 2
     for bad in ("v1", "v9"):  # no grip command; no such version
         assert pr.main([*argv, "--grip-version", bad], run=fake_run) == 2
 

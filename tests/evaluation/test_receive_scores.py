@@ -10,9 +10,11 @@ from handover_gym.envs.receive_spaces import RECEIVE_OUTCOMES, expected_receive_
 from handover_gym.evaluation.receive import (
     RECEIVE_SUITES,
     ReceiveResult,
+    kth_tug_band,
     leaderboard_rows,
     load_receive_suite,
     run_receive_suite,
+    target_lines,
 )
 from handover_gym.evaluation.seeds import seed_range
 
@@ -69,6 +71,20 @@ def test_release_to_retract() -> None:
     )
     assert r.release_to_retract == pytest.approx(0.2)
     assert dataclasses.replace(r, retract_time=None).release_to_retract is None
+
+
+def test_the_tug_target_is_the_kth_band_s_upper_edge() -> None:
+    low, high = kth_tug_band()
+    assert low == pytest.approx(1.96 - 1.26, abs=0.01) and high == pytest.approx(3.22, abs=0.01)
+    base = ReceiveResult(1, "releases", "slow", "none", "received", True, False, 10, 0.0, 0.0,
+                         1.5, 1.6, 0.02, 4.0, None)  # fmt: skip
+    for peak, met in ((high - 0.01, True), (high + 0.01, False)):
+        lines = target_lines({"receive-scripted": [dataclasses.replace(base, tug_peak=peak)]})
+        tug = next(line for line in lines if "tug peak" in line)
+        assert tug.endswith("(met)") is met and "band 0.70-3.22 N" in tug
+    hit = dataclasses.replace(base, tug_peak=30.0, collided=True)  # a hit is no exchange
+    lines = target_lines({"receive-scripted": [dataclasses.replace(base, tug_peak=1.0), hit]})
+    assert next(line for line in lines if "tug peak" in line).endswith("(met)")
 
 
 def test_benchmark_command_plays_a_receive_suite(tmp_path) -> None:
