@@ -395,8 +395,10 @@ def check_train_arguments(
 
 def is_receive_env(env_id: str) -> bool:
     """Whether ``env_id`` is registered with Receive-v0's env class (the robot takes the
-    object), whose observation the action gates cannot read and whose suites are Receive's."""
-    entry = gym.spec(env_id).entry_point
+    object), whose observation the action gates cannot read and whose suites are Receive's.
+    ``env_id`` is checked first (``check_env_id``: ``"module:Id"`` names an imported module's
+    ``Id``)."""
+    entry = gym.spec(env_id.partition(":")[2] or env_id).entry_point
     return entry is ReceiveEnv or entry == f"{ReceiveEnv.__module__}:{ReceiveEnv.__name__}"
 
 
@@ -496,6 +498,18 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
         f"{LOAD_SHARE_GATE}, the detector-trigger's gate); default: no gate, as the bundled "
         "policy was trained",
     )
+    _add_warm_start_options(p)
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a hyper-parameter (JSON value), repeatable",
+    )
+
+
+def _add_warm_start_options(p: argparse.ArgumentParser) -> None:
+    """The warm start's teacher, episodes, epochs and DAgger rounds."""
     p.add_argument(
         "--warm-start",
         default=None,
@@ -518,13 +532,6 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
         default=0,
         help="DAgger rounds after the teacher's episodes: as many episodes of the model's own, "
         "labelled by the teacher, each followed by a fit to all gathered (default 0)",
-    )
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a hyper-parameter (JSON value), repeatable",
     )
 
 

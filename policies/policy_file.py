@@ -341,6 +341,26 @@ def _check_spaces(card: Mapping[str, Any], algo: str, source: str) -> str:
     return contract
 
 
+def _gates(fields: Mapping[str, Any], contract: str, source: str) -> tuple[Any, Any]:
+    """The card's ``stop_gate`` (null or N >= 0) and ``release_gate`` (null or a share in
+    (0, 1]; absent: null, cards before it), both null on a Receive-v0 card (the gates read
+    HandOver's observation layout)."""
+    gate = fields.get("stop_gate")
+    if gate is not None and (type(gate) not in (int, float) or not math.isfinite(gate) or gate < 0):
+        raise ValueError(f"policy card {source}: stop_gate must be null or a finite N >= 0")
+    release = fields.get("release_gate")
+    if release is not None and (
+        type(release) not in (int, float) or not math.isfinite(release) or not 0 < release <= 1
+    ):
+        raise ValueError(f"policy card {source}: release_gate must be null or a share in (0, 1]")
+    if contract == "receive" and (gate is not None or release is not None):
+        raise ValueError(
+            f"policy card {source}: a Receive-v0 policy's stop_gate and release_gate must be "
+            f"null (the gates read HandOver's observation layout), got {gate!r} and {release!r}"
+        )
+    return gate, release
+
+
 def parse_card(fields: Any, source: str) -> PolicyCard:
     """Validate a decoded card (see the module docstring); ``source`` names it in errors."""
     if not isinstance(fields, dict):
@@ -379,19 +399,7 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
     share = fields.get("share_features_extractor", True)
     if type(share) is not bool:
         raise ValueError(f"policy card {source}: share_features_extractor must be true or false")
-    gate = fields.get("stop_gate")
-    if gate is not None and (type(gate) not in (int, float) or not math.isfinite(gate) or gate < 0):
-        raise ValueError(f"policy card {source}: stop_gate must be null or a finite N >= 0")
-    release = fields.get("release_gate")  # absent: no release gate (cards before it)
-    if release is not None and (
-        type(release) not in (int, float) or not math.isfinite(release) or not 0 < release <= 1
-    ):
-        raise ValueError(f"policy card {source}: release_gate must be null or a share in (0, 1]")
-    if contract == "receive" and (gate is not None or release is not None):
-        raise ValueError(
-            f"policy card {source}: a Receive-v0 policy's stop_gate and release_gate must be "
-            f"null (the gates read HandOver's observation layout), got {gate!r} and {release!r}"
-        )
+    gate, release = _gates(fields, contract, source)
     detector = fields.get("detector", "wpt-rvm")  # absent: the bundled detector
     if detector is not None and (not isinstance(detector, str) or not detector):
         raise ValueError(f"policy card {source}: detector must be null or a non-empty string")
