@@ -47,6 +47,7 @@ __all__ = [
     "decision_indices",
     "grasp_time",
     "label_decisions",
+    "label_event_decisions",
 ]
 
 #: Partner's share of the object's weight from which a decision is a *grasp* (once the grip is
@@ -109,10 +110,9 @@ def label_decisions(
     collision_times: Sequence[float],
     window: int = WINDOW,
 ) -> NDArray[np.str_]:
-    """Ground-truth label of each decision (rules in the module docstring).
-
-    Times are compared as stream indices (``round((t - t0) * 1000)``), so a decision at the
-    sample of an event is exact.
+    """Ground-truth label of each decision of a HandOver episode (rules in the module
+    docstring): :func:`label_event_decisions` with the event ``grasp`` from ``grasp_time`` for
+    :data:`GRASP_HORIZON`, answered by the release command.
 
     Parameters
     ----------
@@ -140,14 +140,81 @@ def label_decisions(
     ...                 release_end_time=1.09, collision_times=[]).tolist()
     ['noise', 'grasp', 'grasp', '']
     """
+    return label_event_decisions(
+        decision_index,
+        t0=t0,
+        event="grasp",
+        event_time=grasp_time,
+        horizon=GRASP_HORIZON,
+        answer_time=release_time,
+        clear_time=release_end_time,
+        collision_times=collision_times,
+        window=window,
+    )
+
+
+def label_event_decisions(
+    decision_index: NDArray[np.int64],
+    *,
+    t0: float,
+    event: str,
+    event_time: float,
+    horizon: float,
+    answer_time: float,
+    clear_time: float,
+    collision_times: Sequence[float],
+    window: int = WINDOW,
+) -> NDArray[np.str_]:
+    """Ground-truth labels of the decisions around one event the robot answers: the rules of
+    the module docstring with the event in place of the grasp (HandOver's ``grasp``,
+    answered by the release; Receive's ``released``, answered by the retract:
+    :mod:`handover_gym.detectors.receive_labels`).
+
+    Times are compared as stream indices (``round((t - t0) * 1000)``), so a decision at the
+    sample of an event is exact. In order: ``collision`` for :data:`COLLISION_HOLD` s after
+    each collision time; ``event`` from ``event_time`` until ``answer_time``, at most
+    ``horizon`` s (later decisions of an unanswered event ignored); after ``answer_time``
+    ignored until the window starts after ``clear_time``; ``noise`` otherwise.
+
+    Parameters
+    ----------
+    decision_index : ndarray of int
+        Stream index of each decision window's last sample.
+    t0 : float
+        Time of the stream's first sample (s).
+    event : str
+        The event's label (at most 9 characters).
+    event_time, answer_time, clear_time : float
+        The event, the robot's answer, the end of the answer's effect (s; ``inf``: never).
+    horizon : float
+        Longest stretch of ``event`` decisions (s).
+    collision_times : sequence of float
+        Ground-truth collision times (s).
+    window : int, default :data:`WINDOW`
+
+    Returns
+    -------
+    ndarray of str
+        ``"collision"``, ``event``, ``"noise"`` or ``""`` (ignored).
+
+    Examples
+    --------
+    >>> idx = np.array([1039, 1059, 1079, 1099])
+    >>> label_event_decisions(idx, t0=0.001, event="released", event_time=1.06, horizon=0.03,
+    ...                       answer_time=math.inf, clear_time=math.inf,
+    ...                       collision_times=[]).tolist()
+    ['noise', 'released', 'released', '']
+    """
+    if not event or len(event) > 9:
+        raise ValueError(f"event must be a label of 1-9 characters, got {event!r}")
     idx = np.asarray(decision_index, dtype=np.int64)
     labels = np.full(idx.shape, "noise", dtype="<U9")
     for c in collision_times:
         ci = _index(c, t0)
         labels[(idx >= ci) & (idx < ci + COLLISION_HOLD * SAMPLE_RATE_HZ)] = "collision"
-    gi, ri, ei = _index(grasp_time, t0), _index(release_time, t0), _index(release_end_time, t0)
-    labels[(idx >= gi) & (idx <= ri)] = "grasp"
-    labels[(idx > gi + GRASP_HORIZON * SAMPLE_RATE_HZ) & (idx <= ri)] = IGNORED
+    gi, ri, ei = _index(event_time, t0), _index(answer_time, t0), _index(clear_time, t0)
+    labels[(idx >= gi) & (idx <= ri)] = event
+    labels[(idx > gi + horizon * SAMPLE_RATE_HZ) & (idx <= ri)] = IGNORED
     labels[(idx > ri) & (idx - (window - 1) <= ei)] = IGNORED
     return labels
 

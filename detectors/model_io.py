@@ -34,7 +34,9 @@ first; regular files only, sizes checked before reading or decompressing, a JSON
 match its npz (hash) refused). Any unreadable, truncated, corrupt, wrong-version, oversized or
 inconsistent file raises ``ValueError`` naming the file; nothing is ever unpickled.
 :func:`load_detector` additionally requires the HandOver classes
-(:data:`~handover_gym.detectors.spec.DETECTOR_CLASSES`, in that order).
+(:data:`~handover_gym.detectors.spec.DETECTOR_CLASSES`, in that order), or a class list that
+fills the env's slots (:data:`~handover_gym.detectors.slots.SLOTS`: Receive-v0's
+``receive-wpt-rvm``), for which it returns a :class:`~handover_gym.detectors.slots.SlotDetector`.
 
 Loading compiles the model's wavelet plan (a few milliseconds to tens of milliseconds);
 :func:`load_detector` caches the immutable spec and plan per file, keyed by the resolved path
@@ -58,6 +60,7 @@ from sklearn.pipeline import Pipeline
 
 from .features import node_paths
 from .fileio import file_stem, package_versions, read_npz_pair, write_npz_pair
+from .slots import SLOTS, SlotDetector, slotted_spec
 from .spec import DETECTOR_CLASSES, DetectorSpec, check_probability_vector, spec_from_pipeline
 from .streaming import StreamingDetector
 from .wavelet_plan import DetectorPlan, compile_plan
@@ -80,7 +83,7 @@ FORMAT_VERSION = 2
 READABLE_VERSIONS: tuple[int, ...] = (1, 2)
 _LEVEL_KEYS = ("n_level", "level_subband_level")
 #: Names resolved to files shipped in ``handover_gym.detectors.models``.
-BUNDLED_MODELS: tuple[str, ...] = ("wpt-rvm",)
+BUNDLED_MODELS: tuple[str, ...] = ("wpt-rvm", "receive-wpt-rvm")
 #: Size limit (bytes) of a model file and of its decompressed arrays; the bundled model is
 #: about 30 kB, a model keeping all 639 training windows as relevance vectors about 0.4 MB.
 MAX_MODEL_BYTES = 64 << 20
@@ -304,11 +307,19 @@ def load_spec(name_or_path: str | os.PathLike[str]) -> DetectorSpec:
 
 
 def _check_classes(classes: tuple[str, ...], what: str) -> None:
-    if classes != DETECTOR_CLASSES:
+    if classes != DETECTOR_CLASSES and classes not in SLOTS:
         raise ValueError(
             f"{what} has classes {list(classes)}; a HandOver detector needs exactly "
-            f"{list(DETECTOR_CLASSES)} in that order (3 classes)"
+            f"{list(DETECTOR_CLASSES)} in that order (3 classes), a detector of other events "
+            f"one of {[list(c) for c in SLOTS]} (detectors.slots.SLOTS)"
         )
+
+
+def _streaming(spec: DetectorSpec, *args: Any, **kwargs: Any) -> StreamingDetector:
+    """The streaming detector of a spec with checked classes: a :class:`SlotDetector` for a
+    class list of :data:`~handover_gym.detectors.slots.SLOTS`."""
+    cls = StreamingDetector if spec.classes == DETECTOR_CLASSES else SlotDetector
+    return cls(spec, *args, **kwargs)
 
 
 def _cached_plan(name_or_path: str | os.PathLike[str], method: str) -> DetectorPlan:
@@ -393,7 +404,9 @@ def load_detector(
     ------
     ValueError
         Unknown name, unreadable or invalid file, or classes other than
-        :data:`~handover_gym.detectors.spec.DETECTOR_CLASSES` (in that order).
+        :data:`~handover_gym.detectors.spec.DETECTOR_CLASSES` (in that order) or a class list
+        of :data:`~handover_gym.detectors.slots.SLOTS` (a :class:`SlotDetector` is returned
+        for those: ``classes_`` the env slots, ``event_classes`` the model's).
 
     Examples
     --------
@@ -403,15 +416,20 @@ def load_detector(
     """
     if isinstance(name_or_path, StreamingDetector):
         _check_classes(name_or_path.classes_, "the streaming detector")
+        if name_or_path.classes_ != DETECTOR_CLASSES:
+            d = name_or_path
+            return _streaming(d.spec, d.rate_hz, d.warmup, d.method, plan=d.plan)
         return name_or_path.fresh()
     if isinstance(name_or_path, Pipeline):
         spec = spec_from_pipeline(name_or_path)
+        if spec.classes != DETECTOR_CLASSES and sorted(spec.classes) in map(sorted, SLOTS):
+            spec = slotted_spec(spec)
         _check_classes(spec.classes, "the pipeline")
-        return StreamingDetector(spec, rate_hz, warmup, method)  # type: ignore[arg-type]
+        return _streaming(spec, rate_hz, warmup, method)
     if not isinstance(name_or_path, str | os.PathLike):
         raise TypeError(
             "detector must be a model name, a path, a fitted pipeline or a StreamingDetector, "
             f"got {type(name_or_path).__name__}"
         )
     plan = _cached_plan(name_or_path, method)
-    return StreamingDetector(plan.spec, rate_hz, warmup, method, plan=plan)  # type: ignore[arg-type]
+    return _streaming(plan.spec, rate_hz, warmup, method, plan=plan)

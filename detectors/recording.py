@@ -23,7 +23,7 @@ imports the envs).
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -40,16 +40,17 @@ from .dataset import (
 )
 from .decision_labels import (
     IGNORED,
-    LABELS,
     SAMPLE_RATE_HZ,
     WINDOW,
     decision_indices,
     label_decisions,
 )
 from .fileio import read_npz_pair
+from .receive_labels import RECEIVE_CLASSES, label_receive_decisions
 from .spec import DETECTOR_CLASSES
 
 __all__ = [
+    "LABEL_RULES",
     "PARTS",
     "LoopDataset",
     "LoopEpisode",
@@ -135,13 +136,57 @@ def json_safe(value: Any) -> Any:
     return value
 
 
-def decision_counts(episodes: Sequence[LoopEpisode]) -> dict[str, dict[str, int]]:
-    """Decisions per label (``"ignored"`` for ``""``) and part."""
+def _handover_labels(ep: LoopEpisode) -> NDArray[np.str_]:
+    ev = ep.events
+    return label_decisions(
+        ep.decision_index,
+        t0=ep.t0,
+        grasp_time=float(ev["t_grasp"]),
+        release_time=float(ev["release_time"]),
+        release_end_time=float(ev["release_end_time"]),
+        collision_times=[float(c) for c in ev["collision_times"]],
+    )
+
+
+def _receive_labels(ep: LoopEpisode) -> NDArray[np.str_]:
+    ev = ep.events
+    return label_receive_decisions(
+        ep.decision_index,
+        t0=ep.t0,
+        giver_release_time=float(ev["giver_release_time"]),
+        retract_time=float(ev["retract_time"]),
+        collision_times=[float(c) for c in ev["collision_times"]],
+    )
+
+
+_LabelRule = tuple[tuple[str, ...], Callable[[LoopEpisode], NDArray[np.str_]]]
+#: Per recording protocol (``meta["protocol"]``): its classes and the labels of an episode's
+#: decisions from its stored event times (``events``). ``loop``: HandOver-v1
+#: (:func:`~handover_gym.detectors.decision_labels.label_decisions`); ``receive-loop``:
+#: Receive-v0 (:func:`~handover_gym.detectors.receive_labels.label_receive_decisions`).
+LABEL_RULES: dict[str, _LabelRule] = {
+    "loop": (DETECTOR_CLASSES, _handover_labels),
+    "receive-loop": (RECEIVE_CLASSES, _receive_labels),
+}
+
+
+def _rule(meta: Mapping[str, Any]) -> _LabelRule:
+    """The label rule of recordings with this metadata (``loop`` when it names none)."""
+    protocol = meta.get("protocol", "loop")
+    if protocol not in LABEL_RULES:
+        raise ValueError(f"protocol must be one of {sorted(LABEL_RULES)}, got {protocol!r}")
+    return LABEL_RULES[protocol]
+
+
+def decision_counts(
+    episodes: Sequence[LoopEpisode], classes: Sequence[str] = DETECTOR_CLASSES
+) -> dict[str, dict[str, int]]:
+    """Decisions per label of ``classes`` (``"ignored"`` for ``""``) and part."""
     out: dict[str, dict[str, int]] = {}
     for part in PARTS:
         labels = [ep.labels for ep in episodes if ep.part == part]
         cat = np.concatenate(labels) if labels else np.zeros(0, dtype=str)
-        out[part] = {c: int(np.sum(cat == c)) for c in DETECTOR_CLASSES}
+        out[part] = {c: int(np.sum(cat == c)) for c in classes}
         out[part]["ignored"] = int(np.sum(cat == IGNORED))
     return out
 
@@ -183,6 +228,11 @@ class LoopDataset:
     episodes: list[LoopEpisode]
     meta: dict[str, Any]
 
+    @property
+    def classes(self) -> tuple[str, ...]:
+        """The classes of the recordings' protocol (:data:`LABEL_RULES`)."""
+        return _rule(self.meta)[0]
+
     def _candidates(self, part: str, classes: Sequence[str]) -> tuple[NDArray[np.int64], ...]:
         if part not in PARTS:
             raise ValueError(f"part must be 'train' or 'test', got {part!r}")
@@ -201,11 +251,13 @@ class LoopDataset:
     def _after_contact(
         self, ep_ids: NDArray[np.int64], dec_ids: NDArray[np.int64]
     ) -> NDArray[np.bool_]:
-        """Whether each decision is at or after its episode's first contact."""
+        """Whether each decision is at or after its episode's first contact (``events``'
+        ``first_contact_time``, else the truth's)."""
         out = np.zeros(ep_ids.size, dtype=bool)
         for k, (e, d) in enumerate(zip(ep_ids.tolist(), dec_ids.tolist(), strict=True)):
             ep = self.episodes[e]
-            out[k] = ep.decision_time[d] >= float(ep.truth["first_contact_time"])
+            first = ep.events.get("first_contact_time", ep.truth.get("first_contact_time"))
+            out[k] = ep.decision_time[d] >= float(first)
         return out
 
     def _sample(
@@ -252,7 +304,7 @@ class LoopDataset:
         part: str,
         per_class: int | Mapping[str, int] | None = None,
         rng: np.random.Generator | int | None = 0,
-        classes: Sequence[str] = DETECTOR_CLASSES,
+        classes: Sequence[str] | None = None,
         contact_noise: int | None = None,
     ) -> WindowDataset:
         """Windows of the labelled decisions of one part (ignored decisions skipped).
@@ -264,7 +316,8 @@ class LoopDataset:
             Windows per class (or per class name), sampled without replacement; None: every
             decision (mind the memory: 48 KB per window).
         rng : numpy.random.Generator, int or None, default 0
-        classes : sequence of str, default ``DETECTOR_CLASSES``
+        classes : sequence of str, optional
+            Among :attr:`classes` (all of them by default).
         contact_noise : int, optional
             With ``per_class``: of the *noise* windows, this many are drawn from decisions at
             or after the episode's first contact (the hard negatives: the partner touching,
@@ -283,9 +336,10 @@ class LoopDataset:
         ValueError
             Unknown part or class, or fewer decisions of a class than ``per_class``.
         """
-        bad = [c for c in classes if c not in DETECTOR_CLASSES]
+        classes = self.classes if classes is None else tuple(classes)
+        bad = [c for c in classes if c not in self.classes]
         if bad:
-            raise ValueError(f"classes must be among {DETECTOR_CLASSES}, got {bad}")
+            raise ValueError(f"classes must be among {self.classes}, got {bad}")
         gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         ep_ids, dec_ids, labels = self._candidates(part, classes)
         if per_class is not None:
@@ -317,7 +371,7 @@ class LoopDataset:
         per_class_train: int | None,
         per_class_test: int | None,
         rng: np.random.Generator | int | None = 0,
-        classes: Sequence[str] = DETECTOR_CLASSES,
+        classes: Sequence[str] | None = None,
     ) -> WindowDataset:
         """One :class:`WindowDataset` with the train part's windows, then the test part's
         (:meth:`windows` of each, drawn with one generator)."""
@@ -400,11 +454,15 @@ def load_loop_dataset(
     if not isinstance(docs, list):
         raise ValueError(f"{where}: the .json lacks the episode list")
     cols = _split_columns(arrays, len(docs), where)
+    try:
+        rule = _rule(meta)
+    except ValueError as err:
+        raise ValueError(f"{where}: {err}") from None
     episodes = []
     for i, doc in enumerate(docs):
         try:
             ep = _episode(doc, {k: v[i] for k, v in cols.items()})
-            _check_episode(ep)
+            _check_episode(ep, rule)
         except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f"{where}: episode {i}: {err}") from None
         episodes.append(ep)
@@ -488,23 +546,16 @@ def _episode(doc: Mapping[str, Any], cols: Mapping[str, NDArray[Any]]) -> LoopEp
     )
 
 
-def _check_episode(ep: LoopEpisode) -> None:
+def _check_episode(ep: LoopEpisode, rule: _LabelRule) -> None:
+    classes, labels_of = rule
     if ep.part not in PARTS:
         raise ValueError(f"part {ep.part!r}")
     if not np.array_equal(ep.decision_index, decision_indices(len(ep.stream))):
         raise ValueError("decision indices are not the streaming detector's instants")
-    if len(ep.labels) != len(ep.decision_index) or not np.isin(ep.labels, LABELS).all():
+    allowed = (*classes, IGNORED)
+    if len(ep.labels) != len(ep.decision_index) or not np.isin(ep.labels, allowed).all():
         raise ValueError("labels do not match the decisions")
     if len(ep.actions) != len(ep.load_share) or len(ep.stream) % max(len(ep.actions), 1):
         raise ValueError("actions, load shares and stream lengths disagree")
-    ev = ep.events
-    expected = label_decisions(
-        ep.decision_index,
-        t0=ep.t0,
-        grasp_time=float(ev["t_grasp"]),
-        release_time=float(ev["release_time"]),
-        release_end_time=float(ev["release_end_time"]),
-        collision_times=[float(c) for c in ev["collision_times"]],
-    )
-    if not np.array_equal(expected, ep.labels):
+    if not np.array_equal(labels_of(ep), ep.labels):
         raise ValueError("labels do not follow from the stored event times")

@@ -340,10 +340,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", default="detector-dataset", help="output stem (.npz/.json)")
     parser.add_argument(
         "--protocol",
-        choices=("loop", "paper"),
+        choices=("loop", "paper", "receive-loop"),
         default="loop",
         help="loop (default, what the bundled detector learns from): HandOver-v1 decisions in "
-        "the loop; paper: the paper's protocol, HandOver-v0 windows (Tables 1-2)",
+        "the loop; paper: the paper's protocol, HandOver-v0 windows (Tables 1-2); "
+        "receive-loop: Receive-v0 decisions in its loop (evaluation/receive_loop.py)",
     )
     add_dataset_arguments(parser)
     loop = parser.add_argument_group("--protocol loop")
@@ -355,7 +356,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="record the env's nominal scenarios (no domain randomisation)",
     )
     args = parser.parse_args(list(argv) if argv is not None else None)
-    if args.protocol == "loop":
+    if args.protocol in ("loop", "receive-loop"):
         return _main_loop(parser, args)
     data = make_dataset(args.source, args.train_per_class, args.test_per_class, args.seed)
     try:
@@ -368,14 +369,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _main_loop(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    """``make-dataset --protocol loop``: record, write, print the decisions per label/part."""
+    """``make-dataset --protocol loop`` (or ``receive-loop``): record, write, print the
+    decisions per label/part."""
     if args.source != "env":
         parser.error(
-            "--protocol loop (the default) records the env; --source synthetic needs "
-            "--protocol paper"
+            f"--protocol {args.protocol} records the env; --source synthetic needs --protocol paper"
         )
     if args.train_episodes + args.test_episodes < 1:
-        parser.error("--protocol loop needs at least one episode (--train-episodes N)")
+        parser.error(f"--protocol {args.protocol} needs at least one episode (--train-episodes N)")
     from .detector_train import recordings  # the training path's first stage
 
     ds = recordings(
@@ -383,6 +384,7 @@ def _main_loop(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int
         test_episodes=args.test_episodes,
         seed=args.seed,
         randomise=not args.no_randomise,
+        protocol=args.protocol,
     )
     try:
         path = save_loop_dataset(args.out, ds)
@@ -391,7 +393,7 @@ def _main_loop(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int
         return 2
     n = ds.meta["n_episodes"]
     print(f"wrote {path} ({n['train']} train + {n['test']} test episodes)")
-    labels = (*CLASSES, "ignored")
+    labels = (*ds.classes, "ignored")
     print(f"{'part':<6}" + "".join(f"{c:>11}" for c in labels))
     for part, counts in ds.meta["counts"].items():
         print(f"{part:<6}" + "".join(f"{counts[c]:>11}" for c in labels))

@@ -38,7 +38,6 @@ from sklearn.pipeline import Pipeline
 from threadpoolctl import threadpool_limits
 
 import handover_gym.envs  # noqa: F401  (registers the ids)
-from handover_gym.detectors import DETECTOR_CLASSES
 from handover_gym.detectors.baselines import ForceThresholdDetector, SVMDetector
 from handover_gym.detectors.features import windows_to_channels
 from handover_gym.detectors.pipeline import make_paper_detector
@@ -139,11 +138,11 @@ def decision_scores(data: LoopDataset, detector: Any, part: str = "test") -> dic
     -------
     dict
         ``per_class`` {class: {precision, recall, f1, support}}, ``macro_recall``,
-        ``n_decisions``, ``confusion`` (rows true, columns predicted, DETECTOR_CLASSES order).
+        ``n_decisions``, ``confusion`` (rows true, columns predicted, ``data.classes`` order).
     """
     res = replay(data, detector, part=part)
     y_true, y_pred = np.asarray(res.y_true), np.asarray(res.y_pred)
-    labels = list(DETECTOR_CLASSES)
+    labels = list(data.classes)
     p, r, f, s = precision_recall_fscore_support(y_true, y_pred, labels=labels, zero_division=0.0)
     confusion = [[int(np.sum((y_true == a) & (y_pred == b))) for b in labels] for a in labels]
     return {
@@ -373,7 +372,7 @@ def score_in_loop(
 def held_out_window_count(data: LoopDataset, wanted: int) -> int:
     """``wanted``, or the smallest class count of the held-out decisions if below it."""
     labels = np.concatenate([ep.labels for ep in data.episodes if ep.part == "test"])
-    return int(min([wanted, *(int(np.sum(labels == c)) for c in DETECTOR_CLASSES)]))
+    return int(min([wanted, *(int(np.sum(labels == c)) for c in data.classes)]))
 
 
 def _n_vectors(estimator: Any) -> int | None:

@@ -35,7 +35,7 @@ Examples::
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple
 
 import gymnasium as gym
@@ -84,6 +84,7 @@ __all__ = [
     "TEST_SEEDS",
     "TRAIN_SEEDS",
     "check_env_digest",
+    "record_episodes",
     "record_loop_dataset",
     "record_loop_episode",
 ]
@@ -211,6 +212,49 @@ def _part_seeds(n: int, seeds: range, rng: np.random.Generator) -> list[int]:
     return [seeds[int(i)] for i in picks]
 
 
+def record_episodes(
+    env_id: str,
+    record: Callable[[gym.Env[Any, Any], int, str], LoopEpisode],
+    counts: tuple[int, int],
+    seed_blocks: tuple[range, range],
+    seed: int,
+    *,
+    progress: bool = True,
+    env_kwargs: Mapping[str, Any] | None = None,
+) -> list[LoopEpisode]:
+    """The episodes of a loop recording: ``counts`` (train, test) scenario seeds picked from
+    ``seed_blocks`` by a generator seeded with ``seed``, each recorded by
+    ``record(env, seed, part)`` in one ``gym.make(env_id, detector=None, **env_kwargs)``.
+
+    Raises
+    ------
+    ValueError
+        Negative or zero counts, more than a block holds, or a ``detector`` in ``env_kwargs``.
+    """
+    n_tr, n_te = int(counts[0]), int(counts[1])
+    if n_tr < 0 or n_te < 0 or n_tr + n_te < 1:
+        raise ValueError(
+            f"need >= 0 episodes per part and >= 1 in all, got n_train_episodes="
+            f"{counts[0]!r}, n_test_episodes={counts[1]!r}"
+        )
+    kwargs = dict(env_kwargs or {})
+    if kwargs.get("detector") is not None:
+        raise ValueError("env_kwargs may not set a detector: the recording env has none")
+    kwargs["detector"] = None
+    rng = np.random.default_rng(seed)
+    plan = [(s, "train") for s in _part_seeds(n_tr, seed_blocks[0], rng)]
+    plan += [(s, "test") for s in _part_seeds(n_te, seed_blocks[1], rng)]
+    env = gym.make(env_id, **kwargs)
+    episodes: list[LoopEpisode] = []
+    try:
+        bar = tqdm(plan, desc="episodes", unit="ep", disable=not progress or None)
+        for s, part in bar:
+            episodes.append(record(env, s, part))
+    finally:
+        env.close()
+    return episodes
+
+
 def record_loop_dataset(
     n_train_episodes: int,
     n_test_episodes: int,
@@ -248,27 +292,16 @@ def record_loop_dataset(
     ValueError
         Negative or zero counts, or a ``detector`` in ``env_kwargs``.
     """
-    n_tr, n_te = int(n_train_episodes), int(n_test_episodes)
-    if n_tr < 0 or n_te < 0 or n_tr + n_te < 1:
-        raise ValueError(
-            f"need >= 0 episodes per part and >= 1 in all, got n_train_episodes="
-            f"{n_train_episodes!r}, n_test_episodes={n_test_episodes!r}"
-        )
     kwargs = dict(env_kwargs or {})
-    if kwargs.get("detector") is not None:
-        raise ValueError("env_kwargs may not set a detector: the recording env has none")
-    kwargs["detector"] = None
-    rng = np.random.default_rng(seed)
-    plan = [(s, "train") for s in _part_seeds(n_tr, TRAIN_SEEDS, rng)]
-    plan += [(s, "test") for s in _part_seeds(n_te, TEST_SEEDS, rng)]
-    env = gym.make(LOOP_ENV_ID, **kwargs)
-    episodes: list[LoopEpisode] = []
-    try:
-        bar = tqdm(plan, desc="episodes", unit="ep", disable=not progress or None)
-        for s, part in bar:
-            episodes.append(record_loop_episode(env, s, part, randomise))
-    finally:
-        env.close()
+    episodes = record_episodes(
+        LOOP_ENV_ID,
+        lambda env, s, part: record_loop_episode(env, s, part, randomise),
+        (n_train_episodes, n_test_episodes),
+        (TRAIN_SEEDS, TEST_SEEDS),
+        seed,
+        progress=progress,
+        env_kwargs=kwargs,
+    )
     meta = {
         "protocol": "loop",
         "env_id": LOOP_ENV_ID,

@@ -16,6 +16,10 @@ function a stage, called in this order by :func:`train_loop_model`:
    on what data (``env_code_digest`` of the env code that recorded it) and how long training
    took.
 
+``--protocol receive-loop`` is the same path for Receive-v0's own events (*released*,
+*collision*, *noise*; the bundled ``detectors/models/receive-wpt-rvm``):
+:mod:`handover_gym.evaluation.receive_detector`.
+
 ``--protocol paper`` is the paper's window protocol on HandOver-v0 recordings
 (:mod:`handover_gym.evaluation.detector_data`), the paper pipeline fitted on the 639 training
 windows (:func:`~handover_gym.detectors.train.fit_paper_model`, the same
@@ -56,6 +60,7 @@ from handover_gym.detectors.train import (
 
 from .detector_data import add_dataset_arguments, make_dataset
 from .detector_loop import check_env_digest, record_loop_dataset
+from .receive_detector import RECEIVE_DEFAULTS
 
 __all__ = [
     "LOOP_COUNTS",
@@ -120,15 +125,28 @@ def recordings(
     randomise: bool = True,
     save_loop: str | None = None,
     progress: bool = True,
+    protocol: str = "loop",
 ) -> LoopDataset:
     """Stage 1, record: the loop recordings, loaded from ``loop_dataset`` (refused if another
-    env code made them) or recorded (domain randomisation unless ``randomise`` is False) and
-    written to ``save_loop`` if given."""
+    env code made them, or another protocol) or recorded (domain randomisation unless
+    ``randomise`` is False) and written to ``save_loop`` if given. ``protocol``: ``"loop"``
+    (HandOver-v1) or ``"receive-loop"`` (Receive-v0,
+    :mod:`~handover_gym.evaluation.receive_loop`)."""
+    from .receive_loop import record_receive_dataset
+
+    record = {"loop": record_loop_dataset, "receive-loop": record_receive_dataset}
+    if protocol not in record:
+        raise ValueError(f"protocol must be one of {sorted(record)}, got {protocol!r}")
     if loop_dataset:
         data = load_loop_dataset(loop_dataset)
         check_env_digest(data, f"loop dataset {loop_dataset}")
+        if data.meta.get("protocol", "loop") != protocol:
+            raise ValueError(
+                f"loop dataset {loop_dataset} holds {data.meta.get('protocol')!r} recordings, "
+                f"not {protocol!r}"
+            )
         return data
-    data = record_loop_dataset(
+    data = record[protocol](
         train_episodes, test_episodes, seed=seed, randomise=randomise, progress=progress
     )
     if save_loop:
@@ -395,20 +413,29 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--protocol",
-        choices=("loop", "paper"),
+        choices=("loop", "paper", "receive-loop"),
         default="loop",
         help="loop (default, the bundled model): HandOver-v1 in the streaming loop; paper: the "
-        "paper's window protocol on HandOver-v0",
+        "paper's window protocol on HandOver-v0; receive-loop: Receive-v0 in its loop, its "
+        "own events (collision, released, noise: the bundled receive-wpt-rvm)",
     )
-    parser.add_argument("--out", default=str(BUNDLED_STEM), help="model stem (.npz/.json)")
+    parser.add_argument(
+        "--out",
+        help="model stem (.npz/.json; default: the bundled wpt-rvm, or receive-wpt-rvm with "
+        "--protocol receive-loop)",
+    )
     loop = parser.add_argument_group("loop protocol")
     loop.add_argument("--loop-dataset", help="saved loop recordings instead of recording")
     loop.add_argument("--save-loop-dataset", help="also write the loop recordings here")
     for name in LOOP_COUNTS:
         loop.add_argument(
-            "--" + name.replace("_", "-"), type=int, default=LOOP_DEFAULTS[name], metavar="N"
+            "--" + name.replace("_", "-"),
+            type=int,
+            metavar="N",
+            help=f"default {LOOP_DEFAULTS[name]}, {RECEIVE_DEFAULTS.get(name, '-')} with "
+            "--protocol receive-loop",
         )
-    loop.add_argument("--loop-seed", type=int, default=LOOP_DEFAULTS["seed"])
+    loop.add_argument("--loop-seed", type=int)
     loop.add_argument("--no-progress", action="store_true")
     loop.add_argument(
         "--mount-randomisation",
@@ -423,8 +450,46 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _defaults(args: argparse.Namespace, defaults: Mapping[str, int], out: Any) -> None:
+    """Fill the loop options not given from the protocol's ``defaults`` and ``--out``."""
+    for name in (*LOOP_COUNTS, "seed"):
+        key = "loop_seed" if name == "seed" else name
+        if getattr(args, key, None) is None and name in defaults:
+            setattr(args, key, defaults[name])
+    args.out = str(out) if args.out is None else args.out
+
+
+def _main_receive(args: argparse.Namespace) -> str:
+    """The Receive loop protocol (:mod:`~handover_gym.evaluation.receive_detector`)."""
+    from .receive_detector import RECEIVE_STEM, train_receive_model, write_receive_model
+
+    _defaults(args, RECEIVE_DEFAULTS, RECEIVE_STEM)
+    for name in ("train_episodes", "test_episodes", "per_class", "noise", "contact_noise"):
+        if getattr(args, name) < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be >= 1")
+    started = time.perf_counter()
+    data = recordings(
+        args.loop_dataset,
+        train_episodes=args.train_episodes,
+        test_episodes=args.test_episodes,
+        seed=args.loop_seed,
+        save_loop=args.save_loop_dataset,
+        progress=not args.no_progress,
+        protocol="receive-loop",
+    )
+    pipe, card = train_receive_model(
+        data,
+        per_class=args.per_class,
+        noise=args.noise,
+        contact_noise=args.contact_noise,
+        seed=args.loop_seed,
+    )
+    return write_receive_model(pipe, card, args.out, started)[1]
+
+
 def _main_loop(args: argparse.Namespace) -> str:
     """The loop protocol: the training path, the card written; the line to print."""
+    _defaults(args, LOOP_DEFAULTS, BUNDLED_STEM)
     for name in LOOP_COUNTS:
         if getattr(args, name) < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1")
@@ -453,6 +518,7 @@ def _main_loop(args: argparse.Namespace) -> str:
 def _main_paper(args: argparse.Namespace) -> str:
     """The paper protocol: windows made or loaded, the paper pipeline fitted, the card
     written; the line to print."""
+    args.out = str(BUNDLED_STEM) if args.out is None else args.out
     if args.dataset:
         data = load_dataset(args.dataset)
     else:
@@ -480,7 +546,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``handover-gym train-detector``."""
     args = _parser().parse_args(list(argv) if argv is not None else None)
     try:
-        line = _main_loop(args) if args.protocol == "loop" else _main_paper(args)
+        main_of = {"loop": _main_loop, "paper": _main_paper, "receive-loop": _main_receive}
+        line = main_of[args.protocol](args)
     except (ValueError, OSError) as exc:
         print(f"handover-gym train-detector: {exc}", file=sys.stderr)
         return 2

@@ -10,7 +10,8 @@ policy-selection suites (``docs/reports/policy-selection/*.json``) keep to their
 The code that draws seeds reads its range here: the bundled suites' first seeds
 (``evaluation/suites``), the in-loop detector scoring (``detector_inloop.TRIGGER_SEEDS``), the
 loop recordings (``detector_loop.TRAIN_SEEDS`` / ``TEST_SEEDS``), ``train-policy``'s default
-``--seed`` and the sensitivity study (``studies/detector_sensitivity.py``).
+``--seed``, the sensitivity study (``studies/detector_sensitivity.py``) and the Receive loop
+recordings (``receive_loop.TRAIN_SEEDS`` / ``TEST_SEEDS``).
 
 >>> SEED_RANGES["standard"].seeds
 range(100000, 200000)
@@ -100,6 +101,19 @@ SEED_RANGES: dict[str, SeedRange] = dict(
             20_000_000,
             30_000_000,
             "the held-out episodes of the detector's loop recordings",
+        ),
+        _block(
+            "receive-loop-train",
+            30_300_000,
+            30_400_000,
+            "the training episodes of the Receive detector's loop recordings (make-dataset / "
+            "train-detector --protocol receive-loop)",
+        ),
+        _block(
+            "receive-loop-test",
+            30_400_000,
+            30_500_000,
+            "the held-out episodes of the Receive detector's loop recordings",
         ),
     ]
 )

@@ -327,6 +327,15 @@ def load_learned(path: str | None = None, deterministic: bool = True) -> Any:
     return load_receive_policy(path, deterministic=deterministic)
 
 
+def load_detector_policy(**kwargs: Any) -> Any:
+    """``receive-detector``: the scripted policy whose pull the Receive detector's p(released)
+    triggers, in an env with ``receive-wpt-rvm``
+    (:mod:`~handover_gym.policies.receive_detector`)."""
+    from handover_gym.policies.receive_detector import DetectorReceivePolicy
+
+    return DetectorReceivePolicy(**kwargs)
+
+
 #: The Receive policies by name (``handover-gym benchmark --suite standard-receive-v0``), each
 #: a class or a loader called with the policy's keyword arguments.
 RECEIVE_POLICIES: dict[str, Any] = {
@@ -334,6 +343,7 @@ RECEIVE_POLICIES: dict[str, Any] = {
     "receive-learned": load_learned,
     "receive-oracle": ReceiveOraclePolicy,
     "receive-sensor-oracle": SensorReceiveOraclePolicy,
+    "receive-detector": load_detector_policy,
 }
 
 __all__ = [
