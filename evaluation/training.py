@@ -477,7 +477,8 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
         choices=CONDITIONS,
         default="env",
         help="env (default): each episode the env's own draw; wide: drawn wider than the "
-        "suites (evaluation/wide_training.py)",
+        "suites; wide-fast: wide, half of the episodes a fast partner with the most rings "
+        "(evaluation/wide_training.py)",
     )
     p.add_argument("--net-arch", default="64,64", help="hidden layer sizes, comma-separated")
     p.add_argument(

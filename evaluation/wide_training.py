@@ -31,6 +31,7 @@ records the ranges (:func:`conditions_card`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -43,6 +44,7 @@ from handover_gym.evaluation.loop_draws import MAX_REDRAWS, NOISE_STD_FACTOR
 
 __all__ = [
     "CONDITIONS",
+    "FAST_HEAVY_SHARE",
     "PEAK_GRIP_FACTOR",
     "TIMING_FACTOR",
     "WIDE_STREAM",
@@ -54,8 +56,12 @@ __all__ = [
 ]
 
 #: ``--conditions`` values: ``env``, the env's own draw (the suites' distribution); ``wide``,
-#: :class:`WideConditions`.
-CONDITIONS: tuple[str, ...] = ("env", "wide")
+#: :class:`WideConditions`; ``wide-fast``, the same with :data:`FAST_HEAVY_SHARE` of the
+#: episodes drawn as a fast partner taking the heaviest object.
+CONDITIONS: tuple[str, ...] = ("env", "wide", "wide-fast")
+#: ``wide-fast``: the share of episodes whose base draw is narrowed to a fast partner and
+#: whose rings are the most (:data:`~handover_gym.envs.spaces.RINGS`), before the factors.
+FAST_HEAVY_SHARE = 0.5
 #: Factor on the partner's load-transfer times, grip rise and touch-to-grip time
 #: (log-uniform, one draw each).
 TIMING_FACTOR: tuple[float, float] = (0.6, 1.6)
@@ -69,7 +75,9 @@ def _log_uniform(rng: np.random.Generator, bounds: tuple[float, float]) -> float
     return float(math.exp(rng.uniform(math.log(bounds[0]), math.log(bounds[1]))))
 
 
-def draw_wide(scenario: Scenario, rng: np.random.Generator) -> tuple[Scenario, dict[str, Any]]:
+def draw_wide(
+    scenario: Scenario, rng: np.random.Generator, rings: int | None = None
+) -> tuple[Scenario, dict[str, Any]]:
     """``scenario`` drawn wider (module docstring).
 
     Parameters
@@ -78,6 +86,8 @@ def draw_wide(scenario: Scenario, rng: np.random.Generator) -> tuple[Scenario, d
         A HandOver-v1 scenario (with a partner force profile).
     rng : numpy.random.Generator
         The factors' generator.
+    rings : int, optional
+        The rings instead of a uniform draw over :data:`~handover_gym.envs.spaces.RINGS`.
 
     Returns
     -------
@@ -101,7 +111,7 @@ def draw_wide(scenario: Scenario, rng: np.random.Generator) -> tuple[Scenario, d
             "grip_rise_factor": _log_uniform(rng, TIMING_FACTOR),
             "contact_to_grip_factor": _log_uniform(rng, TIMING_FACTOR),
             "peak_grip_factor": _log_uniform(rng, PEAK_GRIP_FACTOR),
-            "rings": int(rng.choice(RINGS)),
+            "rings": int(rng.choice(RINGS)) if rings is None else int(rings),
             "noise_std_factor": _log_uniform(rng, NOISE_STD_FACTOR),
         }
         try:
@@ -117,15 +127,27 @@ class WideConditions(gym.Wrapper):
 
     ``reset(options={"scenario": ...})`` replays the given scenario unchanged. ``info`` of a
     reset carries ``wide_conditions``: the draws of :func:`draw_wide` (None on a replay).
+    ``fast_heavy_share`` of the episodes (``wide-fast``: :data:`FAST_HEAVY_SHARE`) have
+    their base draw narrowed to a fast partner and the most rings (``fast_heavy`` in the
+    draws); the choice comes from the factors' generator, first.
     """
 
-    def __init__(self, env: gym.Env) -> None:
+    def __init__(self, env: gym.Env, fast_heavy_share: float = 0.0) -> None:
         super().__init__(env)
-        if not hasattr(env.unwrapped, "distribution"):
+        dist = getattr(env.unwrapped, "distribution", None)
+        if dist is None:
             raise ValueError(
                 f"--conditions wide needs a hand-over env (with a scenario distribution), "
                 f"got {env.unwrapped!r}"
             )
+        if not 0.0 <= fast_heavy_share <= 1.0:
+            raise ValueError(f"fast_heavy_share must be in [0, 1], got {fast_heavy_share!r}")
+        if fast_heavy_share > 0 and "fast" not in dist.speeds:
+            raise ValueError(
+                "--conditions wide-fast draws fast partners, which the env's narrowing leaves "
+                f"out (speeds {dist.speeds!r})"
+            )
+        self.fast_heavy_share = float(fast_heavy_share)
         self._rng = np.random.default_rng()  # until the first seeded reset
 
     def reset(
@@ -137,12 +159,14 @@ class WideConditions(gym.Wrapper):
         base_env: Any = self.env.unwrapped
         if seed is not None:
             self._rng = np.random.default_rng([int(seed), WIDE_STREAM])
-            base = draw_scenario(int(seed), base_env.distribution)
-        else:
-            base = draw_scenario(base_env.np_random, base_env.distribution)
-        scenario, draws = draw_wide(base, self._rng)
+        fast_heavy = bool(self.fast_heavy_share > 0 and self._rng.random() < self.fast_heavy_share)
+        dist = base_env.distribution
+        if fast_heavy:
+            dist = dataclasses.replace(dist, speeds=("fast",))
+        base = draw_scenario(int(seed) if seed is not None else base_env.np_random, dist)
+        scenario, draws = draw_wide(base, self._rng, rings=max(RINGS) if fast_heavy else None)
         obs, info = self.env.reset(seed=seed, options={**(options or {}), "scenario": scenario})
-        return obs, {**info, "wide_conditions": draws}
+        return obs, {**info, "wide_conditions": {**draws, "fast_heavy": fast_heavy}}
 
 
 def check_conditions(conditions: Any) -> str:
@@ -154,7 +178,9 @@ def check_conditions(conditions: Any) -> str:
 
 def wrap_conditions(env: gym.Env, conditions: str) -> gym.Env:
     """``env`` for the training conditions ``conditions`` (:data:`CONDITIONS`)."""
-    return WideConditions(env) if check_conditions(conditions) == "wide" else env
+    if check_conditions(conditions) == "env":
+        return env
+    return WideConditions(env, FAST_HEAVY_SHARE if conditions == "wide-fast" else 0.0)
 
 
 def conditions_card(conditions: str) -> dict[str, Any]:
@@ -162,7 +188,8 @@ def conditions_card(conditions: str) -> dict[str, Any]:
     if check_conditions(conditions) == "env":
         return {"conditions": "env"}
     return {
-        "conditions": "wide",
+        "conditions": conditions,
+        "fast_heavy_share": FAST_HEAVY_SHARE if conditions == "wide-fast" else 0.0,
         "module": __name__,
         "load_time_factor": list(TIMING_FACTOR),
         "grip_rise_factor": list(TIMING_FACTOR),

@@ -18,10 +18,12 @@ from handover_gym.evaluation.seeds import seed_range
 from handover_gym.evaluation.suites import load_suite
 from handover_gym.evaluation.training import _parser, train
 from handover_gym.evaluation.wide_training import (
+    FAST_HEAVY_SHARE,
     TIMING_FACTOR,
     WideConditions,
     check_conditions,
     draw_wide,
+    wrap_conditions,
 )
 from handover_gym.policies.policy_file import card_path
 
@@ -91,6 +93,23 @@ def test_the_wide_draw_is_deterministic_per_seed_and_keeps_the_envs_draw() -> No
     )
 
 
+def test_wide_fast_draws_its_share_of_fast_partners_with_the_most_rings() -> None:
+    env = wrap_conditions(gym.make(ENV_ID, detector=None), "wide-fast")
+    flags = []
+    for i in range(60):
+        _, info = env.reset(seed=40 if i == 0 else None)
+        scenario = info["scenario"]
+        scenario = Scenario.from_dict(scenario) if isinstance(scenario, dict) else scenario
+        fast_heavy = info["wide_conditions"]["fast_heavy"]
+        flags.append(fast_heavy)
+        if fast_heavy:
+            assert (scenario.speed, scenario.rings) == ("fast", 2)
+    env.close()
+    assert abs(np.mean(flags) - FAST_HEAVY_SHARE) < 0.2
+    with pytest.raises(ValueError, match="wide-fast draws fast partners"):
+        wrap_conditions(gym.make(ENV_ID, detector=None, speeds=["slow"]), "wide-fast")
+
+
 def test_a_given_scenario_is_replayed_unchanged() -> None:
     env = WideConditions(gym.make(ENV_ID, detector=None))
     scenario = draw_scenario(5, env.unwrapped.distribution)  # type: ignore[attr-defined]
@@ -102,7 +121,9 @@ def test_a_given_scenario_is_replayed_unchanged() -> None:
 
 
 def test_bad_conditions_are_refused_with_the_allowed_values(tmp_path: Path) -> None:
-    with pytest.raises(ValueError, match="--conditions must be one of env, wide, got 'wider'"):
+    with pytest.raises(
+        ValueError, match="--conditions must be one of env, wide, wide-fast, got 'wider'"
+    ):
         check_conditions("wider")
     with pytest.raises(ValueError, match="--conditions must be one of"):
         train(conditions="wider", out=tmp_path / "p.zip", detector=None, eval_suite=None)
