@@ -111,27 +111,11 @@ def label_decisions(
     window: int = WINDOW,
 ) -> NDArray[np.str_]:
     """Ground-truth label of each decision of a HandOver episode (rules in the module
-    docstring): :func:`label_event_decisions` with the event ``grasp`` from ``grasp_time`` for
-    :data:`GRASP_HORIZON`, answered by the release command.
-
-    Parameters
-    ----------
-    decision_index : ndarray of int
-        Stream index of each decision window's last sample.
-    t0 : float
-        Time of the stream's first sample (s).
-    grasp_time : float
-        ``t_grasp`` (s; ``inf``: never).
-    release_time, release_end_time : float
-        Release command and the pads' losing the object (s; ``inf``: never).
-    collision_times : sequence of float
-        Ground-truth collision times (s).
-    window : int, default :data:`WINDOW`
-
-    Returns
-    -------
-    ndarray of str
-        ``"collision"``, ``"grasp"``, ``"noise"`` or ``""`` (ignored).
+    docstring): :func:`label_event_decisions` with the event ``grasp`` from ``grasp_time``
+    (``t_grasp``) for :data:`GRASP_HORIZON`, answered by the release command at
+    ``release_time``, cleared once the window starts after ``release_end_time`` (the pads lost
+    the object); times in s, ``inf``: never; the other arguments are
+    :func:`label_event_decisions`'. Labels ``"collision"``, ``"grasp"``, ``"noise"`` or ``""``.
 
     Examples
     --------
@@ -140,28 +124,17 @@ def label_decisions(
     ...                 release_end_time=1.09, collision_times=[]).tolist()
     ['noise', 'grasp', 'grasp', '']
     """
+    times = (grasp_time, release_time, release_end_time)
     return label_event_decisions(
-        decision_index,
-        t0=t0,
-        event="grasp",
-        event_time=grasp_time,
-        horizon=GRASP_HORIZON,
-        answer_time=release_time,
-        clear_time=release_end_time,
-        collision_times=collision_times,
-        window=window,
+        decision_index, t0, ("grasp", GRASP_HORIZON), times, collision_times, window
     )
 
 
 def label_event_decisions(
     decision_index: NDArray[np.int64],
-    *,
     t0: float,
-    event: str,
-    event_time: float,
-    horizon: float,
-    answer_time: float,
-    clear_time: float,
+    event: tuple[str, float],
+    times: tuple[float, float, float],
     collision_times: Sequence[float],
     window: int = WINDOW,
 ) -> NDArray[np.str_]:
@@ -172,9 +145,9 @@ def label_event_decisions(
 
     Times are compared as stream indices (``round((t - t0) * 1000)``), so a decision at the
     sample of an event is exact. In order: ``collision`` for :data:`COLLISION_HOLD` s after
-    each collision time; ``event`` from ``event_time`` until ``answer_time``, at most
-    ``horizon`` s (later decisions of an unanswered event ignored); after ``answer_time``
-    ignored until the window starts after ``clear_time``; ``noise`` otherwise.
+    each collision time; the event's label from its time until the answer, for at most its
+    horizon (later decisions of an unanswered event ignored); after the answer ignored until
+    the window starts after the clear time; ``noise`` otherwise.
 
     Parameters
     ----------
@@ -182,12 +155,11 @@ def label_event_decisions(
         Stream index of each decision window's last sample.
     t0 : float
         Time of the stream's first sample (s).
-    event : str
-        The event's label (at most 9 characters).
-    event_time, answer_time, clear_time : float
+    event : (str, float)
+        The event's label (at most 9 characters) and its horizon, the longest stretch of its
+        decisions (s).
+    times : (float, float, float)
         The event, the robot's answer, the end of the answer's effect (s; ``inf``: never).
-    horizon : float
-        Longest stretch of ``event`` decisions (s).
     collision_times : sequence of float
         Ground-truth collision times (s).
     window : int, default :data:`WINDOW`
@@ -200,20 +172,20 @@ def label_event_decisions(
     Examples
     --------
     >>> idx = np.array([1039, 1059, 1079, 1099])
-    >>> label_event_decisions(idx, t0=0.001, event="released", event_time=1.06, horizon=0.03,
-    ...                       answer_time=math.inf, clear_time=math.inf,
-    ...                       collision_times=[]).tolist()
+    >>> label_event_decisions(idx, 0.001, ("released", 0.03), (1.06, math.inf, math.inf),
+    ...                       []).tolist()
     ['noise', 'released', 'released', '']
     """
-    if not event or len(event) > 9:
-        raise ValueError(f"event must be a label of 1-9 characters, got {event!r}")
+    label, horizon = event
+    if not label or len(label) > 9:
+        raise ValueError(f"event must be a label of 1-9 characters, got {label!r}")
     idx = np.asarray(decision_index, dtype=np.int64)
     labels = np.full(idx.shape, "noise", dtype="<U9")
     for c in collision_times:
         ci = _index(c, t0)
         labels[(idx >= ci) & (idx < ci + COLLISION_HOLD * SAMPLE_RATE_HZ)] = "collision"
-    gi, ri, ei = _index(event_time, t0), _index(answer_time, t0), _index(clear_time, t0)
-    labels[(idx >= gi) & (idx <= ri)] = event
+    gi, ri, ei = (_index(t, t0) for t in times)
+    labels[(idx >= gi) & (idx <= ri)] = label
     labels[(idx > gi + horizon * SAMPLE_RATE_HZ) & (idx <= ri)] = IGNORED
     labels[(idx > ri) & (idx - (window - 1) <= ei)] = IGNORED
     return labels

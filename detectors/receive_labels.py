@@ -50,33 +50,17 @@ RELEASED_HORIZON = 0.2
 
 def label_receive_decisions(
     decision_index: NDArray[np.int64],
-    *,
     t0: float,
     giver_release_time: float,
     retract_time: float,
     collision_times: Sequence[float],
-    window: int = WINDOW,
 ) -> NDArray[np.str_]:
-    """Ground-truth label of each decision of a Receive episode (rules in the module docstring).
-
-    Parameters
-    ----------
-    decision_index : ndarray of int
-        Stream index of each decision window's last sample.
-    t0 : float
-        Time of the stream's first sample (s).
-    giver_release_time : float
-        ``ReceiveTruth.giver_release_time`` (s; ``inf``: never).
-    retract_time : float
-        The robot's retract command (s; ``inf``: never).
-    collision_times : sequence of float
-        Obstacle hits (``ReceiveTruth.collision_times``, s).
-    window : int, default :data:`~handover_gym.detectors.decision_labels.WINDOW`
-
-    Returns
-    -------
-    ndarray of str
-        ``"collision"``, ``"released"``, ``"noise"`` or ``""`` (ignored).
+    """Ground-truth label of each decision of a Receive episode (rules in the module
+    docstring): :func:`~handover_gym.detectors.decision_labels.label_event_decisions` with the
+    event ``released`` from ``giver_release_time`` (``ReceiveTruth``'s) for
+    :data:`RELEASED_HORIZON`, answered by the retract command at ``retract_time``, never
+    cleared; times in s, ``inf``: never; ``collision_times`` the obstacle hits. Labels
+    ``"collision"``, ``"released"``, ``"noise"`` or ``""`` (ignored).
 
     Examples
     --------
@@ -87,14 +71,5 @@ def label_receive_decisions(
     ...                         collision_times=[]).tolist()
     ['noise', 'released', 'released', 'released', '']
     """
-    return label_event_decisions(
-        decision_index,
-        t0=t0,
-        event="released",
-        event_time=giver_release_time,
-        horizon=RELEASED_HORIZON,
-        answer_time=retract_time,
-        clear_time=math.inf,
-        collision_times=collision_times,
-        window=window,
-    )
+    event, times = ("released", RELEASED_HORIZON), (giver_release_time, retract_time, math.inf)
+    return label_event_decisions(decision_index, t0, event, times, collision_times, WINDOW)

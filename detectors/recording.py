@@ -56,6 +56,7 @@ __all__ = [
     "LoopEpisode",
     "convert_loop_dataset",
     "decision_counts",
+    "episode_labels",
     "json_safe",
     "load_loop_dataset",
     "save_loop_dataset",
@@ -136,38 +137,41 @@ def json_safe(value: Any) -> Any:
     return value
 
 
-def _handover_labels(ep: LoopEpisode) -> NDArray[np.str_]:
-    ev = ep.events
-    return label_decisions(
-        ep.decision_index,
-        t0=ep.t0,
-        grasp_time=float(ev["t_grasp"]),
-        release_time=float(ev["release_time"]),
-        release_end_time=float(ev["release_end_time"]),
-        collision_times=[float(c) for c in ev["collision_times"]],
-    )
-
-
-def _receive_labels(ep: LoopEpisode) -> NDArray[np.str_]:
-    ev = ep.events
-    return label_receive_decisions(
-        ep.decision_index,
-        t0=ep.t0,
-        giver_release_time=float(ev["giver_release_time"]),
-        retract_time=float(ev["retract_time"]),
-        collision_times=[float(c) for c in ev["collision_times"]],
-    )
-
-
-_LabelRule = tuple[tuple[str, ...], Callable[[LoopEpisode], NDArray[np.str_]]]
-#: Per recording protocol (``meta["protocol"]``): its classes and the labels of an episode's
-#: decisions from its stored event times (``events``). ``loop``: HandOver-v1
-#: (:func:`~handover_gym.detectors.decision_labels.label_decisions`); ``receive-loop``:
-#: Receive-v0 (:func:`~handover_gym.detectors.receive_labels.label_receive_decisions`).
+_LabelRule = tuple[tuple[str, ...], Callable[..., NDArray[np.str_]], dict[str, str]]
+#: Per recording protocol (``meta["protocol"]``): its classes, the function that labels an
+#: episode's decisions and which stored event time (``events``) each of its time arguments
+#: is. ``loop``: HandOver-v1 (:func:`~handover_gym.detectors.decision_labels.label_decisions`);
+#: ``receive-loop``: Receive-v0
+#: (:func:`~handover_gym.detectors.receive_labels.label_receive_decisions`).
 LABEL_RULES: dict[str, _LabelRule] = {
-    "loop": (DETECTOR_CLASSES, _handover_labels),
-    "receive-loop": (RECEIVE_CLASSES, _receive_labels),
+    "loop": (
+        DETECTOR_CLASSES,
+        label_decisions,
+        {
+            "grasp_time": "t_grasp",
+            "release_time": "release_time",
+            "release_end_time": "release_end_time",
+        },
+    ),
+    "receive-loop": (
+        RECEIVE_CLASSES,
+        label_receive_decisions,
+        {"giver_release_time": "giver_release_time", "retract_time": "retract_time"},
+    ),
 }
+
+
+def episode_labels(ep: LoopEpisode, rule: _LabelRule) -> NDArray[np.str_]:
+    """The labels ``rule`` (a value of :data:`LABEL_RULES`) gives ``ep``'s decisions from its
+    stored event times."""
+    _, labeller, times = rule
+    ev = ep.events
+    return labeller(
+        ep.decision_index,
+        t0=ep.t0,
+        collision_times=[float(c) for c in ev["collision_times"]],
+        **{arg: float(ev[key]) for arg, key in times.items()},
+    )
 
 
 def _rule(meta: Mapping[str, Any]) -> _LabelRule:
@@ -547,7 +551,7 @@ def _episode(doc: Mapping[str, Any], cols: Mapping[str, NDArray[Any]]) -> LoopEp
 
 
 def _check_episode(ep: LoopEpisode, rule: _LabelRule) -> None:
-    classes, labels_of = rule
+    classes = rule[0]
     if ep.part not in PARTS:
         raise ValueError(f"part {ep.part!r}")
     if not np.array_equal(ep.decision_index, decision_indices(len(ep.stream))):
@@ -557,5 +561,5 @@ def _check_episode(ep: LoopEpisode, rule: _LabelRule) -> None:
         raise ValueError("labels do not match the decisions")
     if len(ep.actions) != len(ep.load_share) or len(ep.stream) % max(len(ep.actions), 1):
         raise ValueError("actions, load shares and stream lengths disagree")
-    if not np.array_equal(labels_of(ep), ep.labels):
+    if not np.array_equal(episode_labels(ep, rule), ep.labels):
         raise ValueError("labels do not follow from the stored event times")

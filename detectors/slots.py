@@ -114,12 +114,3 @@ class SlotDetector(StreamingDetector):
         self.event_classes: tuple[str, ...] = spec.classes
         self.slots = dict(SLOTS[spec.classes])
         self.classes_ = tuple(self.slots[c] for c in spec.classes)
-
-    def fresh(self) -> SlotDetector:
-        return SlotDetector(
-            self.spec,
-            rate_hz=self.rate_hz,
-            warmup=self.warmup,
-            method=self.method,
-            plan=self.plan,
-        )

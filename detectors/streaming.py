@@ -183,9 +183,10 @@ class StreamingDetector(BufferedDetector):
         Returns
         -------
         StreamingDetector
-            Shares only the immutable spec and plan; stepping it never affects ``self``.
+            Of ``self``'s class; shares only the immutable spec and plan; stepping it never
+            affects ``self``.
         """
-        return StreamingDetector(
+        return type(self)(
             self.spec,
             rate_hz=self.rate_hz,
             warmup=self.warmup,

@@ -55,14 +55,15 @@ from handover_gym.detectors.decision_labels import (
     WINDOW,
     decision_indices,
     grasp_time,
-    label_decisions,
 )
 from handover_gym.detectors.fileio import package_versions
 from handover_gym.detectors.recording import (
+    LABEL_RULES,
     PARTS,
     LoopDataset,
     LoopEpisode,
     decision_counts,
+    episode_labels,
     json_safe,
 )
 from handover_gym.envs import DEFAULT_ENV_ID
@@ -80,11 +81,13 @@ from .loop_draws import (
 from .seeds import seed_range
 
 __all__ = [
+    "HANDOVER_LOOP",
     "LOOP_ENV_ID",
     "TEST_SEEDS",
     "TRAIN_SEEDS",
+    "LoopRecorder",
     "check_env_digest",
-    "record_episodes",
+    "labelled_episode",
     "record_loop_dataset",
     "record_loop_episode",
 ]
@@ -175,34 +178,45 @@ def record_loop_episode(
         "collision_times": [float(c) for c in truth["collision_times"]],
         "outcome": info["outcome"] or env.unwrapped.outcome_at_time_limit(),  # type: ignore[attr-defined]
     }
-    idx = decision_indices(len(played.stream))
-    labels = label_decisions(
-        idx,
-        t0=played.t0,
-        grasp_time=events["t_grasp"],
-        release_time=events["release_time"],
-        release_end_time=events["release_end_time"],
-        collision_times=events["collision_times"],
-    )
     robot_doc = {
         **robot.draws,
         **{k: float(info[k]) for k in ("release_time", "stop_time", "retract_time")},
     }
-    return LoopEpisode(
+    doc = json_safe(scenario.to_dict())
+    return labelled_episode("loop", seed, part, doc, played, robot_doc, randomisation, events)
+
+
+def labelled_episode(
+    protocol: str,
+    seed: int,
+    part: str,
+    scenario: dict[str, Any],
+    played: Any,
+    robot: dict[str, Any],
+    randomisation: dict[str, Any],
+    events: dict[str, Any],
+) -> LoopEpisode:
+    """A recorded episode with its decisions labelled by ``protocol``'s rule
+    (:data:`~handover_gym.detectors.recording.LABEL_RULES`) from its ``events``; ``played``
+    has the episode's ``stream``, ``t0``, ``actions``, ``shares`` (the taker's load share per
+    period) and last ``info``."""
+    ep = LoopEpisode(
         seed=seed,
         part=part,
-        scenario=json_safe(scenario.to_dict()),
+        scenario=scenario,
         stream=played.stream,
         t0=played.t0,
-        decision_index=idx,
-        labels=labels,
-        truth=truth,
-        robot=robot_doc,
+        decision_index=decision_indices(len(played.stream)),
+        labels=np.zeros(0, dtype=str),
+        truth=json_safe(played.info["truth"]),
+        robot=robot,
         randomisation=randomisation,
         events=events,
         actions=played.actions,
-        load_share=played.shares.astype(np.float32),
+        load_share=np.asarray(played.shares, dtype=np.float32),
     )
+    ep.labels = episode_labels(ep, LABEL_RULES[protocol])
+    return ep
 
 
 def _part_seeds(n: int, seeds: range, rng: np.random.Generator) -> list[int]:
@@ -212,110 +226,104 @@ def _part_seeds(n: int, seeds: range, rng: np.random.Generator) -> list[int]:
     return [seeds[int(i)] for i in picks]
 
 
-def record_episodes(
-    env_id: str,
-    record: Callable[[gym.Env[Any, Any], int, str], LoopEpisode],
-    counts: tuple[int, int],
-    seed_blocks: tuple[range, range],
-    seed: int,
-    *,
-    progress: bool = True,
-    env_kwargs: Mapping[str, Any] | None = None,
-) -> list[LoopEpisode]:
-    """The episodes of a loop recording: ``counts`` (train, test) scenario seeds picked from
-    ``seed_blocks`` by a generator seeded with ``seed``, each recorded by
-    ``record(env, seed, part)`` in one ``gym.make(env_id, detector=None, **env_kwargs)``.
+class LoopRecorder(NamedTuple):
+    """How one env's loop recordings are made: what :meth:`record` needs besides the counts.
 
-    Raises
-    ------
-    ValueError
-        Negative or zero counts, more than a block holds, or a ``detector`` in ``env_kwargs``.
-    """
-    n_tr, n_te = int(counts[0]), int(counts[1])
-    if n_tr < 0 or n_te < 0 or n_tr + n_te < 1:
-        raise ValueError(
-            f"need >= 0 episodes per part and >= 1 in all, got n_train_episodes="
-            f"{counts[0]!r}, n_test_episodes={counts[1]!r}"
-        )
-    kwargs = dict(env_kwargs or {})
-    if kwargs.get("detector") is not None:
-        raise ValueError("env_kwargs may not set a detector: the recording env has none")
-    kwargs["detector"] = None
-    rng = np.random.default_rng(seed)
-    plan = [(s, "train") for s in _part_seeds(n_tr, seed_blocks[0], rng)]
-    plan += [(s, "test") for s in _part_seeds(n_te, seed_blocks[1], rng)]
-    env = gym.make(env_id, **kwargs)
-    episodes: list[LoopEpisode] = []
-    try:
-        bar = tqdm(plan, desc="episodes", unit="ep", disable=not progress or None)
-        for s, part in bar:
-            episodes.append(record(env, s, part))
-    finally:
-        env.close()
-    return episodes
-
-
-def record_loop_dataset(
-    n_train_episodes: int,
-    n_test_episodes: int,
-    seed: int = 0,
-    *,
-    randomise: bool = True,
-    progress: bool = True,
-    env_kwargs: Mapping[str, Any] | None = None,
-) -> LoopDataset:
-    """Record a loop dataset (module docstring).
-
-    Parameters
+    Attributes
     ----------
-    n_train_episodes, n_test_episodes : int
-        Episodes of each part (>= 0; at least one in all).
-    seed : int, default 0
-        Seed of the generator that picks the scenario seeds of both parts (from
-        :data:`TRAIN_SEEDS` and :data:`TEST_SEEDS`).
-    randomise : bool, default True
-        Domain randomisation
-        (:func:`~handover_gym.evaluation.loop_draws.randomise_scenario`); False: the env's
-        nominal draws.
-    progress : bool, default True
-        A tqdm bar over episodes.
-    env_kwargs : mapping, optional
-        More ``gym.make`` arguments (narrowing, ``max_episode_steps``...); ``detector`` is
-        always None.
-
-    Returns
-    -------
-    LoopDataset
-
-    Raises
-    ------
-    ValueError
-        Negative or zero counts, or a ``detector`` in ``env_kwargs``.
+    protocol : str
+        ``meta["protocol"]``, a key of :data:`~handover_gym.detectors.recording.LABEL_RULES`.
+    env_id : str
+    classes : tuple of str
+        The protocol's classes.
+    seeds : (range, range)
+        The train and test blocks of scenario seeds.
+    record_episode : callable
+        ``(env, seed, part, randomise) -> LoopEpisode``.
+    constants : callable
+        ``() -> dict``: the protocol's constants, JSON-ready (``meta["constants"]``).
     """
-    kwargs = dict(env_kwargs or {})
-    episodes = record_episodes(
-        LOOP_ENV_ID,
-        lambda env, s, part: record_loop_episode(env, s, part, randomise),
-        (n_train_episodes, n_test_episodes),
-        (TRAIN_SEEDS, TEST_SEEDS),
-        seed,
-        progress=progress,
-        env_kwargs=kwargs,
-    )
-    meta = {
-        "protocol": "loop",
-        "env_id": LOOP_ENV_ID,
-        "env_kwargs": json_safe({k: v for k, v in kwargs.items() if k != "detector"}),
-        "env_code_digest": env_code_digest(),
-        "seed": int(seed),
-        "randomise": bool(randomise),
-        "constants": _constants(),
-        "classes": list(DETECTOR_CLASSES),
-        "n_episodes": {p: sum(ep.part == p for ep in episodes) for p in PARTS},
-        "counts": decision_counts(episodes),
-        "versions": package_versions(DATASET_PACKAGES),
-    }
-    return LoopDataset(episodes, meta)
+
+    protocol: str
+    env_id: str
+    classes: tuple[str, ...]
+    seeds: tuple[range, range]
+    record_episode: Callable[[gym.Env[Any, Any], int, str, bool], LoopEpisode]
+    constants: Callable[[], dict[str, Any]]
+
+    def record(
+        self,
+        n_train_episodes: int,
+        n_test_episodes: int,
+        seed: int = 0,
+        *,
+        randomise: bool = True,
+        progress: bool = True,
+        env_kwargs: Mapping[str, Any] | None = None,
+    ) -> LoopDataset:
+        """Record a loop dataset (module docstring).
+
+        Parameters
+        ----------
+        n_train_episodes, n_test_episodes : int
+            Episodes of each part (>= 0; at least one in all).
+        seed : int, default 0
+            Seed of the generator that picks the scenario seeds of both parts (from
+            :attr:`seeds`).
+        randomise : bool, default True
+            Domain randomisation
+            (:func:`~handover_gym.evaluation.loop_draws.randomise_scenario`); False: the env's
+            nominal draws.
+        progress : bool, default True
+            A tqdm bar over episodes.
+        env_kwargs : mapping, optional
+            More ``gym.make`` arguments (narrowing, ``max_episode_steps``...); ``detector`` is
+            always None.
+
+        Returns
+        -------
+        LoopDataset
+
+        Raises
+        ------
+        ValueError
+            Negative or zero counts, or a ``detector`` in ``env_kwargs``.
+        """
+        n_tr, n_te = int(n_train_episodes), int(n_test_episodes)
+        if n_tr < 0 or n_te < 0 or n_tr + n_te < 1:
+            raise ValueError(
+                f"need >= 0 episodes per part and >= 1 in all, got n_train_episodes="
+                f"{n_train_episodes!r}, n_test_episodes={n_test_episodes!r}"
+            )
+        kwargs = dict(env_kwargs or {})
+        if kwargs.get("detector") is not None:
+            raise ValueError("env_kwargs may not set a detector: the recording env has none")
+        kwargs["detector"] = None
+        rng = np.random.default_rng(seed)
+        plan = [(s, "train") for s in _part_seeds(n_tr, self.seeds[0], rng)]
+        plan += [(s, "test") for s in _part_seeds(n_te, self.seeds[1], rng)]
+        env = gym.make(self.env_id, **kwargs)
+        episodes: list[LoopEpisode] = []
+        try:
+            bar = tqdm(plan, desc="episodes", unit="ep", disable=not progress or None)
+            for s, part in bar:
+                episodes.append(self.record_episode(env, s, part, randomise))
+        finally:
+            env.close()
+        meta = {
+            "protocol": self.protocol,
+            "env_id": self.env_id,
+            "env_kwargs": json_safe({k: v for k, v in kwargs.items() if k != "detector"}),
+            "env_code_digest": env_code_digest(),
+            "seed": int(seed),
+            "randomise": bool(randomise),
+            "constants": self.constants(),
+            "classes": list(self.classes),
+            "n_episodes": {p: sum(ep.part == p for ep in episodes) for p in PARTS},
+            "counts": decision_counts(episodes, self.classes),
+            "versions": package_versions(DATASET_PACKAGES),
+        }
+        return LoopDataset(episodes, meta)
 
 
 def _constants() -> dict[str, Any]:
@@ -331,6 +339,19 @@ def _constants() -> dict[str, Any]:
         "train_seeds": [TRAIN_SEEDS.start, TRAIN_SEEDS.stop],
         "test_seeds": [TEST_SEEDS.start, TEST_SEEDS.stop],
     }
+
+
+#: HandOver-v1's loop recordings (protocol ``loop``).
+HANDOVER_LOOP = LoopRecorder(
+    "loop",
+    LOOP_ENV_ID,
+    DETECTOR_CLASSES,
+    (TRAIN_SEEDS, TEST_SEEDS),
+    record_loop_episode,
+    _constants,
+)
+#: Record a HandOver-v1 loop dataset (:meth:`LoopRecorder.record`).
+record_loop_dataset = HANDOVER_LOOP.record
 
 
 def check_env_digest(data: LoopDataset, where: str) -> None:

@@ -60,7 +60,6 @@ from handover_gym.detectors.train import (
 
 from .detector_data import add_dataset_arguments, make_dataset
 from .detector_loop import check_env_digest, record_loop_dataset
-from .receive_detector import RECEIVE_DEFAULTS
 
 __all__ = [
     "LOOP_COUNTS",
@@ -293,21 +292,27 @@ def model_card(
             }
             for name, row in table.items()
         },
-        "dataset": {
-            **{k: data.meta.get(k) for k in ("protocol", "env_id", "seed")},
-            "env_code_digest": data.meta.get("env_code_digest"),
-            "n_train_episodes": sum(ep.part == "train" for ep in data.episodes),
-            "n_test_episodes": sum(ep.part == "test" for ep in data.episodes),
-            "counts": data.meta.get("counts"),
-            "n_train_windows": len(train.labels),
-            "per_class": train.meta["per_class"],
-            "contact_noise": contact_noise,
-            "training_data_sha256": data_hash(train.windows, train.labels),
-        },
+        "dataset": dataset_card(data, train, contact_noise),
         "test_accuracy": best["window_accuracy"],
         "n_test_windows": best["n_test_windows"],
         "n_relevance_vectors": best["n_vectors"],
         "fit_seconds": round(best["fit_seconds"], 2),
+    }
+
+
+def dataset_card(data: LoopDataset, train: WindowDataset, contact_noise: int) -> dict[str, Any]:
+    """The card's ``dataset``: the recordings' provenance (``env_code_digest`` included), their
+    episodes and decisions, and the training windows drawn from them."""
+    return {
+        **{k: data.meta.get(k) for k in ("protocol", "env_id", "seed")},
+        "env_code_digest": data.meta.get("env_code_digest"),
+        "n_train_episodes": sum(ep.part == "train" for ep in data.episodes),
+        "n_test_episodes": sum(ep.part == "test" for ep in data.episodes),
+        "counts": data.meta.get("counts"),
+        "n_train_windows": len(train.labels),
+        "per_class": train.meta["per_class"],
+        "contact_noise": contact_noise,
+        "training_data_sha256": data_hash(train.windows, train.labels),
     }
 
 
@@ -407,6 +412,8 @@ def _loop_command(args: argparse.Namespace, dataset: dict[str, Any]) -> str:
 
 
 def _parser() -> argparse.ArgumentParser:
+    from .receive_detector import RECEIVE_DEFAULTS
+
     parser = argparse.ArgumentParser(
         prog="handover-gym train-detector",
         description="Rebuild the WPT-RVM detector model from scratch (reproducibly).",
@@ -461,22 +468,22 @@ def _defaults(args: argparse.Namespace, defaults: Mapping[str, int], out: Any) -
 
 def _main_receive(args: argparse.Namespace) -> str:
     """The Receive loop protocol (:mod:`~handover_gym.evaluation.receive_detector`)."""
-    from .receive_detector import RECEIVE_STEM, train_receive_model, write_receive_model
+    from .receive_detector import (
+        PROTOCOL,
+        RECEIVE_DEFAULTS,
+        RECEIVE_STEM,
+        train_receive_model,
+        write_receive_model,
+    )
 
     _defaults(args, RECEIVE_DEFAULTS, RECEIVE_STEM)
     for name in ("train_episodes", "test_episodes", "per_class", "noise", "contact_noise"):
         if getattr(args, name) < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1")
     started = time.perf_counter()
-    data = recordings(
-        args.loop_dataset,
-        train_episodes=args.train_episodes,
-        test_episodes=args.test_episodes,
-        seed=args.loop_seed,
-        save_loop=args.save_loop_dataset,
-        progress=not args.no_progress,
-        protocol="receive-loop",
-    )
+    given = {k: getattr(args, k) for k in ("train_episodes", "test_episodes")}
+    given.update(seed=args.loop_seed, save_loop=args.save_loop_dataset)
+    data = recordings(args.loop_dataset, progress=not args.no_progress, protocol=PROTOCOL, **given)
     pipe, card = train_receive_model(
         data,
         per_class=args.per_class,

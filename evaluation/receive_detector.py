@@ -40,7 +40,6 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from handover_gym.detectors.dataset import data_hash
 from handover_gym.detectors.decision_labels import IGNORED
 from handover_gym.detectors.features import windows_to_channels
 from handover_gym.detectors.model_io import save_detector
@@ -53,10 +52,12 @@ from handover_gym.detectors.spec import spec_from_pipeline
 from handover_gym.detectors.train import fit_detector
 
 from .detector_inloop import CANDIDATES, held_out_window_count
+from .detector_train import dataset_card
 from .receive_loop import PROTOCOL
 
 __all__ = [
     "GUARD_S",
+    "PROTOCOL",
     "RECEIVE_DEFAULTS",
     "RECEIVE_STEM",
     "VARIANT",
@@ -84,32 +85,34 @@ RECEIVE_DEFAULTS: dict[str, int] = {
     "seed": 0,
     "test_per_class": 80,
 }
-#: Guard band (s): held-out decisions this close to a change of their episode's label (the
-#: event's start, the end of its horizon, the start of an ignored stretch) are left out of
-#: the guarded scores.
+#: Guard band (s): held-out decisions this close to a change of their episode's class (from
+#: noise to an event and back: where the event is only a few samples into the window) are
+#: left out of the guarded scores (:func:`guard_band`).
 GUARD_S = 0.1
 
 
 def guard_band(data: LoopDataset, part: str = "test", guard_s: float = GUARD_S) -> np.ndarray:
     """Per labelled decision of ``part`` (in :func:`~handover_gym.detectors.replay.replay`'s
-    order: episodes in order, ignored decisions dropped), whether a decision of its episode at
-    most ``guard_s`` away carries another label (ignored included).
+    order: episodes in order, ignored decisions dropped), whether a labelled decision of its
+    episode at most ``guard_s`` away carries another class: the decision is within ``guard_s``
+    of a change of class. Ignored stretches are not scored, so a boundary with one is no
+    change (a *released* stretch ends in one: the retract, or its horizon's end).
 
     >>> from handover_gym.detectors.recording import LoopEpisode
     >>> lab = np.array(["noise"] * 8 + ["released"] * 4 + [""] * 2)
     >>> ep = LoopEpisode(0, "test", {}, np.zeros((1, 6), np.float32), 0.0,
     ...                  np.arange(14) * 20, lab, {}, {}, {})
     >>> guard_band(LoopDataset([ep], {}), guard_s=0.04).astype(int).tolist()
-    [0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1]
+    [0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 0, 0]
     """
     out = []
     for ep in data.episodes:
         if ep.part != part:
             continue
-        t, lab = ep.decision_time, ep.labels
+        keep = ep.labels != IGNORED
+        t, lab = ep.decision_time[keep], ep.labels[keep]
         near = np.abs(t[:, None] - t[None, :]) <= guard_s + 1e-9
-        other = lab[:, None] != lab[None, :]
-        out.append((near & other).any(axis=1)[lab != IGNORED])
+        out.append((near & (lab[:, None] != lab[None, :])).any(axis=1))
     return np.concatenate(out) if out else np.zeros(0, dtype=bool)
 
 
@@ -199,17 +202,7 @@ def train_receive_model(
             "class-balanced training windows; the held-out part is only scored"
         ),
         "env_slots": SLOTS[RECEIVE_CLASSES],
-        "dataset": {
-            **{k: data.meta.get(k) for k in ("protocol", "env_id", "seed", "randomise")},
-            "env_code_digest": data.meta.get("env_code_digest"),
-            "n_train_episodes": sum(ep.part == "train" for ep in data.episodes),
-            "n_test_episodes": sum(ep.part == "test" for ep in data.episodes),
-            "counts": data.meta.get("counts"),
-            "n_train_windows": len(train.labels),
-            "per_class": counts,
-            "contact_noise": contact_noise,
-            "training_data_sha256": data_hash(train.windows, train.labels),
-        },
+        "dataset": dataset_card(data, train, contact_noise),
         **scores,
         "n_relevance_vectors": len(pipe.named_steps["clf"].relevance_vectors_),
         "fit_seconds": round(fit_s, 2),

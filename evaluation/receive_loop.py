@@ -53,29 +53,24 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from handover_gym.detectors.dataset import DATASET_PACKAGES
 from handover_gym.detectors.decision_labels import (
     COLLISION_HOLD,
     HOP,
     SAMPLE_RATE_HZ,
     WINDOW,
-    decision_indices,
 )
-from handover_gym.detectors.fileio import package_versions
 from handover_gym.detectors.receive_labels import (
     RECEIVE_CLASSES,
     RELEASED_HORIZON,
-    label_receive_decisions,
 )
-from handover_gym.detectors.recording import LoopDataset, LoopEpisode, decision_counts, json_safe
+from handover_gym.detectors.recording import LoopEpisode, json_safe
 from handover_gym.envs import RECEIVE_ENV_ID
-from handover_gym.envs.provenance import env_code_digest
 from handover_gym.envs.receive_scenario import draw_receive_scenario
 from handover_gym.envs.receive_spaces import RECEIVE_OBS, RECEIVE_PHASES, ReceiveArm
 from handover_gym.envs.spaces import GRIP_LADDER_N
 from handover_gym.policies.receive import ScriptedReceivePolicy
 
-from .detector_loop import record_episodes
+from .detector_loop import LoopRecorder, labelled_episode
 from .loop_draws import (
     RANDOMISATION_STREAM,
     ROBOT_STREAM,
@@ -90,6 +85,7 @@ __all__ = [
     "CARRY_SHARE",
     "PROTOCOL",
     "PULL_DELAY_S",
+    "RECEIVE_LOOP",
     "TEST_SEEDS",
     "TRAIN_SEEDS",
     "ReceiveRecordingRobot",
@@ -167,7 +163,7 @@ class _Played(NamedTuple):
     stream: NDArray[np.float32]  # (n, 6)
     t0: float  # s, time of stream[0]
     actions: NDArray[np.int8]  # arm * ACTION_LEVELS + level
-    robot_share: NDArray[np.float32]  # the robot's share of the weight, each period's end
+    shares: NDArray[np.float32]  # the robot's share of the weight, each period's end
     info: dict[str, Any]  # the last step's
 
 
@@ -199,18 +195,9 @@ def _play(env: gym.Env[Any, Any], robot: ReceiveRecordingRobot, obs: Any, info: 
 def record_receive_episode(
     env: gym.Env[Any, Any], seed: int, part: str, randomise: bool = True
 ) -> LoopEpisode:
-    """Record one episode of ``env`` (a Receive-v0 without detector) with the recording robot.
-
-    Parameters
-    ----------
-    env : gymnasium.Env
-        ``gym.make(RECEIVE_ENV_ID, detector=None, ...)``.
-    seed : int
-        Scenario seed; the robot's and the randomisation's generators derive from it.
-    part : str
-        ``"train"`` or ``"test"`` (stored).
-    randomise : bool, default True
-        Apply HandOver's domain randomisation to the scenario's ``base``.
+    """One episode of ``env`` (a Receive-v0 without detector, ``gym.make(RECEIVE_ENV_ID,
+    detector=None)``) played by the recording robot from scenario seed ``seed`` (whence the
+    robot's and, with ``randomise``, the randomisation's generators), stored as ``part``.
 
     Returns
     -------
@@ -239,90 +226,8 @@ def record_receive_episode(
         "first_contact_time": float(truth["robot_touch_time"]),
         "outcome": info["outcome"] or env.unwrapped.outcome_at_time_limit(),  # type: ignore[attr-defined]
     }
-    idx = decision_indices(len(played.stream))
-    labels = label_receive_decisions(
-        idx,
-        t0=played.t0,
-        giver_release_time=events["giver_release_time"],
-        retract_time=events["retract_time"],
-        collision_times=events["collision_times"],
-    )
-    return LoopEpisode(
-        seed=seed,
-        part=part,
-        scenario=json_safe(scenario.to_dict()),
-        stream=played.stream,
-        t0=played.t0,
-        decision_index=idx,
-        labels=labels,
-        truth=truth,
-        robot=dict(robot.draws),
-        randomisation=randomisation,
-        events=events,
-        actions=played.actions,
-        load_share=played.robot_share,
-    )
-
-
-def record_receive_dataset(
-    n_train_episodes: int,
-    n_test_episodes: int,
-    seed: int = 0,
-    *,
-    randomise: bool = True,
-    progress: bool = True,
-    env_kwargs: Mapping[str, Any] | None = None,
-) -> LoopDataset:
-    """Record a Receive loop dataset (module docstring).
-
-    Parameters
-    ----------
-    n_train_episodes, n_test_episodes : int
-        Episodes of each part (>= 0; at least one in all).
-    seed : int, default 0
-        Seed of the generator that picks the scenario seeds of both parts (from
-        :data:`TRAIN_SEEDS` and :data:`TEST_SEEDS`).
-    randomise : bool, default True
-        Domain randomisation; False: the env's nominal draws.
-    progress : bool, default True
-        A tqdm bar over episodes.
-    env_kwargs : mapping, optional
-        More ``gym.make`` arguments (narrowing the givers...); ``detector`` is always None.
-
-    Returns
-    -------
-    LoopDataset
-        ``meta["protocol"]`` ``"receive-loop"``.
-
-    Raises
-    ------
-    ValueError
-        Negative or zero counts, or a ``detector`` in ``env_kwargs``.
-    """
-    kwargs = dict(env_kwargs or {})
-    episodes = record_episodes(
-        RECEIVE_ENV_ID,
-        lambda env, s, part: record_receive_episode(env, s, part, randomise),
-        (n_train_episodes, n_test_episodes),
-        (TRAIN_SEEDS, TEST_SEEDS),
-        seed,
-        progress=progress,
-        env_kwargs=kwargs,
-    )
-    meta = {
-        "protocol": PROTOCOL,
-        "env_id": RECEIVE_ENV_ID,
-        "env_kwargs": json_safe(kwargs),
-        "env_code_digest": env_code_digest(),
-        "seed": int(seed),
-        "randomise": bool(randomise),
-        "constants": _constants(),
-        "classes": list(RECEIVE_CLASSES),
-        "n_episodes": {p: sum(ep.part == p for ep in episodes) for p in ("train", "test")},
-        "counts": decision_counts(episodes, RECEIVE_CLASSES),
-        "versions": package_versions(DATASET_PACKAGES),
-    }
-    return LoopDataset(episodes, meta)
+    doc = json_safe(scenario.to_dict())
+    return labelled_episode(PROTOCOL, seed, part, doc, played, robot.draws, randomisation, events)
 
 
 def _constants() -> dict[str, Any]:
@@ -339,3 +244,17 @@ def _constants() -> dict[str, Any]:
         "train_seeds": [TRAIN_SEEDS.start, TRAIN_SEEDS.stop],
         "test_seeds": [TEST_SEEDS.start, TEST_SEEDS.stop],
     }
+
+
+#: Receive-v0's loop recordings (protocol ``receive-loop``).
+RECEIVE_LOOP = LoopRecorder(
+    PROTOCOL,
+    RECEIVE_ENV_ID,
+    RECEIVE_CLASSES,
+    (TRAIN_SEEDS, TEST_SEEDS),
+    record_receive_episode,
+    _constants,
+)
+#: Record a Receive-v0 loop dataset (:meth:`~handover_gym.evaluation.detector_loop.
+#: LoopRecorder.record`; ``env_kwargs`` may narrow the givers).
+record_receive_dataset = RECEIVE_LOOP.record

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from handover_gym.envs.receive_spaces import RECEIVE_OBS, RECEIVE_OBS_SIZE
+from handover_gym.envs.receive_spaces import RECEIVE_OBS
 from handover_gym.envs.spaces import BIDULE_MASS, DETECTOR_CLASSES, GRAVITY
 from handover_gym.policies.receive import ScriptedReceivePolicy
 
@@ -88,16 +88,10 @@ class DetectorReceivePolicy(ScriptedReceivePolicy):
         """The env arguments the policy relies on: its detector."""
         return {"detector": self.detector}
 
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: Any = None,
-        episode_start: Any = None,
-        deterministic: bool = False,
-    ) -> tuple[np.ndarray, Any]:
-        obs = np.asarray(observation, dtype=np.float64)
-        self._called = obs.shape == (RECEIVE_OBS_SIZE,) and self.released_call(obs)
-        return super().predict(observation, state, episode_start, deterministic)
+    def _remember(self, obs: np.ndarray) -> None:
+        """Every period, before the pull is decided: the detector's call on this observation."""
+        super()._remember(obs)
+        self._called = self.released_call(obs)
 
     def released_call(self, obs: np.ndarray) -> bool:
         """Whether the detector calls the release in this observation: p(released) at least
