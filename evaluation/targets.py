@@ -72,10 +72,19 @@ BINARY_RELEASE: tuple[Target, ...] = (
     Target("dropped", 0.01, at_most=True),
     Target("collision_stopped", 0.95),
 )
+#: The best graded policy's targets on HandOver-v2 (issue 20, decided with v2): drops at most
+#: 0.5 %, obstacle-free firm grasps handed over at least 98 %. Its timing targets (release
+#: completion within 0.50 s of first contact, human-like within 0.05 s of the 61.6 % share)
+#: and the tug's are read off the grip table (``docs/reports/benchmark-v2``).
+GRADED_RELEASE: tuple[Target, ...] = (
+    Target("handed_over", 0.98),
+    Target("dropped", 0.005, at_most=True),
+)
 #: Targets by policy name (a label's part before ``_``); policies not named have none.
 POLICY_TARGETS: dict[str, tuple[Target, ...]] = {
     "detector-trigger": BINARY_RELEASE,
     "learned": BINARY_RELEASE,
+    "graded-release": GRADED_RELEASE,
 }
 
 #: What the bundled detector was chosen with, in the loop on held-out episodes with the
@@ -111,6 +120,7 @@ def check(targets: tuple[Target, ...], values: Mapping[str, float | None]) -> di
 __all__ = [
     "BINARY_RELEASE",
     "DETECTOR_SELECTION",
+    "GRADED_RELEASE",
     "NAMES",
     "POLICY_TARGETS",
     "Target",
