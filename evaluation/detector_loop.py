@@ -34,7 +34,6 @@ Examples::
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple
 
@@ -88,8 +87,10 @@ __all__ = [
     "LoopRecorder",
     "check_env_digest",
     "labelled_episode",
+    "play_steps",
     "record_loop_dataset",
     "record_loop_episode",
+    "stream_constants",
 ]
 
 #: The env the datasets are recorded in.
@@ -110,31 +111,43 @@ class _Played(NamedTuple):
     info: dict[str, Any]  # the last step's
 
 
-def _play(env: gym.Env[Any, Any], robot: RecordingRobot, info: dict[str, Any]) -> _Played:
-    """Step ``env`` with ``robot`` from the reset's ``info`` until the episode ends."""
-    chunks: list[NDArray[np.float64]] = []
-    actions: list[int] = []
-    shares: list[float] = []
-    share_times: list[float] = []
-    t0 = math.nan
+class Steps(NamedTuple):
+    """An episode as :func:`play_steps` stepped it."""
+
+    stream: NDArray[np.float32]  # (n, 6): every step's ``info["ft"]``
+    t0: float  # s, time of stream[0]
+    actions: list[Any]  # the action of every step
+    infos: list[dict[str, Any]]  # every step's ``info``
+
+
+def play_steps(
+    env: gym.Env[Any, Any], act: Callable[[Any, dict[str, Any]], Any], obs: Any, info: Any
+) -> Steps:
+    """Step ``env`` from the reset's ``obs`` and ``info`` with ``act(obs, info)`` (the action
+    for the next period) until the episode ends."""
+    actions: list[Any] = []
+    infos: list[dict[str, Any]] = []
     while True:
-        action = robot.act(info)
-        _, _, terminated, truncated, info = env.step(int(action))
-        if not chunks:
-            t0 = float(info["ft_time"][0])
-        chunks.append(info["ft"])
-        actions.append(int(action))
-        shares.append(float(info["truth"]["load_share"]))
-        share_times.append(float(info["ft_time"][-1]))
+        action = act(obs, info)
+        obs, _, terminated, truncated, info = env.step(action)
+        actions.append(action)
+        infos.append(info)
         if terminated or truncated:
             break
+    stream = np.concatenate([i["ft"] for i in infos]).astype(np.float32)
+    return Steps(stream, float(infos[0]["ft_time"][0]), actions, infos)
+
+
+def _play(env: gym.Env[Any, Any], robot: RecordingRobot, info: dict[str, Any]) -> _Played:
+    """Step ``env`` with ``robot`` from the reset's ``info`` until the episode ends."""
+    steps = play_steps(env, lambda _, inf: int(robot.act(inf)), None, info)
     return _Played(
-        np.concatenate(chunks).astype(np.float32),
-        t0,
-        np.asarray(actions, dtype=np.int8),
-        np.asarray(shares),
-        np.asarray(share_times),
-        info,
+        steps.stream,
+        steps.t0,
+        np.asarray(steps.actions, dtype=np.int8),
+        np.asarray([float(i["truth"]["load_share"]) for i in steps.infos]),
+        np.asarray([float(i["ft_time"][-1]) for i in steps.infos]),
+        steps.infos[-1],
     )
 
 
@@ -326,14 +339,21 @@ class LoopRecorder(NamedTuple):
         return LoopDataset(episodes, meta)
 
 
-def _constants() -> dict[str, Any]:
+def stream_constants() -> dict[str, Any]:
+    """The decision stream's and the collision label's constants (every protocol's)."""
     return {
-        "grasp_share": GRASP_SHARE,
         "collision_hold_s": COLLISION_HOLD,
-        "grasp_horizon_s": GRASP_HORIZON,
         "sample_rate_hz": SAMPLE_RATE_HZ,
         "window": WINDOW,
         "hop": HOP,
+    }
+
+
+def _constants() -> dict[str, Any]:
+    return {
+        "grasp_share": GRASP_SHARE,
+        "grasp_horizon_s": GRASP_HORIZON,
+        **stream_constants(),
         **draw_constants(),
         "kth_giver_release_share": KTH_GIVER_RELEASE_SHARE,
         "train_seeds": [TRAIN_SEEDS.start, TRAIN_SEEDS.stop],

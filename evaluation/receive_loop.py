@@ -53,12 +53,6 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
-from handover_gym.detectors.decision_labels import (
-    COLLISION_HOLD,
-    HOP,
-    SAMPLE_RATE_HZ,
-    WINDOW,
-)
 from handover_gym.detectors.receive_labels import (
     RECEIVE_CLASSES,
     RELEASED_HORIZON,
@@ -70,7 +64,7 @@ from handover_gym.envs.receive_spaces import RECEIVE_OBS, RECEIVE_PHASES, Receiv
 from handover_gym.envs.spaces import GRIP_LADDER_N
 from handover_gym.policies.receive import ScriptedReceivePolicy
 
-from .detector_loop import LoopRecorder, labelled_episode
+from .detector_loop import LoopRecorder, labelled_episode, play_steps, stream_constants
 from .loop_draws import (
     RANDOMISATION_STREAM,
     ROBOT_STREAM,
@@ -169,26 +163,13 @@ class _Played(NamedTuple):
 
 def _play(env: gym.Env[Any, Any], robot: ReceiveRecordingRobot, obs: Any, info: Any) -> _Played:
     """Step ``env`` with ``robot`` from the reset's observation and ``info`` to the end."""
-    chunks: list[NDArray[np.float64]] = []
-    codes: list[int] = []
-    shares: list[float] = []
-    t0 = math.nan
-    while True:
-        action = robot.act(obs, info)
-        obs, _, terminated, truncated, info = env.step(action)
-        if not chunks:
-            t0 = float(info["ft_time"][0])
-        chunks.append(info["ft"])
-        codes.append(int(action[0]) * ACTION_LEVELS + int(action[1]))
-        shares.append(float(info["truth"]["robot_share"]))
-        if terminated or truncated:
-            break
+    steps = play_steps(env, robot.act, obs, info)
     return _Played(
-        np.concatenate(chunks).astype(np.float32),
-        t0,
-        np.asarray(codes, dtype=np.int8),
-        np.asarray(shares, dtype=np.float32),
-        info,
+        steps.stream,
+        steps.t0,
+        np.asarray([int(a[0]) * ACTION_LEVELS + int(a[1]) for a in steps.actions], np.int8),
+        np.asarray([float(i["truth"]["robot_share"]) for i in steps.infos], np.float32),
+        steps.infos[-1],
     )
 
 
@@ -233,10 +214,7 @@ def record_receive_episode(
 def _constants() -> dict[str, Any]:
     return {
         "released_horizon_s": RELEASED_HORIZON,
-        "collision_hold_s": COLLISION_HOLD,
-        "sample_rate_hz": SAMPLE_RATE_HZ,
-        "window": WINDOW,
-        "hop": HOP,
+        **stream_constants(),
         "carry_share": list(CARRY_SHARE),
         "pull_delay_s": list(PULL_DELAY_S),
         "action_levels": ACTION_LEVELS,

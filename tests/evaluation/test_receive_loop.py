@@ -110,9 +110,14 @@ def test_the_detector_policy_pulls_on_a_released_call_once_the_wrist_carries_the
     policy = RECEIVE_POLICIES["receive-detector"]()
     assert isinstance(policy, DetectorReceivePolicy)
     assert policy.env_kwargs() == {"detector": "receive-wpt-rvm"}
-    assert not policy.released_call(_holding(0.3, 0.95))  # the giver still carries most of it
-    assert not policy.released_call(_holding(0.6, 0.5))  # no call
-    assert policy.released_call(_holding(0.6, 0.95))
+    assert not policy.released_call(_holding(0.6, 0.99))  # the giver still carries a share
+    assert not policy.released_call(_holding(0.9, 0.9))  # no call
+    assert policy.released_call(_holding(0.9, 0.97))
+    far = np.zeros(RECEIVE_OBS_SIZE)
+    far[RECEIVE_OBS.object_rel] = (0.2, 0.0, 0.0)  # the open gripper far from the object
+    far[RECEIVE_OBS.detector] = (0.9, 0.0, 0.1)  # the detector calls a collision
+    assert not policy._hit(far)  # by default the wrist rule alone decides
+    assert DetectorReceivePolicy(collision_call=True)._hit(far)
     with pytest.raises(ValueError, match="threshold must be in"):
         DetectorReceivePolicy(threshold=0.0)
     with pytest.raises(ValueError, match="gate_share must be in"):
