@@ -3,7 +3,8 @@
 Public entry points (imported lazily, so ``import handover_gym.detectors`` stays cheap):
 
 * :func:`load_detector` -- a :class:`StreamingDetector` from a bundled model name
-  (``"wpt-rvm"``), a model file path, or a fitted pipeline;
+  (``"wpt-rvm"``; Receive-v0's ``"receive-wpt-rvm"``, a :class:`SlotDetector`), a model file
+  path, or a fitted pipeline;
 * :func:`make_paper_detector` -- the LAAS paper's WPT + Fisher + RVM pipeline;
 * :class:`RVMClassifier`, :class:`WPTFeatures`, :class:`FisherSelector`,
   :class:`StreamingDetector`, :class:`DetectorSpec`, :func:`save_detector`.
@@ -23,6 +24,7 @@ __all__ = [
     "DetectorSpec",
     "FisherSelector",
     "RVMClassifier",
+    "SlotDetector",
     "StreamingDetector",
     "WPTFeatures",
     "WindowStreamingDetector",
@@ -41,6 +43,7 @@ _WHERE = {
     "WPTFeatures": "transformers",
     "RVMClassifier": "rvm",
     "StreamingDetector": "streaming",
+    "SlotDetector": "slots",
     "DetectorSpec": "spec",
     "check_probability_vector": "spec",
     "load_detector": "model_io",
