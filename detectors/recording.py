@@ -16,8 +16,10 @@ concatenated and their offsets, ``<stem>.json`` with the provenance and the epis
 format (``handover-gym-loop-dataset`` version 1, the same arrays) is rewritten in this one by
 :func:`convert_loop_dataset`.
 
-The episodes are recorded by :mod:`handover_gym.evaluation.detector_loop` (this package never
-imports the envs).
+The episodes are recorded by :mod:`handover_gym.evaluation.detector_loop` (HandOver-v1,
+protocol ``loop``) and :mod:`handover_gym.evaluation.receive_loop` (Receive-v0, protocol
+``receive-loop``: its own classes and label rule, :data:`LABEL_RULES`); this package never
+imports the envs.
 """
 
 from __future__ import annotations
@@ -72,7 +74,8 @@ _FILE_KEYS = ("format", "format_version", "layout", "npz_sha256", "episode_list"
 
 @dataclass
 class LoopEpisode:
-    """One recorded HandOver-v1 episode and its labelled decisions.
+    """One recorded episode (HandOver-v1's, or Receive-v0's for protocol ``receive-loop``)
+    and its labelled decisions.
 
     Attributes
     ----------
@@ -224,7 +227,8 @@ class LoopDataset:
     ----------
     episodes : list of LoopEpisode
     meta : dict
-        JSON-ready: ``protocol`` ("loop"), the constants, ``env_id``, ``env_kwargs``,
+        JSON-ready: ``protocol`` (``"loop"``, HandOver-v1; ``"receive-loop"``, Receive-v0: the
+        label rule and classes, :data:`LABEL_RULES`), the constants, ``env_id``, ``env_kwargs``,
         ``env_code_digest``, ``versions``, ``seed``, ``randomise``, ``counts`` (decisions per
         label and part) and ``episodes`` per part.
     """
