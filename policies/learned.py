@@ -314,6 +314,9 @@ def load_receive_policy(
     """A learned Receive-v0 policy (``receive-learned``): :meth:`LearnedPolicy.load` of
     ``path`` (default :data:`BUNDLED_RECEIVE_POLICY`), refused with a ``ValueError`` unless
     its card's spaces are Receive-v0's.
+
+    >>> load_receive_policy().card.contract
+    'receive'
     """
     policy = LearnedPolicy.load(
         BUNDLED_RECEIVE_POLICY if path is None else path, deterministic=deterministic

@@ -26,10 +26,12 @@ from handover_gym.envs.spaces import OBS_SIZE
 from handover_gym.policies import LearnedPolicy, make_policy
 from handover_gym.policies import policy_file as pf
 from handover_gym.policies.learned import (
+    BUNDLED_RECEIVE_POLICY,
     gate_release,
     gate_stop,
     load_receive_policy,
 )
+from handover_gym.policies.receive import RECEIVE_POLICIES
 
 
 def _no_lr(_: float) -> float:
@@ -147,3 +149,17 @@ def test_parameter_count_of_a_receive_network_is_the_networks() -> None:
 def test_an_unknown_contract_is_an_error() -> None:
     with pytest.raises(ValueError, match=r"unknown policy contract 'receiver'.*receive"):
         pf.contract_spaces("receiver")
+
+
+def test_the_bundled_receive_policy_loads_by_name() -> None:
+    assert "receive-learned" in RECEIVE_POLICIES
+    policy = make_policy("receive-learned")
+    assert policy.path == BUNDLED_RECEIVE_POLICY and policy.card.contract == "receive"
+    card = policy.card.fields
+    assert card["env_id"] == "handover_gym/Receive-v0" and card["detector"] is None
+    assert 0 <= card["seed"] < 10_000  # evaluation/seeds.py's training range
+    assert card["warm_start"]["teacher"] == "receive-scripted"
+    for key in ("command", "training_time_s", "steps_per_second", "machine", "evaluation"):
+        assert card.get(key), key
+    action, _ = policy.predict(observations(1)[0])
+    assert receive_action_space().contains(np.asarray(action, dtype=np.int64))
