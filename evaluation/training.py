@@ -887,15 +887,8 @@ def train(
     import torch
 
     # everything is checked before anything is built or written (as check_sweep_trials does)
-    warm_keys = (
-        "command",
-        "warm_start",
-        "warm_start_episodes",
-        "warm_start_epochs",
-        "warm_start_rounds",
-    )
     n_envs, kwargs, params, arch = _prepare(
-        **{k: v for k, v in given.items() if k not in warm_keys}
+        **{k: v for k, v in given.items() if k not in _NOT_PREPARED}
     )
     teacher = _teacher(warm_start, warm_start_episodes, warm_start_rounds, seed, env_id)
     check_conditions(conditions)
@@ -905,33 +898,8 @@ def train(
     activation = DEFAULT_ACTIVATION[algo]  # SB3's MlpPolicy default, written down in the card
     vec = _vec_env(env_id, kwargs, n_envs, seed, envs, stop_gate, release_gate, conditions)
     try:  # the env workers stop also when training fails
-        model = ALGO_CLASSES[algo](
-            "MlpPolicy",
-            vec,
-            seed=seed,
-            device="cpu",
-            verbose=0,
-            tensorboard_log=tensorboard,
-            policy_kwargs={"net_arch": arch, "activation_fn": activation_class(activation)},
-            **params,
-        )
-        callback = _callbacks(
-            timesteps, progress, checkpoint_freq, checkpoint_dir, n_envs, out_path
-        )
-        machine_info = {**machine(), "env_code_digest": env_code_digest()}  # at the start
-        warm = None
-        if teacher is not None:
-            demo = dict(
-                episodes=warm_start_episodes,
-                epochs=warm_start_epochs,
-                rounds=warm_start_rounds,
-                seed=seed,
-            )
-            warm = _warm_start(model, teacher, env_id, kwargs, stop_gate, release_gate, demo)
-            warm["teacher"] = warm_start
-        start = time.perf_counter()
-        model.learn(total_timesteps=timesteps, callback=callback)
-        training_time = time.perf_counter() - start
+        model = _model(algo, vec, seed, tensorboard, arch, activation, params)
+        training_time, machine_info, warm = _learn(model, teacher, kwargs, given, n_envs, out_path)
     finally:
         vec.close()
     model.save(str(out_path))
@@ -954,6 +922,59 @@ def train(
         card["evaluation"] = evaluate(out_path, eval_suite)
         _write_card(out_path, card)
     return out_path
+
+
+def _learn(
+    model: BaseAlgorithm,
+    teacher: Any,
+    kwargs: dict[str, Any],
+    a: dict[str, Any],
+    n_envs: int,
+    out_path: Path,
+) -> tuple[float, dict[str, Any], dict[str, Any] | None]:
+    """The warm start (with a ``teacher``), then the training (``a``: :func:`train`'s
+    arguments): how long the training took, the machine and env code it started on, and the
+    warm start's figures (None without one)."""
+    callback = _callbacks(
+        a["timesteps"], a["progress"], a["checkpoint_freq"], a["checkpoint_dir"], n_envs, out_path
+    )
+    machine_info = {**machine(), "env_code_digest": env_code_digest()}  # at the start
+    warm = None if teacher is None else _warm_start(model, teacher, a["env_id"], kwargs, a)
+    start = time.perf_counter()
+    model.learn(total_timesteps=a["timesteps"], callback=callback)
+    return time.perf_counter() - start, machine_info, warm
+
+
+#: :func:`train`'s arguments that :func:`_prepare` does not check.
+_NOT_PREPARED = (
+    "command",
+    "warm_start",
+    "warm_start_episodes",
+    "warm_start_epochs",
+    "warm_start_rounds",
+)
+
+
+def _model(
+    algo: str,
+    vec: Any,
+    seed: int,
+    tensorboard: str | None,
+    arch: list[int],
+    activation: str,
+    params: dict[str, Any],
+) -> BaseAlgorithm:
+    """The SB3 model on ``vec`` with an ``MlpPolicy`` of ``arch`` and ``activation``."""
+    return ALGO_CLASSES[algo](
+        "MlpPolicy",
+        vec,
+        seed=seed,
+        device="cpu",
+        verbose=0,
+        tensorboard_log=tensorboard,
+        policy_kwargs={"net_arch": arch, "activation_fn": activation_class(activation)},
+        **params,
+    )
 
 
 def _teacher(spec: str | None, episodes: int, rounds: int, seed: int, env_id: str) -> Any:
@@ -995,15 +1016,20 @@ def _warm_start(
     teacher: Any,
     env_id: str,
     kwargs: dict[str, Any],
-    stop_gate: float | None,
-    release_gate: float | None,
-    demo: dict[str, int],
+    a: dict[str, Any],
 ) -> dict[str, Any]:
-    """Fit ``model`` to the teacher's demonstrations, then to ``demo["rounds"]`` rounds of its
-    own episodes labelled by the teacher (``demo``: episodes per round, epochs, rounds,
-    seed); the figures the card records, per round."""
+    """Fit ``model`` to the teacher's demonstrations, then to ``warm_start_rounds`` rounds of
+    its own episodes labelled by the teacher (``a``: :func:`train`'s arguments: the episodes
+    per round, epochs, rounds, seed and gates); the figures the card records, per round."""
     from handover_gym.evaluation import warm_start
 
+    demo = {
+        "episodes": a["warm_start_episodes"],
+        "epochs": a["warm_start_epochs"],
+        "rounds": a["warm_start_rounds"],
+        "seed": a["seed"],
+    }
+    stop_gate, release_gate = a["stop_gate"], a["release_gate"]
     env = make_env(env_id, **kwargs)
     gamma = float(getattr(model, "gamma", 0.99))
     rounds: list[dict[str, Any]] = []
@@ -1034,7 +1060,12 @@ def _warm_start(
             )
     finally:
         env.close()
-    return {"episodes_per_round": demo["episodes"], "epochs": demo["epochs"], "rounds": rounds}
+    return {
+        "episodes_per_round": demo["episodes"],
+        "epochs": demo["epochs"],
+        "rounds": rounds,
+        "teacher": a["warm_start"],
+    }
 
 
 def _write_card(zip_path: Path, card: dict[str, Any]) -> None:
