@@ -14,9 +14,7 @@ probes once, and lets go (grip level 0) as soon as the wrist's force has moved b
 is a hit, not a grip: the arm stops and holds); a probe that ends without such
 resistance leaves the robot holding (the partner can still take it: a later rise of the share
 to ``release_share`` lets go, as long as the reading is one a hand gives: at most 1.15 and
-no collision). So does an arm stopped before its probe (a *collision* call at a fast touch:
-the probe is a presenting arm's), which otherwise held the object until the episode's end.
-Everything it reads is in the observation.
+no collision). Everything it reads is in the observation.
 """
 
 from __future__ import annotations
@@ -136,12 +134,9 @@ class ProbeReleasePolicy:
         held = max(float(obs[OBS.held_load][0]) - gripper, 0.0)
         share = 1.0 - held / weight
         force = np.asarray(obs[OBS.wrench][:3], dtype=np.float64)
-        # after a probe that felt no resistance, or on an arm stopped before it could probe
-        # (the probe is a presenting arm's), a partner that carries the object all the same
-        # (a reading no bump or swing gives: at most 1.15, no collision) takes it
-        stopped = float(obs[OBS.phase][PHASES.index("stop")]) > 0.5
-        unprobed = memory.get("probed", False) or stopped
-        carried = unprobed and self.release_share <= share <= 1.15
+        # after a probe that felt no resistance, a partner that carries the object all the
+        # same (a reading no bump or swing gives: at most 1.15, no collision) takes it
+        carried = memory.get("probed", False) and self.release_share <= share <= 1.15
         carried = carried and float(obs[OBS.detector.start]) < self.collision_threshold
         if self._count(memory, "carried", carried) >= self.streak:
             memory["released"] = True

@@ -54,31 +54,3 @@ def test_bad_arguments_are_refused(kw: dict) -> None:
 def test_a_binary_versions_observation_is_refused() -> None:
     with pytest.raises(ValueError, match="grip-commanding"):
         make_policy("probe-release").predict(np.zeros(29))
-
-
-def test_an_arm_stopped_before_its_probe_still_lets_a_carrying_partner_take_it() -> None:
-    # heldout-v2 seed 800003: a fast partner with two rings; the touch reads as a collision,
-    # the arm stops before the probe, and the robot held the object until the time limit
-    import gymnasium as gym
-
-    import handover_gym.envs  # noqa: F401
-
-    policy = make_policy("probe-release")
-    env = gym.make(
-        "handover_gym/HandOver-v2",
-        behaviours=["firm_grasp"],
-        obstacles=["none"],
-        rings=[2],
-        speeds=["fast"],
-        **policy.env_kwargs(),  # the bundled detector, whose collision call stops the arm
-    )
-    obs, info = env.reset(seed=800003)
-    arms = []
-    for _ in range(600):
-        action, _ = policy.predict(obs)
-        arms.append(int(action[0]))
-        obs, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            break
-    assert ArmCommand.STOP in arms and ArmCommand.PROBE not in arms
-    assert info["outcome"] == "handed_over"
