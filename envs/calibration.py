@@ -210,6 +210,8 @@ class KthMeasurements(NamedTuple):
     giver_release_share: float
     giver_release_ramp_s: float
     interaction_swing_n: float
+    giver_hold_n: float
+    giver_hold_ratio: float
 
 
 def measure_kth(rec: KthRecording | None = None) -> KthMeasurements:
@@ -230,7 +232,10 @@ def measure_kth(rec: KthRecording | None = None) -> KthMeasurements:
       reaches 10 / 50 / 90 %; ``giver_release_share``: the share at ``giver_offset_s``;
       ``giver_release_ramp_s``: ``giver_offset_s - giver_decline_s``, the giver's release;
       ``interaction_swing_n``: the size of the interaction force's change (a cross-check of the
-      weight: the sensor does not carry its own mass nor the handles' mounts).
+      weight: the sensor does not carry its own mass nor the handles' mounts);
+    - ``giver_hold_n``: the giver's holding grip, its median over :data:`GIVER_HOLD_WINDOW_S`
+      (the level its decline is measured from); ``giver_hold_ratio``: that over the weight
+      (Receive-v0's giver grips with it, ``envs/giver.py``).
     """
     rec = load_kth() if rec is None else rec
     t, taker, giver = rec.t, rec.taker_grip, rec.giver_grip
@@ -277,6 +282,8 @@ def measure_kth(rec: KthRecording | None = None) -> KthMeasurements:
         giver_release_share=release_share,
         giver_release_ramp_s=offset - decline,
         interaction_swing_n=swing,
+        giver_hold_n=hold_g,
+        giver_hold_ratio=hold_g / weight,
     )
 
 

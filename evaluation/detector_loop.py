@@ -67,7 +67,7 @@ from handover_gym.detectors.recording import (
 )
 from handover_gym.envs import DEFAULT_ENV_ID
 from handover_gym.envs.calibration import KTH_GIVER_RELEASE_SHARE
-from handover_gym.envs.provenance import env_code_digest
+from handover_gym.envs.provenance import code_digest_for
 from handover_gym.envs.scenario import draw_scenario
 
 from .loop_draws import (
@@ -327,7 +327,7 @@ class LoopRecorder(NamedTuple):
             "protocol": self.protocol,
             "env_id": self.env_id,
             "env_kwargs": json_safe({k: v for k, v in kwargs.items() if k != "detector"}),
-            "env_code_digest": env_code_digest(),
+            "env_code_digest": code_digest_for(self.env_id),
             "seed": int(seed),
             "randomise": bool(randomise),
             "constants": self.constants(),
@@ -387,10 +387,11 @@ def check_env_digest(data: LoopDataset, where: str) -> None:
     ------
     ValueError
         The recordings' ``env_code_digest`` is missing or differs from
-        :func:`~handover_gym.envs.provenance.env_code_digest`: their windows are not what the
-        env produces now.
+        :func:`~handover_gym.envs.provenance.code_digest_for` of their env: their windows are
+        not what the env produces now.
     """
-    theirs, ours = data.meta.get("env_code_digest"), env_code_digest()
+    env_id = str(data.meta.get("env_id", ""))
+    theirs, ours = data.meta.get("env_code_digest"), code_digest_for(env_id)
     if theirs != ours:
         raise ValueError(
             f"{where} was recorded by env code {str(theirs)[:16]}..., the current env code is "

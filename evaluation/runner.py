@@ -46,7 +46,7 @@ from tqdm.auto import tqdm
 from handover_gym.detectors import fileio, model_io
 from handover_gym.envs import HANDOVER_ENVS
 from handover_gym.envs.handover import HandOverEnv
-from handover_gym.envs.provenance import env_code_digest
+from handover_gym.envs.provenance import code_digest_for
 from handover_gym.envs.scenario import draw_scenario
 from handover_gym.envs.spaces import NARROWING, OUTCOMES
 from handover_gym.evaluation.metrics import (
@@ -407,11 +407,11 @@ def package_versions() -> dict[str, str | None]:
 
 
 def suite_env_code_digest(env_id: str) -> str | None:
-    """The hand-over env-code digest (:func:`~handover_gym.envs.provenance.env_code_digest`,
-    64 hex digits) for handover-gym envs, None for others."""
+    """The env-code digest (:func:`~handover_gym.envs.provenance.code_digest_for`, 64 hex
+    digits: HandOver's or Receive's) for handover-gym envs, None for others."""
     if not env_id.startswith("handover_gym/"):
         return None
-    return env_code_digest()
+    return code_digest_for(env_id)
 
 
 #: The header key of the env-code digest in results files written before it was named

@@ -47,7 +47,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 import handover_gym.envs  # noqa: F401  (registers the ids, also in spawned env workers)
 from handover_gym.detectors.fileio import atomic_write, machine, read_regular_file
 from handover_gym.envs import DEFAULT_ENV_ID
-from handover_gym.envs.provenance import env_code_digest
+from handover_gym.envs.provenance import code_digest_for
 from handover_gym.envs.receive import ReceiveEnv
 from handover_gym.evaluation.metrics import summarise
 from handover_gym.evaluation.receive import (
@@ -938,7 +938,7 @@ def _learn(
     callback = _callbacks(
         a["timesteps"], a["progress"], a["checkpoint_freq"], a["checkpoint_dir"], n_envs, out_path
     )
-    machine_info = {**machine(), "env_code_digest": env_code_digest()}  # at the start
+    machine_info = {**machine(), "env_code_digest": code_digest_for(a["env_id"])}  # at the start
     warm = None if teacher is None else _warm_start(model, teacher, a["env_id"], kwargs, a)
     start = time.perf_counter()
     model.learn(total_timesteps=a["timesteps"], callback=callback)

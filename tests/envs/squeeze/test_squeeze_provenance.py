@@ -1,4 +1,4 @@
-"""The hand-over and squeeze env-code digests cover separate file sets."""
+"""The hand-over, Receive and squeeze env-code digests cover the file sets they name."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ def envs_copy(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     """A copy of the envs package's digested files, with both digests pointed at it."""
     root = tmp_path / "envs"
     squeeze_files = squeeze_provenance.squeeze_code_files()
-    for f in {*provenance.env_code_files(), *squeeze_files}:
+    for f in {*provenance.receive_code_files(), *squeeze_files}:
         target = root / f.relative_to(provenance.ENVS_ROOT)
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(f, target)
@@ -52,6 +52,29 @@ def test_editing_a_handover_file_leaves_the_squeeze_digest(envs_copy: Path) -> N
     judge.write_text(judge.read_text() + "\n# edited\n")
     assert provenance.env_code_digest() != handover
     assert squeeze_provenance.squeeze_code_digest() == squeeze
+
+
+def test_receive_only_files_are_in_receives_set_only() -> None:
+    handover = {f.name for f in provenance.env_code_files()}
+    receive = {f.name for f in provenance.receive_code_files()}
+    only = {"giver.py", "receive.py", "receive_judge.py", "receive_scenario.py"}
+    assert only <= receive - handover and handover < receive
+
+
+def test_editing_the_giver_leaves_the_handover_digest(envs_copy: Path) -> None:
+    handover, receive = provenance.env_code_digest(), provenance.receive_code_digest()
+    giver = envs_copy / "giver.py"
+    giver.write_text(giver.read_text() + "\n# edited\n")
+    assert provenance.env_code_digest() == handover
+    assert provenance.receive_code_digest() != receive
+
+
+def test_editing_a_shared_file_moves_both_digests(envs_copy: Path) -> None:
+    handover, receive = provenance.env_code_digest(), provenance.receive_code_digest()
+    scene = envs_copy / "assets" / "handover.xml"
+    scene.write_text(scene.read_text() + "\n<!-- edited -->\n")
+    assert provenance.env_code_digest() != handover
+    assert provenance.receive_code_digest() != receive
 
 
 def test_the_copy_digests_as_the_package(envs_copy: Path, monkeypatch: pytest.MonkeyPatch) -> None:
