@@ -9,13 +9,14 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from handover_gym.envs.calibration import CONTACT_THRESHOLD_N
 from handover_gym.envs.env_base import (
     SceneEnv,
     checked_frame_skip,
     episode_scenario,
     own_detector,
 )
-from handover_gym.envs.giver import FINGER_CLOSED, GiverController
+from handover_gym.envs.giver import FINGER_CLOSED, SLIP_DISTANCE, GiverController
 from handover_gym.envs.gripper import ROBOTIQ_2F85, GripDriver
 from handover_gym.envs.handover import (
     GRIPPER_SPAN,
@@ -76,7 +77,8 @@ class ReceiveEnv(SceneEnv[NDArray[np.float32], NDArray[np.int64]]):
     between its pads, waits, and brings it to an exchange point at a slow, normal or fast
     pace; its grip and its release are calibrated to the KTH giver (grip over weight, release
     start at the robot's first touch, release duration, letting go once the robot carries the
-    measured share of the weight: ``envs/giver.py``). Givers release normally, let go early,
+    measured share of the weight: ``envs/giver.py``), and a holding giver tightens when the
+    object slips in its hand (Johansson & Westling 1984). Givers release normally, let go early,
     never let go, or withdraw the object (:data:`~handover_gym.envs.receive_spaces.GIVERS`);
     an obstacle may stand in the arm's path as in v1/v2 (a table scenario presents the object
     just above the table). The robot starts at ``HOME_Q`` with its gripper open; it knows the
@@ -237,6 +239,7 @@ class ReceiveEnv(SceneEnv[NDArray[np.float32], NDArray[np.int64]]):
         self._tendon = GRIPPER_OPEN
         self._t, self._steps = 0.0, 0
         self._felt = s.base.weight  # the giver feels the whole weight at rest
+        self._slip_ref: FloatArray | None = None  # the object's offset from the hand (m)
         self._phase = "approach"
         self._retract_time: float | None = None
         self._stop_time: float | None = None
@@ -347,6 +350,7 @@ class ReceiveEnv(SceneEnv[NDArray[np.float32], NDArray[np.int64]]):
         reading = self.wrist.process(exact, self._noise(n), positions, axes)
         rec = scene.process(sensordata, np.zeros((n, 6)), measured=(reading.raw, reading.wrench))
         self._felt = float(rec.partner_lift[-1])
+        self._watch_giver_slip(rec, float(times[-1]))
         self._steps += 1
         self._t = self._steps * n * dt
         outcome = self._judge(sensordata, rec, times)
@@ -395,6 +399,21 @@ class ReceiveEnv(SceneEnv[NDArray[np.float32], NDArray[np.int64]]):
                 return
             self._backoff = None
         self.generator.track(np.array(HOME_Q), np.zeros(7))
+
+    def _watch_giver_slip(self, rec: Any, t: float) -> None:
+        """The giver's slip response: the object's offset from the giver's hand against the
+        offset when its grip was last set, while both its pads grip in a holding phase."""
+        scene = self.scene
+        offset = scene.data.xpos[scene.object_body] - scene.data.xpos[scene.hand_body]
+        gripping = bool(rec.partner_pads[-1].min() > CONTACT_THRESHOLD_N)
+        if not (gripping and self.giver.gripping):
+            self._slip_ref = None
+            return
+        if self._slip_ref is None:
+            self._slip_ref = offset.copy()
+        elif float(np.linalg.norm(offset - self._slip_ref)) > SLIP_DISTANCE:
+            self.giver.slipped(t)
+            self._slip_ref = offset.copy()
 
     def _backoff_target(self) -> FloatArray:
         """The joints that put the pinch point :data:`RETRACT_BACKOFF` behind where it is

@@ -9,8 +9,10 @@ drift apart:
 ============================== ==========================================================
 figure                         definition (times from the KTH thresholds, ``measure_kth``)
 ============================== ==========================================================
-release onset - grip onset     the giver's grip first :data:`~handover_gym.envs.calibration.
-                               GIVER_DECLINE_DROP_N` below its holding grip (median over
+release onset - grip onset     (informative: the taker's grip onset is the robot's, set
+                               by its policy) the giver's grip first
+                               :data:`~handover_gym.envs.calibration.GIVER_DECLINE_DROP_N`
+                               below its holding grip (median over
                                :data:`~handover_gym.envs.calibration.GIVER_HOLD_WINDOW_S`)
                                minus the taker's grip onset (above 2 N)
 release onset - first touch    the same onset minus the taker's first touch (above 1 N)
@@ -227,10 +229,15 @@ def giver_rows(sim: Sequence[GiverFigures], kth: GiverFigures | None = None) -> 
     """The rows: each figure's median over the simulated hand-overs (and how many had it)
     beside the KTH giver's, with its tolerance; pass when the median is inside.
 
+    The first row is informative (``passed`` None): the release onset against the taker's
+    grip onset counts the taker's own delay from its first touch to its grip onset (the KTH
+    taker's 0.083 s, the robot's set by its policy and gripper), which the giver, keyed on the
+    touch as the KTH giver is, does not set.
+
     >>> kth = GiverFigures(-0.083, 0.0, 0.392, 0.616, 2.35)
     >>> rows = giver_rows([kth, kth], kth)
     >>> [r.passed for r in rows]
-    [True, True, True, True, True]
+    [None, True, True, True, True]
     >>> giver_rows([kth._replace(let_go_share=0.9)], kth)[3].passed
     False
     """
@@ -252,14 +259,20 @@ def giver_rows(sim: Sequence[GiverFigures], kth: GiverFigures | None = None) -> 
             )
         )
 
-    onset = kth.onset_from_grip_onset
-    add(
-        "release onset - taker's grip onset",
-        [f.onset_from_grip_onset for f in sim],
-        onset,
-        onset - ONSET_TOLERANCE_S,
-        onset + ONSET_TOLERANCE_S,
-        ", s",
+    grip_delay = _median([f.onset_from_touch - f.onset_from_grip_onset for f in sim])
+    kth_delay = kth.onset_from_touch - kth.onset_from_grip_onset
+    have = sum(math.isfinite(f.onset_from_grip_onset) for f in sim)
+    rows.append(
+        Row(
+            f"giver: release onset - taker's grip onset (Receive-v0, median of {have}/{n} "
+            "hand-overs), s",
+            f"{_fmt(_median([f.onset_from_grip_onset for f in sim]))} (the robot's grip "
+            f"onset {_fmt(grip_delay)} s after its first touch)",
+            f"{_fmt(kth.onset_from_grip_onset)} (the KTH taker's grip onset {_fmt(kth_delay)} s "
+            "after its first touch; the giver keys on the touch, the next row)",
+            source,
+            None,
+        )
     )
     touch = kth.onset_from_touch
     add(

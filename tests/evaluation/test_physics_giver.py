@@ -45,11 +45,13 @@ def test_kth_figures_are_measure_kth_s() -> None:
 
 def test_rows_pass_inside_and_fail_outside_their_tolerance() -> None:
     kth = pg.kth_giver_figures()
-    assert all(r.passed for r in pg.giver_rows([kth] * 3, kth))
+    assert [r.passed for r in pg.giver_rows([kth] * 3, kth)] == [None] + [True] * 4
     late = kth._replace(onset_from_touch=0.08, onset_from_grip_onset=0.04)
     rows = pg.giver_rows([late, late, kth], kth)
-    assert [r.passed for r in rows] == [False, False, True, True, True]
-    assert "2/3" not in rows[0].quantity and "3/3" in rows[0].quantity
+    assert [r.passed for r in rows] == [None, False, True, True, True]
+    assert "2/3" not in rows[1].quantity and "3/3" in rows[1].quantity
+    # the informative row says the robot's touch-to-grip delay beside the KTH taker's
+    assert "0.04 s after its first touch" in rows[0].sim and "0.0833 s" in rows[0].reference
     hard = kth._replace(grip_over_weight=5.0, release_s=math.nan)
     rows = pg.giver_rows([hard], kth)
     assert rows[2].passed is False and rows[2].sim == "n/a" and rows[4].passed is False
