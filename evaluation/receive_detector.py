@@ -75,11 +75,13 @@ VARIANT = "E+S+L"
 #: Defaults of the Receive loop protocol: recorded episodes per part, training windows per
 #: event class (collision, released), noise windows and how many of them from after the
 #: robot's first touch (the grip while the giver holds: the hard negatives), the seed, and
-#: the held-out windows per class of the balanced accuracy (HandOver's 80).
+#: the held-out windows per class of the balanced accuracy (HandOver's 80). ``per_class`` is
+#: every collision decision the default recording's train part holds (205; HandOver's 213
+#: until the giver's recalibration, ``docs/changelog.md``).
 RECEIVE_DEFAULTS: dict[str, int] = {
     "train_episodes": 200,
     "test_episodes": 100,
-    "per_class": 213,
+    "per_class": 205,
     "noise": 900,
     "contact_noise": 600,
     "seed": 0,
