@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+from tqdm.auto import tqdm
 
 import handover_gym.envs  # noqa: F401 (registers the ids)
 from handover_gym.detectors.fileio import atomic_write
@@ -146,11 +147,12 @@ def play_episode(env: Any, policy: Any, seed: int) -> ReceiveResult:
 
 
 def run_receive_suite(
-    suite: Mapping[str, Any], policy_name: str, policy: Any = None
+    suite: Mapping[str, Any], policy_name: str, policy: Any = None, progress: bool = False
 ) -> list[ReceiveResult]:
     """Every episode of ``suite`` played serially by the named policy (``policy``: one already
     built, e.g. a learned policy from its own file). A policy that names its env arguments
-    (``env_kwargs()``: a learned one's detector, from its card) plays envs built with them."""
+    (``env_kwargs()``: a learned one's detector, from its card) plays envs built with them.
+    ``progress``: a tqdm bar on stderr."""
     if policy_name not in RECEIVE_POLICIES:
         raise ValueError(f"policy must be one of {sorted(RECEIVE_POLICIES)}, got {policy_name!r}")
     if policy is None:
@@ -159,7 +161,8 @@ def run_receive_suite(
     base = dict(suite.get("env_kwargs", {}))
     results = []
     envs: dict[str, Any] = {}
-    for ep in suite["episodes"]:
+    bar = tqdm(suite["episodes"], desc=policy_name, unit="ep", disable=not progress or None)
+    for ep in bar:
         kwargs = {**base, **ep.get("env_kwargs", {}), **own}
         key = json.dumps(kwargs, sort_keys=True)
         if key not in envs:
@@ -329,6 +332,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--suite", required=True, help=f"one of {', '.join(RECEIVE_SUITES)} or a path")
     p.add_argument("--policies", nargs="+", default=list(RECEIVE_POLICIES))
     p.add_argument("--out", default="runs", help="output folder (default runs/)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
 
 
@@ -348,7 +352,7 @@ def main(argv: list[str] | None = None) -> int:
     board: dict[str, list[ReceiveResult]] = {}
     start = time.perf_counter()
     for name in args.policies:
-        board[name] = run_receive_suite(suite, name)
+        board[name] = run_receive_suite(suite, name, progress=not args.no_progress)
         lines = "".join(json.dumps(asdict(r)) + "\n" for r in board[name])
         atomic_write(out / f"{name}.jsonl", lines.encode())
     wall = time.perf_counter() - start
