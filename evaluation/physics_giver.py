@@ -225,6 +225,24 @@ def _lognormal_range(centre: float, log_sd: float) -> tuple[float, float]:
     return centre * math.exp(-_Z95 * log_sd), centre * math.exp(_Z95 * log_sd)
 
 
+def _grip_onset_row(sim: Sequence[GiverFigures], kth: GiverFigures, source: str) -> Row:
+    """The informative row: the release onset against the taker's grip onset, each side's
+    delay from its first touch to its grip onset beside it."""
+    grip_delay = _median([f.onset_from_touch - f.onset_from_grip_onset for f in sim])
+    kth_delay = kth.onset_from_touch - kth.onset_from_grip_onset
+    have = sum(math.isfinite(f.onset_from_grip_onset) for f in sim)
+    return Row(
+        f"giver: release onset - taker's grip onset (Receive-v0, median of {have}/{len(sim)} "
+        "hand-overs), s",
+        f"{_fmt(_median([f.onset_from_grip_onset for f in sim]))} (the robot's grip "
+        f"onset {_fmt(grip_delay)} s after its first touch)",
+        f"{_fmt(kth.onset_from_grip_onset)} (the KTH taker's grip onset {_fmt(kth_delay)} s "
+        "after its first touch; the giver keys on the touch, the next row)",
+        source,
+        None,
+    )
+
+
 def giver_rows(sim: Sequence[GiverFigures], kth: GiverFigures | None = None) -> list[Row]:
     """The rows: each figure's median over the simulated hand-overs (and how many had it)
     beside the KTH giver's, with its tolerance; pass when the median is inside.
@@ -259,21 +277,7 @@ def giver_rows(sim: Sequence[GiverFigures], kth: GiverFigures | None = None) -> 
             )
         )
 
-    grip_delay = _median([f.onset_from_touch - f.onset_from_grip_onset for f in sim])
-    kth_delay = kth.onset_from_touch - kth.onset_from_grip_onset
-    have = sum(math.isfinite(f.onset_from_grip_onset) for f in sim)
-    rows.append(
-        Row(
-            f"giver: release onset - taker's grip onset (Receive-v0, median of {have}/{n} "
-            "hand-overs), s",
-            f"{_fmt(_median([f.onset_from_grip_onset for f in sim]))} (the robot's grip "
-            f"onset {_fmt(grip_delay)} s after its first touch)",
-            f"{_fmt(kth.onset_from_grip_onset)} (the KTH taker's grip onset {_fmt(kth_delay)} s "
-            "after its first touch; the giver keys on the touch, the next row)",
-            source,
-            None,
-        )
-    )
+    rows.append(_grip_onset_row(sim, kth, source))
     touch = kth.onset_from_touch
     add(
         "release onset - taker's first touch",
