@@ -62,7 +62,9 @@ def _tugs(path: str | Path) -> tuple[str, str, dict[int, float]]:
     tugs = {
         r.episode_index: float(r.tug_peak)
         for r in records
-        if r.secure_grasp_time is not None and math.isfinite(r.secure_grasp_time)
+        if r.tug_peak is not None
+        and r.secure_grasp_time is not None
+        and math.isfinite(r.secure_grasp_time)
     }
     return str(header["suite"]), str(header["policy"]["name"]), tugs
 
