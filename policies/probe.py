@@ -14,7 +14,14 @@ probes once, and lets go (grip level 0) as soon as the wrist's force has moved b
 is a hit, not a grip: the arm stops and holds); a probe that ends without such
 resistance leaves the robot holding (the partner can still take it: a later rise of the share
 to ``release_share`` lets go, as long as the reading is one a hand gives: at most 1.15 and
-no collision). Everything it reads is in the observation.
+no collision). An arm the detector's collision call stopped before its probe (a fast
+partner's touch reads as a hit) cannot probe (the probe is a presenting arm's); it falls back
+to the detector-trigger's release rule (:class:`~handover_gym.policies.scripted.
+DetectorTriggerPolicy`'s defaults: *grasp* the likeliest class at
+:data:`~handover_gym.policies.scripted.GRASP_THRESHOLD` or more for :data:`FALLBACK_STREAK`
+periods, then the first period the partner carries
+:data:`~handover_gym.policies.scripted.LOAD_SHARE_GATE` of the weight). Everything it reads
+is in the observation.
 """
 
 from __future__ import annotations
@@ -24,6 +31,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from handover_gym.envs.spaces import (
+    DETECTOR_CLASSES,
     GRAVITY,
     GRIPPER_MASS,
     HOLD_LEVEL,
@@ -33,12 +41,16 @@ from handover_gym.envs.spaces import (
     ArmCommand,
 )
 from handover_gym.policies.grip import HOLD_SETTLE, count_streak, predict_batch
+from handover_gym.policies.scripted import GRASP_THRESHOLD, LOAD_SHARE_GATE
 
 #: A share that rose more than this in one period is a swing of the reading, not a hand (as
 #: for :class:`~handover_gym.policies.grip.GradedReleasePolicy`'s ``max_rise``).
 MAX_RISE = 0.15
 #: Control periods a probe lasts (20 ms periods), plus two for the arm to start it.
 PROBE_PERIODS = round(PROBE_TIME / 0.02) + 2
+#: A stopped arm's fallback: the *grasp* streak of the detector-trigger's default (periods).
+FALLBACK_STREAK = 4
+_GRASP = DETECTOR_CLASSES.index("grasp")
 
 
 class ProbeReleasePolicy:
@@ -142,6 +154,9 @@ class ProbeReleasePolicy:
             memory["released"] = True
             return ArmCommand.CONTINUE, 0
         p_collision = float(obs[OBS.detector.start])
+        if self._stopped_fallback(obs, memory, share):
+            memory["released"] = True
+            return ArmCommand.CONTINUE, 0
         probe = memory.get("probe")  # periods since the probe started, and its start force
         if (
             probe is not None
@@ -173,5 +188,19 @@ class ProbeReleasePolicy:
             return ArmCommand.PROBE, HOLD_LEVEL
         return ArmCommand.CONTINUE, HOLD_LEVEL
 
+    def _stopped_fallback(self, obs: np.ndarray, memory: dict[str, Any], share: float) -> bool:
+        """An arm stopped before its probe: the detector-trigger's release (a *grasp* streak,
+        then the load-share gate); False for a presenting, probing or probed arm."""
+        stopped = float(obs[OBS.phase][PHASES.index("stop")]) > 0.5
+        if not stopped or memory.get("probed") or memory.get("probe") is not None:
+            return False
+        probs = np.asarray(obs[OBS.detector], dtype=np.float64)
+        grasp = int(np.argmax(probs)) == _GRASP and float(probs[_GRASP]) >= GRASP_THRESHOLD
+        streak = self._count(memory, "fallback_grasp", grasp)
+        memory["fallback_armed"] = memory.get("fallback_armed", False) or (
+            streak >= FALLBACK_STREAK
+        )
+        return bool(memory["fallback_armed"]) and share >= LOAD_SHARE_GATE
 
-__all__ = ["PROBE_PERIODS", "ProbeReleasePolicy"]
+
+__all__ = ["FALLBACK_STREAK", "PROBE_PERIODS", "ProbeReleasePolicy"]

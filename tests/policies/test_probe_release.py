@@ -54,3 +54,42 @@ def test_bad_arguments_are_refused(kw: dict) -> None:
 def test_a_binary_versions_observation_is_refused() -> None:
     with pytest.raises(ValueError, match="grip-commanding"):
         make_policy("probe-release").predict(np.zeros(29))
+
+
+def _stopped_obs(p_grasp: float, share: float) -> np.ndarray:
+    """A v2 observation of an arm stopped before its probe: the detector's call and the
+    partner's share (the payload is the gripper plus a 5 N object)."""
+    from handover_gym.envs.spaces import (
+        DETECTOR_CLASSES,
+        GRAVITY,
+        GRIPPER_MASS,
+        OBS,
+        PHASES,
+        observation_space,
+    )
+
+    obs = np.zeros(observation_space(grip=True).shape, dtype=np.float32)
+    gripper = GRIPPER_MASS * GRAVITY
+    obs[OBS.payload_weight] = gripper + 5.0
+    obs[OBS.held_load] = gripper + 5.0 * (1.0 - share)
+    obs[OBS.phase.start + PHASES.index("stop")] = 1.0
+    probs = np.full(len(DETECTOR_CLASSES), (1.0 - p_grasp) / (len(DETECTOR_CLASSES) - 1))
+    probs[DETECTOR_CLASSES.index("grasp")] = p_grasp
+    obs[OBS.detector] = probs
+    return obs
+
+
+def test_a_stopped_arm_falls_back_to_the_detector_trigger_s_release() -> None:
+    from handover_gym.policies.probe import FALLBACK_STREAK
+
+    policy = make_policy("probe-release")
+    levels = [int(policy.predict(_stopped_obs(0.9, 0.3))[0][1]) for _ in range(FALLBACK_STREAK)]
+    assert all(level > 0 for level in levels)  # armed, but the partner carries 30 %: hold
+    assert int(policy.predict(_stopped_obs(0.1, 0.8))[0][1]) == 0  # past the 75 % gate: let go
+
+
+def test_a_stopped_arm_without_a_grasp_call_keeps_the_object() -> None:
+    policy = make_policy("probe-release")
+    for _ in range(20):  # a bump or a weak grasp: the share can read high, no grasp call
+        action, _ = policy.predict(_stopped_obs(0.3, 0.9))
+        assert int(action[1]) > 0
