@@ -31,7 +31,6 @@ from typing import Any, ClassVar
 import numpy as np
 
 from handover_gym.envs.spaces import (
-    DETECTOR_CLASSES,
     GRAVITY,
     GRIPPER_MASS,
     HOLD_LEVEL,
@@ -41,7 +40,13 @@ from handover_gym.envs.spaces import (
     ArmCommand,
 )
 from handover_gym.policies.grip import HOLD_SETTLE, count_streak, predict_batch
-from handover_gym.policies.scripted import GRASP_THRESHOLD, LOAD_SHARE_GATE
+from handover_gym.policies.scripted import (
+    COLLISION_THRESHOLD,
+    GRASP_CONSECUTIVE,
+    GRASP_THRESHOLD,
+    LOAD_SHARE_GATE,
+    detector_call,
+)
 
 #: A share that rose more than this in one period is a swing of the reading, not a hand (as
 #: for :class:`~handover_gym.policies.grip.GradedReleasePolicy`'s ``max_rise``).
@@ -49,8 +54,7 @@ MAX_RISE = 0.15
 #: Control periods a probe lasts (20 ms periods), plus two for the arm to start it.
 PROBE_PERIODS = round(PROBE_TIME / 0.02) + 2
 #: A stopped arm's fallback: the *grasp* streak of the detector-trigger's default (periods).
-FALLBACK_STREAK = 4
-_GRASP = DETECTOR_CLASSES.index("grasp")
+FALLBACK_STREAK = GRASP_CONSECUTIVE
 
 
 class ProbeReleasePolicy:
@@ -195,7 +199,7 @@ class ProbeReleasePolicy:
         if not stopped or memory.get("probed") or memory.get("probe") is not None:
             return False
         probs = np.asarray(obs[OBS.detector], dtype=np.float64)
-        grasp = int(np.argmax(probs)) == _GRASP and float(probs[_GRASP]) >= GRASP_THRESHOLD
+        grasp = detector_call(probs, GRASP_THRESHOLD, COLLISION_THRESHOLD) == "grasp"
         streak = self._count(memory, "fallback_grasp", grasp)
         memory["fallback_armed"] = memory.get("fallback_armed", False) or (
             streak >= FALLBACK_STREAK

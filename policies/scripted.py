@@ -54,6 +54,8 @@ LOAD_SHARE_GATE = 0.75
 #: (chosen on held-out seeds: ``docs/reports/policy-selection/README.md``).
 GRASP_THRESHOLD = 0.6
 COLLISION_THRESHOLD = 0.8
+#: Default *grasp* streak of :class:`DetectorTriggerPolicy` (consecutive control periods).
+GRASP_CONSECUTIVE = 4
 #: Below this estimated object weight (N) the payload holds no object (the lightest object
 #: weighs 5.2 N; an empty gripper's estimate is off by the bias, a few tenths of a newton).
 _MIN_OBJECT_WEIGHT = 1.0
@@ -86,6 +88,25 @@ def _flag(name: str, value: Any) -> bool:
     if isinstance(value, bool | np.bool_) or (isinstance(value, _REAL) and value in (0, 1)):
         return bool(value)
     raise ValueError(f"{name} must be true or false, got {value!r}")
+
+
+def detector_call(probs: np.ndarray, grasp_threshold: float, collision_threshold: float) -> str:
+    """The detector's call on one observation's probabilities: the likeliest class if its
+    probability reaches its threshold (``collision_threshold`` for *collision*,
+    ``grasp_threshold`` otherwise), else ``"noise"`` (also for an all-zero vector: no
+    detector).
+
+    >>> detector_call(np.array([0.1, 0.7, 0.2]), 0.6, 0.8)
+    'grasp'
+    >>> detector_call(np.array([0.7, 0.2, 0.1]), 0.6, 0.8)
+    'noise'
+    """
+    winner = int(np.argmax(probs))
+    label = DETECTOR_CLASSES[winner]
+    bound = collision_threshold if label == "collision" else grasp_threshold
+    if not (probs[winner] >= bound and probs.sum() > 0):
+        return "noise"
+    return label
 
 
 def partner_share(obs: np.ndarray) -> Any:
@@ -253,7 +274,7 @@ class DetectorTriggerPolicy(ScriptedPolicy):
     def __init__(
         self,
         threshold: float = GRASP_THRESHOLD,
-        consecutive: int = 4,
+        consecutive: int = GRASP_CONSECUTIVE,
         contact_force: float | None = 3.0,
         detector: str = "wpt-rvm",
         stop_on_collision: bool = True,
@@ -303,12 +324,7 @@ class DetectorTriggerPolicy(ScriptedPolicy):
     def _decide(self, obs: np.ndarray, memory: dict[str, Any], now: float) -> int:
         if self.contact_force is None or obs[OBS.force_peak][0] > self.contact_force:
             memory["contact"] = True
-        probs = obs[OBS.detector]
-        winner = int(np.argmax(probs))
-        label = DETECTOR_CLASSES[winner]
-        bound = self.collision_threshold if label == "collision" else self.threshold
-        if not (probs[winner] >= bound and probs.sum() > 0):
-            label = "noise"
+        label = detector_call(obs[OBS.detector], self.threshold, self.collision_threshold)
         if label == "grasp" and not memory.get("contact"):
             label = "noise"
         if label != "noise" and label == memory.get("label"):
