@@ -76,8 +76,7 @@ VARIANT = "E+S+L"
 #: event class (collision, released), noise windows and how many of them from after the
 #: robot's first touch (the grip while the giver holds: the hard negatives), the seed, and
 #: the held-out windows per class of the balanced accuracy (HandOver's 80). ``per_class`` is
-#: every collision decision the default recording's train part holds (205; HandOver's 213
-#: until the giver's recalibration, ``docs/changelog.md``).
+#: every collision decision the default recording's train part holds (205).
 RECEIVE_DEFAULTS: dict[str, int] = {
     "train_episodes": 200,
     "test_episodes": 100,

@@ -72,7 +72,7 @@ BINARY_RELEASE: tuple[Target, ...] = (
     Target("dropped", 0.01, at_most=True),
     Target("collision_stopped", 0.95),
 )
-#: The best graded policy's targets on HandOver-v2 (issue 20, decided with v2): drops at most
+#: The best graded policy's targets on HandOver-v2 (decided with v2): drops at most
 #: 0.5 %, obstacle-free firm grasps handed over at least 98 %. Its timing targets (release
 #: completion within 0.50 s of first contact, human-like within 0.05 s of the 61.6 % share)
 #: and the tug's are read off the grip table (``docs/reports/benchmark-v2``).
