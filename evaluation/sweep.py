@@ -44,6 +44,8 @@ key                     required  meaning
 ``stop_gate``           no        force gate in N, as ``--stop-gate`` (``null``: no gate)
 ``release_gate``        no        load-share gate in (0, 1], as ``--release-gate``
                                   (``null``: no gate)
+``history``             no        observations the network reads, as ``--history``
+                                  (integer in 1..16; default 1)
 ``seed``                no        seed of every trial when ``grid`` has no ``seed``
 ``hyperparameters``     no        fixed SB3 hyper-parameters, over the algorithm's defaults
 ``max_concurrent``      no        trials at once (integer >= 1; default: as many as CPUs)
@@ -86,6 +88,7 @@ from typing import Any, NamedTuple
 from handover_gym.detectors.fileio import atomic_write, read_json_file
 from handover_gym.detectors.tables import markdown_table, sec
 from handover_gym.evaluation.runner import _start_ray, import_ray
+from handover_gym.policies.history import check_history
 from handover_gym.policies.policy_file import card_path
 
 __all__ = [
@@ -147,6 +150,7 @@ _OPTIONAL = (
     "net_arch",
     "stop_gate",
     "release_gate",
+    "history",
     "seed",
     "hyperparameters",
     "max_concurrent",
@@ -308,6 +312,8 @@ def _check_train_kwargs(doc: dict[str, Any]) -> dict[str, Any]:
         if share is not None and not (_is_number(share) and 0 < share <= 1):
             raise ValueError(f"release_gate must be null or a share in (0, 1], got {share!r}")
         train_kwargs["release_gate"] = share
+    if "history" in doc:
+        train_kwargs["history"] = check_history(doc["history"])
     return train_kwargs
 
 
@@ -466,6 +472,8 @@ def trial_command(kwargs: Mapping[str, Any], out: Path) -> list[str]:
     if "release_gate" in kwargs:
         share = kwargs["release_gate"]
         cmd += ["--release-gate", "-1" if share is None else str(share)]
+    if "history" in kwargs:
+        cmd += ["--history", str(kwargs["history"])]
     for key, value in kwargs["hyperparameters"].items():
         cmd += ["--set", f"{key}={json.dumps(value)}"]
     cmd += ["--eval-suite", kwargs["eval_suite"], "--checkpoint-freq", "0", "--out", str(out)]

@@ -66,6 +66,7 @@ from handover_gym.evaluation.wide_training import (
     conditions_card,
     wrap_conditions,
 )
+from handover_gym.policies.history import ObservationHistory, check_history, stacked_space
 from handover_gym.policies.learned import (
     LearnedPolicy,
     gate_release,
@@ -156,6 +157,32 @@ class ActionGates(gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(gated)
         self._obs = obs
         return obs, reward, terminated, truncated, info
+
+
+class HistoryObservation(gym.Wrapper):
+    """Feeds the agent the last ``frames`` observations (``--history``), oldest first.
+
+    The window is :class:`~handover_gym.policies.history.ObservationHistory`, the one the
+    learned policy keeps when it acts, so training and acting read alike. It wraps the action
+    gates (:class:`ActionGates`), which read the newest observation, never the window.
+    """
+
+    def __init__(self, env: gym.Env, frames: int) -> None:
+        super().__init__(env)
+        space = env.observation_space
+        if not isinstance(space, gym.spaces.Box) or len(space.shape) != 1:
+            raise ValueError(f"--history stacks 1-D Box observations, got {space!r}")
+        self._history = ObservationHistory(frames, int(space.shape[0]))
+        self.observation_space = stacked_space(space, frames)
+
+    def reset(self, **kwargs: Any) -> Any:
+        obs, info = self.env.reset(**kwargs)
+        self._history.reset()
+        return self._history.push(obs), info
+
+    def step(self, action: Any) -> Any:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return self._history.push(obs), reward, terminated, truncated, info
 
 
 class TqdmCallback(BaseCallback):
@@ -338,6 +365,7 @@ def check_train_arguments(
     env_id: str,
     env_kwargs: dict[str, Any],
     build_env: bool = True,
+    history: Any = 1,
 ) -> list[int]:
     """Check every argument of :func:`train` before anything is built or written; return
     the network's layer sizes. The env is built once (and closed) with its arguments and
@@ -375,6 +403,7 @@ def check_train_arguments(
     if isinstance(checkpoint_freq, bool) or not isinstance(checkpoint_freq, int):
         raise ValueError(f"--checkpoint-freq must be an integer, got {checkpoint_freq!r}")
     arch = check_net_arch(algo, net_arch)
+    history = check_history(history, "--history")
     check_hyperparameters(algo, params, n_envs)
     check_env_id(env_id, "--env-id")
     receive = is_receive_env(env_id)
@@ -389,7 +418,7 @@ def check_train_arguments(
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"--env-kwargs must be a JSON object, got {env_kwargs!r}")
     if build_env:
-        _check_env(algo, arch, env_id, env_kwargs)
+        _check_env(algo, arch, env_id, env_kwargs, history)
     return arch
 
 
@@ -418,7 +447,9 @@ def _check_eval_suite(eval_suite: str, env_id: str, receive: bool) -> None:
         raise ValueError(f"--eval-suite: {err}") from None
 
 
-def _check_env(algo: str, arch: list[int], env_id: str, env_kwargs: dict[str, Any]) -> None:
+def _check_env(
+    algo: str, arch: list[int], env_id: str, env_kwargs: dict[str, Any], history: int = 1
+) -> None:
     """Build the env once (and close it): a bad env argument or detector fails here; its
     spaces must be a policy contract's (a card of other spaces would not load); an action
     that commands the grip (``MultiDiscrete``) needs PPO (SB3's DQN takes a ``Discrete`` one
@@ -443,7 +474,7 @@ def _check_env(algo: str, arch: list[int], env_id: str, env_kwargs: dict[str, An
             f"--algo {algo}: {env_id}'s action commands the grip (MultiDiscrete [arm, grip "
             "level]), which SB3's DQN does not take; use --algo ppo"
         )
-    check_network_size(algo, arch, "--net-arch", contract)
+    check_network_size(algo, arch, "--net-arch", contract, history)
 
 
 def _add_training_options(p: argparse.ArgumentParser) -> None:
@@ -481,6 +512,14 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
         "(evaluation/wide_training.py)",
     )
     p.add_argument("--net-arch", default="64,64", help="hidden layer sizes, comma-separated")
+    p.add_argument(
+        "--history",
+        type=int,
+        default=1,
+        metavar="K",
+        help="the network reads the last K observations, oldest first (default 1: the "
+        "current one; policies/history.py), in training, in the warm start and when it acts",
+    )
     p.add_argument(
         "--stop-gate",
         type=float,
@@ -604,6 +643,7 @@ SWEEP_SETS = (
     "env_id",
     "env_kwargs",
     "net_arch",
+    "history",
     "stop_gate",
     "release_gate",
     "conditions",
@@ -695,6 +735,7 @@ def _prepare(
         a["env_id"],
         kwargs,
         build_env=built is None or key not in built,
+        history=a["history"],
     )
     if built is not None:
         built.add(key)
@@ -726,10 +767,11 @@ def _vec_env(
     stop_gate: float | None,
     release_gate: float | None,
     conditions: str = "env",
+    history: int = 1,
 ) -> Any:
     """The seeded vectorised envs: ``n_envs`` in this process, or one per worker subprocess
-    when ``envs > 1``, each wrapped for its ``conditions`` and in the action gates when a gate
-    is set (:func:`_wrap`)."""
+    when ``envs > 1``, each wrapped for its ``conditions``, in the action gates when a gate
+    is set and in the observation window when ``history > 1`` (:func:`_wrap`)."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
@@ -749,16 +791,24 @@ def _vec_env(
             "release_gate": release_gate,
             "gated": gated,
             "conditions": conditions,
+            "history": history,
         },
     )
 
 
 def _wrap(
-    env: gym.Env, gate: float | None, release_gate: float | None, gated: bool, conditions: str
+    env: gym.Env,
+    gate: float | None,
+    release_gate: float | None,
+    gated: bool,
+    conditions: str,
+    history: int = 1,
 ) -> gym.Env:
-    """One training env's wrappers: its conditions inside, the action gates outside."""
+    """One training env's wrappers: its conditions inside, then the action gates, the
+    observation window (``history > 1``) outside."""
     env = wrap_conditions(env, conditions)
-    return ActionGates(env, gate, release_gate) if gated else env
+    env = ActionGates(env, gate, release_gate) if gated else env
+    return HistoryObservation(env, history) if history > 1 else env
 
 
 def _callbacks(
@@ -821,6 +871,7 @@ def _card(
             activation,
             weights,
             spaces=(model.observation_space, model.action_space),
+            history=a["history"],
         ),
         "stop_gate": a["stop_gate"],
         "release_gate": a["release_gate"],
@@ -852,6 +903,7 @@ def train(
     detector: str | None = "wpt-rvm",
     env_kwargs: dict[str, Any] | None = None,
     net_arch: list[int] | None = None,
+    history: int = 1,
     stop_gate: float | None = 3.0,
     release_gate: float | None = None,
     conditions: str = "env",
@@ -896,7 +948,7 @@ def train(
     out_path = Path(out)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     activation = DEFAULT_ACTIVATION[algo]  # SB3's MlpPolicy default, written down in the card
-    vec = _vec_env(env_id, kwargs, n_envs, seed, envs, stop_gate, release_gate, conditions)
+    vec = _vec_env(env_id, kwargs, n_envs, seed, envs, stop_gate, release_gate, conditions, history)
     try:  # the env workers stop also when training fails
         model = _model(algo, vec, seed, tensorboard, arch, activation, params)
         training_time, machine_info, warm = _learn(model, teacher, kwargs, given, n_envs, out_path)
@@ -1046,6 +1098,7 @@ def _warm_start(
                 release_gate=release_gate,
                 student=model if r > 0 else None,
                 first_episode=r * demo["episodes"],
+                history=a["history"],
             )
             demos = new if demos is None else warm_start.merge(demos, new)
             fit = warm_start.pretrain(model, demos, epochs=demo["epochs"], seed=demo["seed"] + r)
@@ -1167,6 +1220,7 @@ def main(argv: list[str] | None = None) -> int:
         detector=args.detector or None,
         env_kwargs=env_kwargs,
         net_arch=net_arch,
+        history=args.history,
         stop_gate=None if args.stop_gate < 0 else args.stop_gate,
         release_gate=None if args.release_gate < 0 else args.release_gate,
         conditions=args.conditions,

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from handover_gym.evaluation.seeds import seed_range
+from handover_gym.policies.history import ObservationHistory
 from handover_gym.policies.learned import gate_release, gate_stop
 
 __all__ = [
@@ -107,13 +108,17 @@ def collect_demonstrations(
     progress: bool = False,
     student: Any = None,
     first_episode: int = 0,
+    history: int = 1,
 ) -> Demonstrations:
     """Play ``episodes`` episodes of ``env`` (a Gymnasium env, not wrapped in the gates) and
     label every step with ``teacher``'s action (a policy with ``predict`` and ``reset``).
 
     Without ``student`` the teacher's actions are executed; with one (anything with SB3's
     ``predict``) the student's are, and the teacher, fed the same observations, only labels.
-    Episode ``k`` plays seed ``seed + DEMO_SEED_OFFSET + first_episode + k``."""
+    Episode ``k`` plays seed ``seed + DEMO_SEED_OFFSET + first_episode + k``. With
+    ``history`` k > 1 the student reads, and the demonstrations record, the window of the last
+    k observations (:class:`~handover_gym.policies.history.ObservationHistory`); the teacher
+    and the gates read the newest observation."""
     from tqdm import tqdm
 
     check_counts(episodes, seed)
@@ -124,8 +129,10 @@ def collect_demonstrations(
     returns: list[np.ndarray] = []
     outcomes: dict[str, int] = {}
     first = seed + DEMO_SEED_OFFSET + first_episode
+    window = ObservationHistory(history, int(env.observation_space.shape[0]))
     for i in tqdm(range(episodes), desc="demonstrations", disable=not progress):
         teacher.reset()
+        window.reset()
         obs, _ = env.reset(seed=first + i)
         rewards: list[float] = []
         done = False
@@ -135,11 +142,12 @@ def collect_demonstrations(
                 teacher.predict(obs, deterministic=True)[0], obs, stop_gate, release_gate
             )
             action = label
+            seen = window.push(obs)  # what the network reads
             if student is not None:
                 action = _gated(
-                    student.predict(obs, deterministic=True)[0], obs, stop_gate, release_gate
+                    student.predict(seen, deterministic=True)[0], obs, stop_gate, release_gate
                 )
-            observations.append(np.asarray(obs, dtype=np.float32))
+            observations.append(seen)
             actions.append(np.asarray(label, dtype=np.int64))
             obs, reward, terminated, truncated, info = env.step(
                 int(action) if np.ndim(action) == 0 else action

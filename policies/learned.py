@@ -22,6 +22,7 @@ import numpy as np
 from handover_gym.envs.receive_spaces import RECEIVE_OBS_SIZE
 from handover_gym.envs.spaces import HOLD_LEVEL, OBS, OBS_SIZE, Action, ArmCommand
 from handover_gym.policies.grip import binary_as_grip
+from handover_gym.policies.history import ObservationHistory
 from handover_gym.policies.policy_file import PolicyCard, load_policy_file
 from handover_gym.policies.scripted import partner_share
 
@@ -142,8 +143,11 @@ class LearnedPolicy:
 
     Build with :meth:`load`. ``predict`` forwards to the network (greedy by default) and
     applies the card's ``stop_gate`` (:func:`gate_stop`) and ``release_gate``
-    (:func:`gate_release`); ``reset`` is a no-op (the policies
-    are feed-forward).
+    (:func:`gate_release`) to what it returns; the gates read the newest observation. A card
+    with ``history`` k > 1 feeds the network the last k observations
+    (:class:`~handover_gym.policies.history.ObservationHistory`): such a policy acts on one
+    observation at a time and ``reset`` (or ``episode_start``) starts a new window; with
+    k = 1 ``reset`` is a no-op (the network is feed-forward).
 
     Parameters
     ----------
@@ -193,6 +197,10 @@ class LearnedPolicy:
             )
         self._epsilon = float(eps)
         self._rng = np.random.default_rng()  # exploration only (unseeded, as SB3's)
+        self._history: ObservationHistory | None = None
+        if card.history > 1:
+            frame = int(self.policy.observation_space.shape[0]) // card.history
+            self._history = ObservationHistory(card.history, frame)
 
     @classmethod
     def load(cls, path: str | Path | None = None, *, deterministic: bool = True) -> LearnedPolicy:
@@ -237,7 +245,9 @@ class LearnedPolicy:
         return self.card.commands_grip
 
     def reset(self) -> None:
-        """Nothing to forget (feed-forward policy)."""
+        """Start a new observation window (nothing to forget with one frame)."""
+        if self._history is not None:
+            self._history.reset()
 
     def env_kwargs(self) -> dict[str, Any]:
         """The detector the policy was trained with (from its card)."""
@@ -254,6 +264,7 @@ class LearnedPolicy:
             "seed": self.card.fields.get("seed"),
             "stop_gate": self.card.stop_gate,
             "release_gate": self.card.release_gate,
+            "history": self.card.history,
             "deterministic": self.deterministic,
         }
 
@@ -286,6 +297,7 @@ class LearnedPolicy:
             )
         if grip_version and not self.card.commands_grip:
             observation = full[..., :OBS_SIZE]  # the network reads what every version shares
+        network_input = self._window(observation, episode_start)
         if not greedy and self._epsilon > 0 and self._rng.random() < self._epsilon:
             obs = np.asarray(observation)
             n = None if obs.ndim == 1 else len(obs)
@@ -294,7 +306,7 @@ class LearnedPolicy:
             new_state = state
         else:
             action, new_state = self.policy.predict(
-                observation, state=state, episode_start=episode_start, deterministic=greedy
+                network_input, state=state, episode_start=episode_start, deterministic=greedy
             )
         action = gate_stop(np.asarray(action), observation, self.card.stop_gate)
         action = gate_release(action, observation, self.card.release_gate)
@@ -303,6 +315,22 @@ class LearnedPolicy:
             grip = binary_as_grip(np.atleast_1d(action), np.atleast_1d(released))
             return (grip[0] if full.ndim == 1 else grip), new_state
         return action, new_state
+
+    def _window(self, observation: np.ndarray, episode_start: np.ndarray | None) -> np.ndarray:
+        """What the network reads: ``observation`` itself, or with a card's ``history`` the
+        window ending in it (one observation at a time; ``episode_start`` restarts it)."""
+        if self._history is None:
+            return observation
+        obs = np.asarray(observation)
+        if obs.ndim != 1:
+            raise ValueError(
+                f"policy {str(self.path)!r} reads its last {self.card.history} observations: it "
+                f"acts on one observation at a time (shape ({obs.shape[-1]},)), got a batch of "
+                f"shape {obs.shape}"
+            )
+        if episode_start is not None and bool(np.any(episode_start)):
+            self._history.reset()
+        return self._history.push(obs)
 
     def __repr__(self) -> str:
         return f"LearnedPolicy({str(self.path)!r}, algo={self.card.algo!r})"

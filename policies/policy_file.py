@@ -49,6 +49,10 @@ Version 2 (``"format_version": 2``) has these fields that loading reads; everyth
                                Receive-v0 card's is ``null``)
 ``detector``                   the detector the policy was trained with, or ``null``
                                (absent: ``"wpt-rvm"``)
+``history``                    frames the network reads, an int in 1..16 (absent: 1): the
+                               network's input is the last ``history`` observations, oldest
+                               first (:mod:`~handover_gym.policies.history`); the card's
+                               ``observation_space`` is one frame's, the contract's
 ``weights``                    ``{"member": "policy.pth", "sha256": <hex>, "bytes": <int>}``:
                                the weights the card describes (checked on load)
 =============================  ==========================================================
@@ -74,6 +78,7 @@ from typing import Any
 from handover_gym.detectors.fileio import parse_json_bytes, read_regular_file
 from handover_gym.envs.receive_spaces import receive_action_space, receive_observation_space
 from handover_gym.envs.spaces import action_space, grip_action_space, observation_space
+from handover_gym.policies.history import check_history, stacked_space
 
 CARD_FORMAT = "handover-gym/policy-card"
 #: Card format version written by :func:`network_fields`.
@@ -176,6 +181,8 @@ class PolicyCard:
     fields: dict[str, Any]
     #: The contract its spaces are (:data:`CONTRACTS`).
     contract: str = "release"
+    #: Frames the network reads (:mod:`~handover_gym.policies.history`; 1: the observation).
+    history: int = 1
 
     @property
     def commands_grip(self) -> bool:
@@ -229,6 +236,21 @@ def contract_spaces(contract: str = "release") -> tuple[Any, Any]:
     raise ValueError(f"unknown policy contract {contract!r}; known: {', '.join(CONTRACTS)}")
 
 
+def network_spaces(contract: str = "release", history: int = 1) -> tuple[Any, Any]:
+    """The ``(observation_space, action_space)`` the network of a card of ``contract`` and
+    ``history`` frames is built on: the contract's (:func:`contract_spaces`), its
+    observation stacked ``history`` times (:func:`~handover_gym.policies.history.
+    stacked_space`).
+
+    >>> network_spaces("grip", 4)[0].shape
+    (124,)
+    """
+    obs_space, act_space = contract_spaces(contract)
+    if check_history(history) == 1:
+        return obs_space, act_space
+    return stacked_space(obs_space, history), act_space
+
+
 def space_fields(obs_space: Any, act_space: Any) -> tuple[dict[str, Any], dict[str, Any]]:
     """A card's ``observation_space`` and ``action_space`` fields for two spaces.
 
@@ -248,10 +270,13 @@ def space_fields(obs_space: Any, act_space: Any) -> tuple[dict[str, Any], dict[s
 
 
 def parameter_count(
-    algo: str, net_arch: list[int] | dict[str, list[int]], contract: str = "release"
+    algo: str,
+    net_arch: list[int] | dict[str, list[int]],
+    contract: str = "release",
+    history: int = 1,
 ) -> int:
     """Parameters of the SB3 network ``algo`` builds with ``net_arch`` on the spaces of
-    ``contract`` (:func:`contract_spaces`).
+    ``contract`` with ``history`` frames (:func:`network_spaces`).
 
     PPO: the policy and value heads (``net_arch`` for both, or ``{"pi": ..., "vf": ...}``;
     a ``MultiDiscrete`` action has one logit per value of each part); DQN: the Q-network and
@@ -267,7 +292,7 @@ def parameter_count(
     >>> parameter_count("ppo", [8], "receive") == (27 + 1) * 8 + (8 + 1) * 15 + (27 + 1) * 8 + 9
     True
     """
-    obs_space, act_space = contract_spaces(contract)
+    obs_space, act_space = network_spaces(contract, history)
     n_in = int(obs_space.shape[0])
     nvec = getattr(act_space, "nvec", None)
     n_actions = int(sum(nvec)) if nvec is not None else int(act_space.n)
@@ -284,9 +309,10 @@ def check_network_size(
     net_arch: list[int] | dict[str, list[int]],
     what: str = "net_arch",
     contract: str = "release",
+    history: int = 1,
 ) -> int:
     """``parameter_count`` if it is at most :data:`MAX_PARAMETERS`, else ``ValueError``."""
-    count = parameter_count(algo, net_arch, contract)
+    count = parameter_count(algo, net_arch, contract, history)
     if count > MAX_PARAMETERS:
         raise ValueError(
             f"{what} {net_arch!r} makes a {algo} network of {count} parameters, above the "
@@ -384,7 +410,11 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
         raise ValueError(f"policy card {source}: net_arch is missing")
     net_arch = _net_arch(fields["net_arch"], algo, source)
     contract = _check_spaces(fields, algo, source)
-    check_network_size(algo, net_arch, f"policy card {source}: net_arch", contract)
+    try:
+        history = check_history(fields.get("history", 1))
+    except ValueError as err:
+        raise ValueError(f"policy card {source}: {err}") from None
+    check_network_size(algo, net_arch, f"policy card {source}: net_arch", contract, history)
     activation = fields.get("activation_fn", DEFAULT_ACTIVATION[algo] if version == 1 else None)
     if activation not in ACTIVATIONS:
         raise ValueError(
@@ -429,6 +459,7 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
         version=version,
         fields=fields,
         contract=contract,
+        history=history,
     )
 
 
@@ -457,11 +488,13 @@ def network_fields(
     weights: bytes,
     share_features_extractor: bool = True,
     spaces: tuple[Any, Any] | None = None,
+    history: int = 1,
 ) -> dict[str, Any]:
     """The card fields that describe the network and pin its weights (for the trainer).
 
     ``weights`` are the bytes of the zip's ``policy.pth`` member; ``spaces`` the
-    ``(observation_space, action_space)`` the model was trained on (default: the contract's).
+    ``(observation_space, action_space)`` the model was trained on (default: the contract's),
+    its observation a window of ``history`` frames (the card records one frame's space).
     """
     if algo not in ALGOS:
         raise ValueError(f"unknown algorithm {algo!r}; known: {', '.join(ALGOS)}")
@@ -477,18 +510,34 @@ def network_fields(
     if algo == "ppo":
         fields["share_features_extractor"] = bool(share_features_extractor)
     obs_space, act_space = spaces if spaces is not None else contract_spaces()
+    if check_history(history) > 1:
+        obs_space = _frame_space(obs_space, history)
     if spaces_contract(obs_space, act_space) is None:
         raise ValueError(
             f"spaces {space_fields(obs_space, act_space)} are no policy contract's "
             f"({', '.join(CONTRACTS)}): a card of them would not load"
         )
     fields["observation_space"], fields["action_space"] = space_fields(obs_space, act_space)
+    fields["history"] = history
     fields["weights"] = {
         "member": WEIGHTS_MEMBER,
         "sha256": hashlib.sha256(weights).hexdigest(),
         "bytes": len(weights),
     }
     return fields
+
+
+def _frame_space(window: Any, history: int) -> Any:
+    """One frame's space of a window of ``history`` frames (a 1-D ``Box``: its last part)."""
+    from gymnasium import spaces as gym_spaces
+
+    shape: tuple[int, ...] = tuple(getattr(window, "shape", None) or ())
+    if not isinstance(window, gym_spaces.Box) or len(shape) != 1 or shape[0] % history:
+        raise ValueError(
+            f"observation space {window!r} is no window of {history} frames of a 1-D Box"
+        )
+    size = shape[0] // history
+    return gym_spaces.Box(window.low[-size:], window.high[-size:], dtype=window.dtype)
 
 
 # -- weights and the policy object ----------------------------------------------------------------
@@ -590,7 +639,7 @@ def new_network(card: PolicyCard, source: str) -> Any:
     """The SB3 policy object the card describes, with fresh weights (its size was bounded by
     :func:`check_network_size` when the card was read)."""
     activation = activation_class(card.activation_fn)
-    obs_space, act_space = contract_spaces(card.contract)
+    obs_space, act_space = network_spaces(card.contract, card.history)
     policy: Any
     if card.algo == "ppo":
         from stable_baselines3.common.policies import ActorCriticPolicy

@@ -120,6 +120,8 @@ def test_grid_of_net_arch_and_a_fixed_seed() -> None:
         (doc(env_kwargs=[]), "env_kwargs must be a JSON object"),
         (doc(stop_gate=-1), "stop_gate must be null or a finite force >= 0 N"),
         (doc(n_envs=0), "n_envs must be an integer >= 1"),
+        (doc(history=0), r"history must be an int in \[1, 16\]"),
+        (doc(history="4"), r"history must be an int in \[1, 16\]"),
         (doc(env_id=""), "env_id must be a non-empty string"),
         (doc(grid={"seed": list(range(101)), "n_steps": list(range(1, 101))}), "above the limit"),
     ],
@@ -152,13 +154,19 @@ def test_a_suite_path_is_made_absolute(tmp_path: Path, monkeypatch: pytest.Monke
 
 
 def test_each_trial_records_the_single_run_command_that_trains_it_again() -> None:
-    s = parse(doc(detector=None, env_kwargs={"a": 1}, net_arch=[8, 8], stop_gate=None, n_envs=2))
+    s = parse(
+        doc(
+            detector=None, env_kwargs={"a": 1}, net_arch=[8, 8], stop_gate=None, n_envs=2, history=4
+        )
+    )
     kwargs = s.trial_kwargs(3)
+    assert kwargs["history"] == 4
     cmd = trial_command(kwargs, Path("runs/t/trial_0003/policy.zip"))
     args = _parser().parse_args(cmd)
     assert (args.algo, args.timesteps, args.seed, args.n_envs) == ("ppo", 20_000, 0, 2)
     assert args.detector == "" and json.loads(args.env_kwargs) == {"a": 1}
     assert args.net_arch == "8,8" and args.stop_gate < 0 and args.eval_suite == "quick"
+    assert args.history == 4
     assert args.out == "runs/t/trial_0003/policy.zip" and args.checkpoint_freq == 0
     given = {k: json.loads(v) for k, _, v in (item.partition("=") for item in args.set)}
     assert given == kwargs["hyperparameters"]

@@ -97,6 +97,39 @@ def test_train_writes_a_card_that_loads_safely_and_acts_as_sb3(algo: str, tmp_pa
     assert policy.predict(obs)[0].tolist() == expected.tolist()
 
 
+def test_a_window_policy_trains_loads_and_acts_as_sb3_on_the_window(tmp_path: Path) -> None:
+    """``--history 3``: SB3 trains on the window the wrapper builds; the card records one
+    frame and 3; the loaded policy, fed frame by frame, acts as SB3's model on the window."""
+    from handover_gym.policies.history import ObservationHistory
+
+    out = train(
+        timesteps=128,
+        n_envs=2,
+        seed=1,
+        detector="fake",
+        net_arch=[8],
+        history=3,
+        hyperparameters={"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+        out=tmp_path / "window.zip",
+        checkpoint_freq=0,
+        eval_suite=None,
+        progress=False,
+        env_id=FAKE,
+    )
+    card = json.loads(card_path(out).read_text())
+    assert card["history"] == 3 and card["observation_space"]["shape"] == [OBS_SIZE]
+    reference = ALGO_CLASSES["ppo"].load(out, device="cpu")  # our own file: trusted
+    assert reference.observation_space.shape == (3 * OBS_SIZE,)
+    policy = make_policy("learned", path=out)
+    policy.reset()
+    window = ObservationHistory(3, OBS_SIZE)
+    frames = np.random.default_rng(0).normal(scale=5.0, size=(8, OBS_SIZE)).astype(np.float32)
+    frames[:, OBS.force_peak] = 10.0  # past the stop gate: the network's own action
+    for frame in frames:
+        want, _ = reference.predict(window.push(frame), deterministic=True)
+        assert int(policy.predict(frame)[0]) == int(want)
+
+
 @pytest.mark.slow  # ~10 s: starting the workers imports the package in each
 def test_subprocess_envs_train_as_the_in_process_ones_and_load(tmp_path: Path) -> None:
     """``--envs 2``: two envs in worker subprocesses, seeded seed + i, the same wrappers.
@@ -235,6 +268,8 @@ def test_train_refuses_a_bad_envs_value(envs: object, tmp_path: Path) -> None:
         (["--set", "nosuch=1"], "'nosuch' is not a hyper-parameter of ppo"),
         (["--algo", "dqn", "--set", "buffer_size=1000000000"], "buffer_size must be"),
         (["--seed", "-1"], r"--seed must be an integer in \[0, 2\*\*32\)"),
+        (["--history", "0"], r"--history must be an int in \[1, 16\]"),
+        (["--history", "17"], r"--history must be an int in \[1, 16\]"),
         (["--env-kwargs", '{"bogus": 1}'], "--env-id .*bogus"),
         (["--env-id", "Nowhere-v9"], "is not a registered Gymnasium id"),
     ],
