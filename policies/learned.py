@@ -255,7 +255,7 @@ class LearnedPolicy:
 
     def params(self) -> dict[str, Any]:
         """Where it came from and how it was trained, for result headers."""
-        return {
+        params = {
             "path": str(self.path),
             "sha256": self.sha256,
             "card_sha256": self.card_sha256,
@@ -264,9 +264,11 @@ class LearnedPolicy:
             "seed": self.card.fields.get("seed"),
             "stop_gate": self.card.stop_gate,
             "release_gate": self.card.release_gate,
-            "history": self.card.history,
             "deterministic": self.deterministic,
         }
+        if self.card.history > 1:  # one frame: the header every policy of one frame has
+            params["history"] = self.card.history
+        return params
 
     def predict(
         self,

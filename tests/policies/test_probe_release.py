@@ -4,6 +4,8 @@ observations are refused."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -93,3 +95,44 @@ def test_a_stopped_arm_without_a_grasp_call_keeps_the_object() -> None:
     for _ in range(20):  # a bump or a weak grasp: the share can read high, no grasp call
         action, _ = policy.predict(_stopped_obs(0.3, 0.9))
         assert int(action[1]) > 0
+
+
+def _presenting_obs(share: float, force: tuple[float, float, float]) -> np.ndarray:
+    """A v2 observation of a presenting arm (phase ``hold``, no detector call): the partner's
+    share of a 5 N object and the wrist's compensated force."""
+    from handover_gym.envs.spaces import GRAVITY, GRIPPER_MASS, OBS, PHASES, observation_space
+
+    obs = np.zeros(observation_space(grip=True).shape, dtype=np.float32)
+    gripper = GRIPPER_MASS * GRAVITY
+    obs[OBS.payload_weight] = gripper + 5.0
+    obs[OBS.held_load] = gripper + 5.0 * (1.0 - share)
+    obs[OBS.phase.start + PHASES.index("hold")] = 1.0
+    obs[OBS.wrench.start : OBS.wrench.start + 3] = force
+    return obs
+
+
+def _probing_policy(start: tuple[float, float, float]) -> Any:
+    """probe-release presented to a partner carrying 45 % until it probes; the wrist reads
+    ``start`` at the probe's start."""
+    policy = make_policy("probe-release")
+    for _ in range(20):
+        action, _ = policy.predict(_presenting_obs(0.45, start))
+        if int(action[0]) == ArmCommand.PROBE:
+            return policy
+    raise AssertionError("no probe")
+
+
+def test_a_force_that_goes_away_during_the_probe_is_not_a_resistance() -> None:
+    # heldout-v2 seed 800035: a fast weak grasp's push at contact (here 7.2 N) settles during
+    # the probe; the change reads past resist_force (6 N) as the norm falls: hold on
+    policy = _probing_policy((-4.0, 0.0, 6.0))
+    for force in ((0.0, 0.0, 0.0), (-4.0, 0.0, -2.0)):  # change 7.2 N, 8 N; norm 0, 4.5 N
+        assert int(policy.predict(_presenting_obs(0.3, force))[0][1]) > 0
+    # a grip holding the object back adds force: a change of 14 N, the norm up to 8.9 N
+    assert int(policy.predict(_presenting_obs(0.6, (-4.0, 0.0, -8.0)))[0][1]) == 0
+
+
+def test_a_growing_force_past_resist_force_is_a_resistance() -> None:
+    policy = _probing_policy((-2.0, 0.0, -0.5))
+    assert int(policy.predict(_presenting_obs(0.5, (-3.0, 0.0, -4.0)))[0][1]) > 0  # 3.7 N
+    assert int(policy.predict(_presenting_obs(0.7, (-4.0, 0.0, -6.5)))[0][1]) == 0  # 6.3 N
