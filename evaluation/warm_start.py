@@ -115,7 +115,12 @@ def collect_demonstrations(
 
     Without ``student`` the teacher's actions are executed; with one (anything with SB3's
     ``predict``) the student's are, and the teacher, fed the same observations, only labels.
-    Episode ``k`` plays seed ``seed + DEMO_SEED_OFFSET + first_episode + k``. With
+    Episode ``k`` plays seed ``seed + DEMO_SEED_OFFSET + first_episode + k``. A teacher with
+    an ``executed`` method (the binary scripted policies,
+    :meth:`~handover_gym.policies.scripted.ScriptedPolicy.executed`) is told the executed
+    action each step (the student's, or its own through the gates), so its latches (a release
+    made, a stop held) follow the episode as played: otherwise it labels *release* once, at
+    its own moment, and *continue* after it while the student still holds the object. With
     ``history`` k > 1 the student reads, and the demonstrations record, the window of the last
     k observations (:class:`~handover_gym.policies.history.ObservationHistory`); the teacher
     and the gates read the newest observation."""
@@ -149,6 +154,8 @@ def collect_demonstrations(
                 )
             observations.append(seen)
             actions.append(np.asarray(label, dtype=np.int64))
+            if hasattr(teacher, "executed"):
+                teacher.executed(action)  # its latches follow what the env does (gated too)
             obs, reward, terminated, truncated, info = env.step(
                 int(action) if np.ndim(action) == 0 else action
             )

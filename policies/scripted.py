@@ -134,6 +134,20 @@ def partner_share(obs: np.ndarray) -> Any:
     return float(share) if share.ndim == 0 else share
 
 
+def _as_binary(action: Any) -> int:
+    """One executed action as a binary :class:`~handover_gym.envs.spaces.Action`: itself,
+    or a grip-commanding version's ``[arm, grip level]`` as the release (level 0), the stop or
+    the retraction it commands, else *continue*."""
+    values = np.asarray(action, dtype=np.int64).reshape(-1)
+    if values.size == 1:
+        return int(values[0])
+    if values.size != 2:
+        raise ValueError(f"an executed action is an Action or [arm, grip level], got {action!r}")
+    if values[1] == 0:
+        return int(Action.RELEASE)
+    return int(values[0]) if values[0] in (Action.STOP, Action.RETRACT) else int(Action.CONTINUE)
+
+
 class ScriptedPolicy:
     """Base class: per-episode memory, batching and the SB3 ``predict`` signature.
 
@@ -196,9 +210,30 @@ class ScriptedPolicy:
             return (grip[0] if single else grip), state
         return (actions[0] if single else actions), state
 
+    def executed(self, action: Any, index: int = 0) -> None:
+        """Tell the policy which action the env executed after its last ``predict`` of batch
+        entry ``index`` (a DAgger round executes the student's, not the teacher's).
+
+        The latches (a release made, a stop held) then follow the executed action: without
+        this, a teacher that labelled *release* latches it and labels *continue* ever after,
+        while the student holds on (:func:`~handover_gym.evaluation.warm_start.
+        collect_demonstrations`). The detector streaks count on, as they count
+        observations. Acting alone, the policy never needs it (its action is executed).
+        """
+        memory = self._memory.get(index)
+        if memory is None or "latches_before" not in memory:
+            return
+        release_time, stopped, now = memory.pop("latches_before")
+        action = _as_binary(action)
+        if release_time is None and action == Action.RELEASE:
+            release_time = now
+        memory["release_time"] = release_time
+        memory["stopped"] = stopped or action == Action.STOP
+
     # -- helpers for subclasses -----------------------------------------------------------
     def _step(self, obs: np.ndarray, memory: dict[str, Any]) -> int:
         now = float(obs[OBS.time][0])
+        memory["latches_before"] = (memory.get("release_time"), memory.get("stopped", False), now)
         if memory.get("release_time") is not None or obs[OBS.released][0] > 0.5:
             return Action.CONTINUE
         action = self._decide(obs, memory, now)

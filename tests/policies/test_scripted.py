@@ -108,6 +108,32 @@ def test_detector_trigger_stops_on_collision_and_holds_until_a_release() -> None
     assert actions(r, [make_obs(0.0, COLLISION), make_obs(0.02, COLLISION)]) == [C, S]
 
 
+def test_latches_follow_the_executed_action_when_told() -> None:
+    """A DAgger round executes the student's action: a teacher told so keeps labelling
+    *release* (and drops a stop it was not obeyed in); untold, it latches its own label."""
+    told = DetectorTriggerPolicy(consecutive=1, contact_force=None, load_share=None)
+    untold = DetectorTriggerPolicy(consecutive=1, contact_force=None, load_share=None)
+    labels_told, labels_untold = [], []
+    for i in range(3):
+        labels_told.append(int(told.predict(make_obs(DT * i, GRASP))[0]))
+        told.executed(C)  # the student held on
+        labels_untold.append(int(untold.predict(make_obs(DT * i, GRASP))[0]))
+    assert labels_told == [R, R, R] and labels_untold == [R, C, C]
+    told.executed(R)  # no predict since: nothing to follow
+    assert int(told.predict(make_obs(0.1, GRASP))[0]) == R
+    told.executed(np.array([0, 0]))  # a grip-commanding version's release: level 0
+    assert int(told.predict(make_obs(0.12, GRASP))[0]) == C
+    stop = DetectorTriggerPolicy(consecutive=1, load_share=None)
+    assert int(stop.predict(make_obs(0.0, COLLISION))[0]) == S
+    stop.executed(C)  # the gate or the student kept the arm going: no stop to hold
+    assert int(stop.predict(make_obs(0.02, NOISE))[0]) == C
+    assert int(stop.predict(make_obs(0.04, COLLISION))[0]) == S
+    stop.executed(S)
+    assert int(stop.predict(make_obs(0.06, NOISE))[0]) == S
+    with pytest.raises(ValueError, match="executed action"):
+        stop.executed(np.zeros(3))
+
+
 def test_detector_trigger_contact_gate_latches_and_leaves_collisions_alone() -> None:
     p = DetectorTriggerPolicy(consecutive=1, contact_force=2.0, load_share=None)
     seq = [
