@@ -69,6 +69,7 @@ from handover_gym.evaluation.wide_training import (
 from handover_gym.policies.history import ObservationHistory, check_history, stacked_space
 from handover_gym.policies.learned import (
     LearnedPolicy,
+    gate_grip_floor,
     gate_release,
     gate_stop,
     load_receive_policy,
@@ -133,15 +134,22 @@ class ActionGates(gym.Wrapper):
     compensated force is at most ``gate`` N) and
     :func:`~handover_gym.policies.learned.gate_release` (no *release* while the partner
     carries less than ``release_gate`` of the weight); the learned policy applies the same
-    functions when it acts, so each rule is defined once. ``None`` disables a gate.
+    functions when it acts, so each rule is defined once. ``None`` disables a gate;
+    ``grip_floor`` adds :func:`~handover_gym.policies.learned.gate_grip_floor` (until the
+    release gate's share).
     """
 
     def __init__(
-        self, env: gym.Env, gate: float | None = None, release_gate: float | None = None
+        self,
+        env: gym.Env,
+        gate: float | None = None,
+        release_gate: float | None = None,
+        grip_floor: bool = False,
     ) -> None:
         super().__init__(env)
         self.gate = None if gate is None else float(gate)
         self.release_gate = None if release_gate is None else float(release_gate)
+        self.grip_floor = bool(grip_floor)
         self._obs: Any = None
 
     def reset(self, **kwargs: Any) -> Any:
@@ -152,6 +160,8 @@ class ActionGates(gym.Wrapper):
     def step(self, action: Any) -> Any:
         stop_gated = gate_stop(np.asarray(action), self._obs, self.gate)
         released = np.asarray(gate_release(stop_gated, self._obs, self.release_gate))
+        if self.grip_floor:
+            released = np.asarray(gate_grip_floor(released, self._obs, self.release_gate))
         # an int for a Discrete action, int64 [arm, grip level] for a grip-commanding one
         gated = int(released) if released.size == 1 else released.astype(np.int64)
         obs, reward, terminated, truncated, info = self.env.step(gated)
@@ -366,6 +376,7 @@ def check_train_arguments(
     env_kwargs: dict[str, Any],
     build_env: bool = True,
     history: Any = 1,
+    grip_floor: Any = False,
 ) -> list[int]:
     """Check every argument of :func:`train` before anything is built or written; return
     the network's layer sizes. The env is built once (and closed) with its arguments and
@@ -404,6 +415,10 @@ def check_train_arguments(
         raise ValueError(f"--checkpoint-freq must be an integer, got {checkpoint_freq!r}")
     arch = check_net_arch(algo, net_arch)
     history = check_history(history, "--history")
+    if not isinstance(grip_floor, bool | np.bool_):
+        raise ValueError(f"grip_floor must be true or false, got {grip_floor!r}")
+    if grip_floor and release_gate is None:
+        raise ValueError("--grip-floor holds until the release gate's share: give --release-gate")
     check_hyperparameters(algo, params, n_envs)
     check_env_id(env_id, "--env-id")
     receive = is_receive_env(env_id)
@@ -418,7 +433,7 @@ def check_train_arguments(
     if not isinstance(env_kwargs, dict):
         raise ValueError(f"--env-kwargs must be a JSON object, got {env_kwargs!r}")
     if build_env:
-        _check_env(algo, arch, env_id, env_kwargs, history)
+        _check_env(algo, arch, env_id, env_kwargs, history, bool(grip_floor))
     return arch
 
 
@@ -448,7 +463,12 @@ def _check_eval_suite(eval_suite: str, env_id: str, receive: bool) -> None:
 
 
 def _check_env(
-    algo: str, arch: list[int], env_id: str, env_kwargs: dict[str, Any], history: int = 1
+    algo: str,
+    arch: list[int],
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    history: int = 1,
+    grip_floor: bool = False,
 ) -> None:
     """Build the env once (and close it): a bad env argument or detector fails here; its
     spaces must be a policy contract's (a card of other spaces would not load); an action
@@ -475,6 +495,11 @@ def _check_env(
             "level]), which SB3's DQN does not take; use --algo ppo"
         )
     check_network_size(algo, arch, "--net-arch", contract, history)
+    if grip_floor and contract != "grip":
+        raise ValueError(
+            f"--grip-floor: {env_id}'s action does not command HandOver's grip (contract "
+            f"{contract!r}); the floor is a grip-commanding HandOver version's"
+        )
 
 
 def _add_training_options(p: argparse.ArgumentParser) -> None:
@@ -537,6 +562,13 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
         "weight, as the wrist measures it, in training and acting (e.g. "
         f"{LOAD_SHARE_GATE}, the detector-trigger's gate); default: no gate, as the bundled "
         "policy was trained",
+    )
+    p.add_argument(
+        "--grip-floor",
+        action="store_true",
+        help="with --release-gate on a grip-commanding version: until the partner carries "
+        "that share, a grip level too weak for the load the robot holds is raised to the "
+        "weakest that holds it (policies/learned.py gate_grip_floor), in training and acting",
     )
     _add_warm_start_options(p)
     p.add_argument(
@@ -646,6 +678,7 @@ SWEEP_SETS = (
     "history",
     "stop_gate",
     "release_gate",
+    "grip_floor",
     "conditions",
     "set",
     "checkpoint_freq",
@@ -736,6 +769,7 @@ def _prepare(
         kwargs,
         build_env=built is None or key not in built,
         history=a["history"],
+        grip_floor=a["grip_floor"],
     )
     if built is not None:
         built.add(key)
@@ -768,6 +802,7 @@ def _vec_env(
     release_gate: float | None,
     conditions: str = "env",
     history: int = 1,
+    grip_floor: bool = False,
 ) -> Any:
     """The seeded vectorised envs: ``n_envs`` in this process, or one per worker subprocess
     when ``envs > 1``, each wrapped for its ``conditions``, in the action gates when a gate
@@ -792,6 +827,7 @@ def _vec_env(
             "gated": gated,
             "conditions": conditions,
             "history": history,
+            "grip_floor": grip_floor,
         },
     )
 
@@ -803,11 +839,12 @@ def _wrap(
     gated: bool,
     conditions: str,
     history: int = 1,
+    grip_floor: bool = False,
 ) -> gym.Env:
     """One training env's wrappers: its conditions inside, then the action gates, the
     observation window (``history > 1``) outside."""
     env = wrap_conditions(env, conditions)
-    env = ActionGates(env, gate, release_gate) if gated else env
+    env = ActionGates(env, gate, release_gate, grip_floor) if gated else env
     return HistoryObservation(env, history) if history > 1 else env
 
 
@@ -875,6 +912,7 @@ def _card(
         ),
         "stop_gate": a["stop_gate"],
         "release_gate": a["release_gate"],
+        "grip_floor": a["grip_floor"],
         "training_conditions": conditions_card(a["conditions"]),
         "hyperparameters": params,
         "env_id": a["env_id"],
@@ -906,6 +944,7 @@ def train(
     history: int = 1,
     stop_gate: float | None = 3.0,
     release_gate: float | None = None,
+    grip_floor: bool = False,
     conditions: str = "env",
     hyperparameters: dict[str, Any] | None = None,
     out: str | Path = "runs/policies/release.zip",
@@ -948,7 +987,9 @@ def train(
     out_path = Path(out)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     activation = DEFAULT_ACTIVATION[algo]  # SB3's MlpPolicy default, written down in the card
-    vec = _vec_env(env_id, kwargs, n_envs, seed, envs, stop_gate, release_gate, conditions, history)
+    vec = _vec_env(
+        env_id, kwargs, n_envs, seed, envs, stop_gate, release_gate, conditions, history, grip_floor
+    )
     try:  # the env workers stop also when training fails
         model = _model(algo, vec, seed, tensorboard, arch, activation, params)
         training_time, machine_info, warm = _learn(model, teacher, kwargs, given, n_envs, out_path)
@@ -1096,6 +1137,7 @@ def _warm_start(
                 gamma=gamma,
                 stop_gate=stop_gate,
                 release_gate=release_gate,
+                grip_floor=a["grip_floor"],
                 student=model if r > 0 else None,
                 first_episode=r * demo["episodes"],
                 history=a["history"],
@@ -1223,6 +1265,7 @@ def main(argv: list[str] | None = None) -> int:
         history=args.history,
         stop_gate=None if args.stop_gate < 0 else args.stop_gate,
         release_gate=None if args.release_gate < 0 else args.release_gate,
+        grip_floor=args.grip_floor,
         conditions=args.conditions,
         hyperparameters=params,
         out=args.out,

@@ -35,7 +35,7 @@ import numpy as np
 
 from handover_gym.evaluation.seeds import seed_range
 from handover_gym.policies.history import ObservationHistory
-from handover_gym.policies.learned import gate_release, gate_stop
+from handover_gym.policies.learned import gate_grip_floor, gate_release, gate_stop
 
 __all__ = [
     "DEMO_SEED_OFFSET",
@@ -109,6 +109,7 @@ def collect_demonstrations(
     student: Any = None,
     first_episode: int = 0,
     history: int = 1,
+    grip_floor: bool = False,
 ) -> Demonstrations:
     """Play ``episodes`` episodes of ``env`` (a Gymnasium env, not wrapped in the gates) and
     label every step with ``teacher``'s action (a policy with ``predict`` and ``reset``).
@@ -144,13 +145,21 @@ def collect_demonstrations(
         info: dict[str, Any] = {}
         while not done:
             label = _gated(
-                teacher.predict(obs, deterministic=True)[0], obs, stop_gate, release_gate
+                teacher.predict(obs, deterministic=True)[0],
+                obs,
+                stop_gate,
+                release_gate,
+                grip_floor,
             )
             action = label
             seen = window.push(obs)  # what the network reads
             if student is not None:
                 action = _gated(
-                    student.predict(seen, deterministic=True)[0], obs, stop_gate, release_gate
+                    student.predict(seen, deterministic=True)[0],
+                    obs,
+                    stop_gate,
+                    release_gate,
+                    grip_floor,
                 )
             observations.append(seen)
             actions.append(np.asarray(label, dtype=np.int64))
@@ -175,9 +184,16 @@ def collect_demonstrations(
     )
 
 
-def _gated(action: Any, obs: np.ndarray, stop_gate: float | None, share: float | None) -> Any:
+def _gated(
+    action: Any,
+    obs: np.ndarray,
+    stop_gate: float | None,
+    share: float | None,
+    grip_floor: bool = False,
+) -> Any:
     """``action`` through the training's action gates."""
-    return gate_release(gate_stop(np.asarray(action), obs, stop_gate), obs, share)
+    gated = gate_release(gate_stop(np.asarray(action), obs, stop_gate), obs, share)
+    return gate_grip_floor(gated, obs, share) if grip_floor else gated
 
 
 def merge(a: Demonstrations, b: Demonstrations) -> Demonstrations:

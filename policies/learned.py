@@ -20,8 +20,16 @@ from typing import Any, ClassVar
 import numpy as np
 
 from handover_gym.envs.receive_spaces import RECEIVE_OBS_SIZE
-from handover_gym.envs.spaces import HOLD_LEVEL, OBS, OBS_SIZE, Action, ArmCommand
-from handover_gym.policies.grip import binary_as_grip
+from handover_gym.envs.spaces import (
+    GRAVITY,
+    GRIPPER_MASS,
+    HOLD_LEVEL,
+    OBS,
+    OBS_SIZE,
+    Action,
+    ArmCommand,
+)
+from handover_gym.policies.grip import LADDER, binary_as_grip
 from handover_gym.policies.history import ObservationHistory
 from handover_gym.policies.policy_file import PolicyCard, load_policy_file
 from handover_gym.policies.scripted import partner_share
@@ -135,6 +143,50 @@ def gate_release(action: np.ndarray, observation: np.ndarray, share: float | Non
         action[..., 1] = np.where((level == 0) & ~passed & ~released, HOLD_LEVEL, level)
         return action
     action[(action == Action.RELEASE) & ~passed] = Action.CONTINUE
+    return action
+
+
+#: The pads' friction coefficient the grip floor assumes (HandOver-v2's scene: 1.0, as
+#: :class:`~handover_gym.policies.grip.GradedReleasePolicy` assumes).
+FLOOR_FRICTION = 1.0
+
+
+def gate_grip_floor(action: np.ndarray, observation: np.ndarray, share: float | None) -> np.ndarray:
+    """On a grip-commanding version, raise a grip level too weak to hold what the robot still
+    carries to the weakest one that holds it (``2 FLOOR_FRICTION F`` per two pads), while the
+    partner carries less than ``share`` of the weight and the robot has not let go.
+
+    The graded counterpart of :func:`gate_release`: that gate keeps level 0 until the share,
+    this one any level below the held load's need (the wrist's held-load reading less the
+    gripper's weight), so a grip lowered while the robot still carries the object cannot let
+    it slide out (a learned grip's drop on ``standard-v2``: a weak grasp, the grip lowered at
+    4.52 s with no share on the partner). Level 0 before the share is
+    :func:`gate_release`'s (the hold level). Graded-release's law (``0.75 held + 1 N``, its
+    1.9 N let-go grip only while the load is at most 80 % of what it holds) passes it, unless
+    its anticipation judges the load well below the reading. ``None`` disables it; binary
+    actions pass unchanged. Works on one observation ``(31,)`` or a batch ``(n, 31)``.
+
+    >>> obs = np.zeros((2, 31), dtype=np.float32)
+    >>> obs[:, OBS.payload_weight] = GRIPPER_MASS * GRAVITY + 8.0
+    >>> obs[:, OBS.held_load] = [[GRIPPER_MASS * GRAVITY + 7.0], [GRIPPER_MASS * GRAVITY + 1.0]]
+    >>> gate_grip_floor(np.array([[0, 1], [0, 1]]), obs, 0.75).tolist()
+    [[0, 3], [0, 1]]
+    """
+    if share is None:
+        return action
+    action = np.asarray(action).copy()
+    if not _commands_grip(action, observation) or np.asarray(observation).shape[-1] <= OBS_SIZE:
+        return action
+    obs = np.asarray(observation)
+    held = np.maximum(obs[..., OBS.held_load][..., 0] - GRIPPER_MASS * GRAVITY, 0.0)
+    need = held / (2.0 * FLOOR_FRICTION)  # N per pad
+    floor = np.minimum(np.searchsorted(LADDER, need), HOLD_LEVEL)
+    floor = np.maximum(floor, 1)
+    passed = np.asarray(partner_share(obs)) >= share
+    released = obs[..., OBS.released.start] > 0.5
+    level = action[..., 1]
+    weak = (level > 0) & (level < floor) & ~passed & ~released
+    action[..., 1] = np.where(weak, floor, level)
     return action
 
 
@@ -266,6 +318,8 @@ class LearnedPolicy:
             "release_gate": self.card.release_gate,
             "deterministic": self.deterministic,
         }
+        if self.card.grip_floor:  # without it: the header every policy without one has
+            params["grip_floor"] = True
         if self.card.history > 1:  # one frame: the header every policy of one frame has
             params["history"] = self.card.history
         return params
@@ -312,6 +366,8 @@ class LearnedPolicy:
             )
         action = gate_stop(np.asarray(action), observation, self.card.stop_gate)
         action = gate_release(action, observation, self.card.release_gate)
+        if self.card.grip_floor:
+            action = gate_grip_floor(action, observation, self.card.release_gate)
         if grip_version and not self.card.commands_grip:  # hold, then let go: [arm, level]
             released = full[..., OBS.released.start] > 0.5
             grip = binary_as_grip(np.atleast_1d(action), np.atleast_1d(released))

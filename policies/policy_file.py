@@ -49,6 +49,10 @@ Version 2 (``"format_version": 2``) has these fields that loading reads; everyth
                                Receive-v0 card's is ``null``)
 ``detector``                   the detector the policy was trained with, or ``null``
                                (absent: ``"wpt-rvm"``)
+``grip_floor``                 bool (absent: ``false``): a grip level too weak for the load the
+                               robot holds is raised until the partner carries
+                               ``release_gate`` (see :func:`~handover_gym.policies.learned.
+                               gate_grip_floor`); a grip contract with a release gate only
 ``history``                    frames the network reads, an int in 1..16 (absent: 1): the
                                network's input is the last ``history`` observations, oldest
                                first (:mod:`~handover_gym.policies.history`); the card's
@@ -183,6 +187,8 @@ class PolicyCard:
     contract: str = "release"
     #: Frames the network reads (:mod:`~handover_gym.policies.history`; 1: the observation).
     history: int = 1
+    #: A too weak grip is raised while the release gate holds (``gate_grip_floor``).
+    grip_floor: bool = False
 
     @property
     def commands_grip(self) -> bool:
@@ -387,6 +393,20 @@ def _gates(fields: Mapping[str, Any], contract: str, source: str) -> tuple[Any, 
     return gate, release
 
 
+def _grip_floor(fields: Mapping[str, Any], contract: str, release: Any, source: str) -> bool:
+    """The card's ``grip_floor`` (absent: false); true only on a grip contract with a
+    release gate (the floor holds until its share)."""
+    floor = fields.get("grip_floor", False)
+    if type(floor) is not bool:
+        raise ValueError(f"policy card {source}: grip_floor must be true or false")
+    if floor and (contract != "grip" or release is None):
+        raise ValueError(
+            f"policy card {source}: grip_floor needs a grip-commanding HandOver policy with a "
+            f"release_gate (contract {contract!r}, release_gate {release!r})"
+        )
+    return floor
+
+
 def parse_card(fields: Any, source: str) -> PolicyCard:
     """Validate a decoded card (see the module docstring); ``source`` names it in errors."""
     if not isinstance(fields, dict):
@@ -460,6 +480,7 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
         fields=fields,
         contract=contract,
         history=history,
+        grip_floor=_grip_floor(fields, contract, release, source),
     )
 
 

@@ -204,10 +204,10 @@ class ProbeReleasePolicy:
         nothing holding the object: a fast partner's push at contact still settling when
         the probe starts, with a weak grip slipping off (heldout-v2 seed 800035: the norm
         fell 7.7 N while the change read 8.5 N, one period into the probe; a rule on the
-        change alone lets that object go, and it falls). On the 50 firm grips of heldout-v2 and standard-v2 whose
-        probe moved the force by ``resist_force`` (6 N) the norm had grown 4.2 to 6.9 N
-        when it did; on the one weak grip whose change reached 6 N with a shrinking norm it
-        fell 6.9 N or more.
+        change alone lets that object go, and it falls). On the 50 firm grips of heldout-v2
+        and standard-v2 whose probe moved the force by ``resist_force`` (6 N) the norm had
+        grown 4.2 to 6.9 N when it did; on the one weak grip whose change reached 6 N with a
+        shrinking norm it fell 6.9 N or more.
         """
         if float(np.linalg.norm(force - start)) < self.resist_force:
             return False

@@ -180,11 +180,14 @@ def test_in_process_default_is_four_envs(tmp_path: Path) -> None:
     assert (card["n_envs"], card["vec_env"]) == (4, "DummyVecEnv")
 
 
-def test_release_gate_is_off_by_default_as_the_bundled_policy_was_trained() -> None:
-    # the bundled card's command must rebuild the bundled policy: no release gate
+def test_the_bundled_cards_gates_and_window_are_its_commands() -> None:
+    # the bundled card's command must rebuild the bundled policy: its release gate and
+    # window are the ones the command gives (the defaults: no release gate, one frame)
     bundled = json.loads(card_path(BUNDLED_POLICY).read_text())
-    assert bundled.get("release_gate") is None and "--release-gate" not in bundled["command"]
-    assert _parser().parse_args([]).release_gate < 0
+    args = _parser().parse_args(bundled["command"][2:])
+    assert bundled["release_gate"] == (None if args.release_gate < 0 else args.release_gate)
+    assert bundled["history"] == args.history and bundled["stop_gate"] == args.stop_gate
+    assert _parser().parse_args([]).release_gate < 0 and _parser().parse_args([]).history == 1
 
 
 def test_release_gate_wrapper_holds_releases_until_the_share_passes() -> None:
@@ -269,6 +272,8 @@ def test_train_refuses_a_bad_envs_value(envs: object, tmp_path: Path) -> None:
         (["--algo", "dqn", "--set", "buffer_size=1000000000"], "buffer_size must be"),
         (["--seed", "-1"], r"--seed must be an integer in \[0, 2\*\*32\)"),
         (["--history", "0"], r"--history must be an int in \[1, 16\]"),
+        (["--grip-floor"], "--grip-floor holds until the release gate's share"),
+        (["--grip-floor", "--release-gate", "0.75"], "--grip-floor: .* does not command"),
         (["--history", "17"], r"--history must be an int in \[1, 16\]"),
         (["--env-kwargs", '{"bogus": 1}'], "--env-id .*bogus"),
         (["--env-id", "Nowhere-v9"], "is not a registered Gymnasium id"),

@@ -35,7 +35,8 @@ from handover_gym.envs.spaces import (
 )
 from handover_gym.policies import LearnedPolicy, make_policy
 from handover_gym.policies import policy_file as pf
-from handover_gym.policies.learned import BUNDLED_POLICY, gate_stop
+from handover_gym.policies.history import ObservationHistory
+from handover_gym.policies.learned import BUNDLED_POLICY, gate_release, gate_stop
 
 RECORDED = Path(__file__).parent / "data" / "handover_v0_observations.npy"
 
@@ -179,14 +180,19 @@ def test_bundled_policy_acts_as_sb3s_own_loader_on_recorded_observations() -> No
     assert policy.path == BUNDLED_POLICY and policy.card.version == pf.CARD_VERSION
     obs = np.load(RECORDED, allow_pickle=False)  # HandOver-v0 observations, wpt-rvm detector
     reference = PPO.load(BUNDLED_POLICY, device="cpu")  # trusted file: SB3's loader is safe here
-    raw, _ = reference.predict(obs, deterministic=True)
-    expected = gate_stop(raw, obs, policy.card.stop_gate)
-    assert (expected != raw).any() and len(set(raw.tolist())) >= 3  # gated and varied cases
-    got, _ = policy.predict(obs)
-    assert got.tolist() == expected.tolist()
+    # the network reads the card's window of observations, oldest first (one episode's)
+    history = ObservationHistory(policy.card.history, OBS_SIZE)
+    windows = np.stack([history.push(o) for o in obs])
+    assert reference.observation_space.shape == windows.shape[1:]
+    raw, _ = reference.predict(windows, deterministic=True)
+    expected = gate_release(
+        gate_stop(raw, obs, policy.card.stop_gate), obs, policy.card.release_gate
+    )
+    assert (expected != raw).any() and len(set(raw.tolist())) >= 2  # gated and varied cases
+    policy.reset()
     assert [int(policy.predict(o)[0]) for o in obs] == expected.tolist()
     with torch.no_grad():
-        t = torch.as_tensor(obs)
+        t = torch.as_tensor(windows)
         ours = policy.policy.get_distribution(t).distribution.logits
         theirs = reference.policy.get_distribution(t).distribution.logits
     assert torch.equal(ours, theirs)

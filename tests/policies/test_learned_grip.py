@@ -187,3 +187,58 @@ def test_the_bundled_grip_policy_loads_by_name() -> None:
         assert card.get(key), key
     action, _ = policy.predict(observations(1)[0])
     assert grip_action_space().contains(np.asarray(action, dtype=np.int64))
+
+
+# -- the grip floor ------------------------------------------------------------------------------
+def _floor_obs(held: float, weight: float = 8.0, released: bool = False) -> np.ndarray:
+    """A grip observation: the robot holds ``held`` N of a ``weight`` N object."""
+    obs = np.zeros(GRIP_OBS, dtype=np.float32)
+    obs[OBS.payload_weight] = GRIPPER_MASS * GRAVITY + weight
+    obs[OBS.held_load] = GRIPPER_MASS * GRAVITY + held
+    obs[OBS.released] = 1.0 if released else 0.0
+    return obs
+
+
+def test_the_grip_floor_raises_a_grip_too_weak_for_the_held_load() -> None:
+    from handover_gym.policies.learned import gate_grip_floor
+
+    # 7 N held: 3.5 N per pad at friction 1, the ladder's 4.0 N (level 3)
+    assert gate_grip_floor(np.array([0, 1]), _floor_obs(7.0), 0.75).tolist() == [0, 3]
+    assert gate_grip_floor(np.array([0, 5]), _floor_obs(7.0), 0.75).tolist() == [0, 5]
+    # level 0 is the release gate's; past the share, after the release, or off: unchanged
+    assert gate_grip_floor(np.array([0, 0]), _floor_obs(7.0), 0.75).tolist() == [0, 0]
+    assert gate_grip_floor(np.array([0, 1]), _floor_obs(1.5), 0.75).tolist() == [0, 1]
+    assert gate_grip_floor(np.array([0, 1]), _floor_obs(7.0, released=True), 0.75).tolist() == [
+        0,
+        1,
+    ]
+    assert gate_grip_floor(np.array([0, 1]), _floor_obs(7.0), None).tolist() == [0, 1]
+    batch = np.stack([_floor_obs(7.0), _floor_obs(1.0)])
+    assert gate_grip_floor(np.array([[0, 1], [2, 1]]), batch, 0.75).tolist() == [[0, 3], [2, 1]]
+    # a binary action on HandOver-v1's observation passes
+    v1 = _floor_obs(7.0)[:OBS_SIZE]
+    assert int(gate_grip_floor(np.array(1), v1, 0.75)) == 1
+
+
+def test_a_card_with_the_grip_floor_applies_it(tmp_path: Path) -> None:
+    zip_path = write_grip_policy(tmp_path, card={"release_gate": 0.75, "grip_floor": True})
+    policy = LearnedPolicy.load(zip_path)
+    assert policy.card.grip_floor and policy.params()["grip_floor"] is True
+    policy.policy.predict = lambda *a, **k: (np.array([ArmCommand.CONTINUE, 1]), None)
+    assert policy.predict(_floor_obs(7.0))[0].tolist() == [0, 3]
+    plain = LearnedPolicy.load(write_grip_policy(tmp_path, card={"release_gate": 0.75}))
+    assert "grip_floor" not in plain.params()
+    plain.policy.predict = lambda *a, **k: (np.array([ArmCommand.CONTINUE, 1]), None)
+    assert plain.predict(_floor_obs(7.0))[0].tolist() == [0, 1]
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"grip_floor": 1}, "grip_floor must be true or false"),
+        ({"grip_floor": True}, "grip_floor needs .* release_gate"),
+    ],
+)
+def test_a_bad_grip_floor_is_refused(tmp_path: Path, fields: dict[str, Any], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        LearnedPolicy.load(write_grip_policy(tmp_path, card=fields))
