@@ -7,17 +7,14 @@ Policy files are built by hand, as in ``test_learned_grip.py``: no training.
 
 from __future__ import annotations
 
-import io
 import json
-import zipfile
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import pytest
-import torch
-from stable_baselines3.common.policies import ActorCriticPolicy
+from test_learned_grip import grip_network, write_grip_policy
 
 from handover_gym.envs.spaces import OBS, OBS_SIZE, ArmCommand
 from handover_gym.evaluation.training import HistoryObservation
@@ -35,26 +32,10 @@ from handover_gym.policies.history import (
 GRIP_OBS = OBS_SIZE + 2
 
 
-def _no_lr(_: float) -> float:
-    return 0.0
-
-
 def write_window_policy(folder: Path, history: int, seed: int = 0) -> tuple[Path, Any]:
     """A grip policy of ``history`` frames (zip + card) and its network."""
-    torch.manual_seed(seed)
-    obs_space, act_space = pf.network_spaces("grip", history)
-    network = ActorCriticPolicy(obs_space, act_space, _no_lr, net_arch=[8])
-    buf = io.BytesIO()
-    torch.save(network.state_dict(), buf)
-    zip_path = folder / "window.zip"
-    with zipfile.ZipFile(zip_path, "w") as z:
-        z.writestr(pf.WEIGHTS_MEMBER, buf.getvalue())
-    fields = pf.network_fields(
-        "ppo", [8], "tanh", buf.getvalue(), spaces=(obs_space, act_space), history=history
-    )
-    fields.update({"stop_gate": None, "detector": "wpt-rvm"})
-    pf.card_path(zip_path).write_text(json.dumps(fields))
-    return zip_path, network
+    network = grip_network(seed=seed, history=history)
+    return write_grip_policy(folder, network, history=history), network
 
 
 def grip_observations(n: int, seed: int = 3) -> np.ndarray:

@@ -38,25 +38,37 @@ def _no_lr(_: float) -> float:
     return 0.0
 
 
-def grip_network(net_arch: tuple[int, ...] = (8,), seed: int = 0) -> ActorCriticPolicy:
+def grip_network(
+    net_arch: tuple[int, ...] = (8,), seed: int = 0, history: int = 1
+) -> ActorCriticPolicy:
+    """A grip network; with ``history`` k, on a window of k observations."""
     torch.manual_seed(seed)
-    return ActorCriticPolicy(
-        observation_space(grip=True), grip_action_space(), _no_lr, net_arch=list(net_arch)
+    obs_space, act_space = pf.network_spaces("grip", history)
+    assert history > 1 or (obs_space, act_space) == (
+        observation_space(grip=True),
+        grip_action_space(),
     )
+    return ActorCriticPolicy(obs_space, act_space, _no_lr, net_arch=list(net_arch))
 
 
 def write_grip_policy(
-    folder: Path, network: Any = None, card: dict[str, Any] | None = None, algo: str = "ppo"
+    folder: Path,
+    network: Any = None,
+    card: dict[str, Any] | None = None,
+    algo: str = "ppo",
+    history: int = 1,
 ) -> Path:
-    """A grip policy's zip + card in ``folder``; ``card`` entries override."""
-    network = network if network is not None else grip_network()
+    """A grip policy's zip + card in ``folder`` (of ``history`` frames); ``card`` entries
+    override."""
+    network = network if network is not None else grip_network(history=history)
     buf = io.BytesIO()
     torch.save(network.state_dict(), buf)
     weights = buf.getvalue()
     zip_path = folder / "grip.zip"
     with zipfile.ZipFile(zip_path, "w") as z:
         z.writestr(pf.WEIGHTS_MEMBER, weights)
-    fields = pf.network_fields(algo, [8], "tanh", weights, spaces=pf.contract_spaces("grip"))
+    spaces = pf.network_spaces("grip", history)
+    fields = pf.network_fields(algo, [8], "tanh", weights, spaces=spaces, history=history)
     fields.update({"stop_gate": None, "detector": "wpt-rvm", **(card or {})})
     pf.card_path(zip_path).write_text(json.dumps(fields))
     return zip_path
