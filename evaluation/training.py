@@ -995,26 +995,34 @@ def train(
         training_time, machine_info, warm = _learn(model, teacher, kwargs, given, n_envs, out_path)
     finally:
         vec.close()
-    model.save(str(out_path))
-    card = _card(
+    _save(
         model,
         out_path,
-        arch,
-        activation,
-        params,
-        kwargs,
-        n_envs,
-        training_time,
-        given,
-        machine_info,
+        eval_suite,
+        warm,
+        (arch, activation, params, kwargs, n_envs, training_time, given, machine_info),
     )
+    return out_path
+
+
+def _save(
+    model: BaseAlgorithm,
+    out_path: Path,
+    eval_suite: str | None,
+    warm: dict[str, Any] | None,
+    card_args: tuple[Any, ...],
+) -> None:
+    """Save the zip and its card (:func:`_card` of ``card_args``, the warm start's figures
+    in it), check that the file loads the way users load it (no unpickling), and score it on
+    ``eval_suite`` into the card."""
+    model.save(str(out_path))
+    card = _card(model, out_path, *card_args)
     card["warm_start"] = warm
     _write_card(out_path, card)
-    LearnedPolicy.load(out_path)  # the file loads the way users load it (no unpickling)
+    LearnedPolicy.load(out_path)
     if eval_suite:
         card["evaluation"] = evaluate(out_path, eval_suite)
         _write_card(out_path, card)
-    return out_path
 
 
 def _learn(

@@ -136,40 +136,11 @@ def collect_demonstrations(
     outcomes: dict[str, int] = {}
     first = seed + DEMO_SEED_OFFSET + first_episode
     window = ObservationHistory(history, int(env.observation_space.shape[0]))
+    gates = (stop_gate, release_gate, grip_floor)
     for i in tqdm(range(episodes), desc="demonstrations", disable=not progress):
-        teacher.reset()
-        window.reset()
-        obs, _ = env.reset(seed=first + i)
-        rewards: list[float] = []
-        done = False
-        info: dict[str, Any] = {}
-        while not done:
-            label = _gated(
-                teacher.predict(obs, deterministic=True)[0],
-                obs,
-                stop_gate,
-                release_gate,
-                grip_floor,
-            )
-            action = label
-            seen = window.push(obs)  # what the network reads
-            if student is not None:
-                action = _gated(
-                    student.predict(seen, deterministic=True)[0],
-                    obs,
-                    stop_gate,
-                    release_gate,
-                    grip_floor,
-                )
-            observations.append(seen)
-            actions.append(np.asarray(label, dtype=np.int64))
-            if hasattr(teacher, "executed"):
-                teacher.executed(action)  # its latches follow what the env does (gated too)
-            obs, reward, terminated, truncated, info = env.step(
-                int(action) if np.ndim(action) == 0 else action
-            )
-            rewards.append(float(reward))
-            done = bool(terminated or truncated)
+        seen, labels, rewards, info = _play(env, teacher, student, window, first + i, gates)
+        observations += seen
+        actions += labels
         returns.append(discounted_returns(np.asarray(rewards), gamma))
         outcome = str(info.get("outcome") or "truncated")
         outcomes[outcome] = outcomes.get(outcome, 0) + 1
@@ -182,6 +153,42 @@ def collect_demonstrations(
         outcomes=dict(sorted(outcomes.items())),
         seconds=time.perf_counter() - start,
     )
+
+
+def _play(
+    env: Any,
+    teacher: Any,
+    student: Any,
+    window: ObservationHistory,
+    seed: int,
+    gates: tuple[float | None, float | None, bool],
+) -> tuple[list[np.ndarray], list[np.ndarray], list[float], dict[str, Any]]:
+    """One episode on ``seed``: per step the window the network reads, the teacher's gated
+    label and the reward; and the last ``info``. The student's gated action is executed when
+    there is one, else the label; a teacher with ``executed`` is told which."""
+    teacher.reset()
+    window.reset()
+    obs, _ = env.reset(seed=seed)
+    seen: list[np.ndarray] = []
+    labels: list[np.ndarray] = []
+    rewards: list[float] = []
+    info: dict[str, Any] = {}
+    done = False
+    while not done:
+        label = _gated(teacher.predict(obs, deterministic=True)[0], obs, *gates)
+        seen.append(window.push(obs))  # what the network reads
+        action = label
+        if student is not None:
+            action = _gated(student.predict(seen[-1], deterministic=True)[0], obs, *gates)
+        labels.append(np.asarray(label, dtype=np.int64))
+        if hasattr(teacher, "executed"):
+            teacher.executed(action)  # its latches follow what the env does (gated too)
+        obs, reward, terminated, truncated, info = env.step(
+            int(action) if np.ndim(action) == 0 else action
+        )
+        rewards.append(float(reward))
+        done = bool(terminated or truncated)
+    return seen, labels, rewards, info
 
 
 def _gated(
