@@ -71,6 +71,7 @@ from handover_gym.policies.learned import (
     LearnedPolicy,
     gate_grip_floor,
     gate_release,
+    gate_steady,
     gate_stop,
     load_receive_policy,
 )
@@ -136,7 +137,8 @@ class ActionGates(gym.Wrapper):
     carries less than ``release_gate`` of the weight); the learned policy applies the same
     functions when it acts, so each rule is defined once. ``None`` disables a gate;
     ``grip_floor`` adds :func:`~handover_gym.policies.learned.gate_grip_floor` (until the
-    release gate's share).
+    release gate's share), ``max_rise`` :func:`~handover_gym.policies.learned.gate_steady`
+    (against the previous observation).
     """
 
     def __init__(
@@ -145,16 +147,19 @@ class ActionGates(gym.Wrapper):
         gate: float | None = None,
         release_gate: float | None = None,
         grip_floor: bool = False,
+        max_rise: float | None = None,
     ) -> None:
         super().__init__(env)
         self.gate = None if gate is None else float(gate)
         self.release_gate = None if release_gate is None else float(release_gate)
         self.grip_floor = bool(grip_floor)
+        self.max_rise = None if max_rise is None else float(max_rise)
         self._obs: Any = None
+        self._previous: Any = None
 
     def reset(self, **kwargs: Any) -> Any:
         obs, info = self.env.reset(**kwargs)
-        self._obs = obs
+        self._obs, self._previous = obs, None
         return obs, info
 
     def step(self, action: Any) -> Any:
@@ -162,6 +167,8 @@ class ActionGates(gym.Wrapper):
         released = np.asarray(gate_release(stop_gated, self._obs, self.release_gate))
         if self.grip_floor:
             released = np.asarray(gate_grip_floor(released, self._obs, self.release_gate))
+        released = np.asarray(gate_steady(released, self._obs, self._previous, self.max_rise))
+        self._previous = self._obs
         # an int for a Discrete action, int64 [arm, grip level] for a grip-commanding one
         gated = int(released) if released.size == 1 else released.astype(np.int64)
         obs, reward, terminated, truncated, info = self.env.step(gated)
@@ -377,6 +384,7 @@ def check_train_arguments(
     build_env: bool = True,
     history: Any = 1,
     grip_floor: Any = False,
+    max_rise: Any = None,
 ) -> list[int]:
     """Check every argument of :func:`train` before anything is built or written; return
     the network's layer sizes. The env is built once (and closed) with its arguments and
@@ -395,30 +403,13 @@ def check_train_arguments(
         raise ValueError(f"timesteps must be >= 1, got {timesteps!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
         raise ValueError(f"--seed must be an integer in [0, 2**32), got {seed!r}")
-    if stop_gate is not None and (
-        isinstance(stop_gate, bool)
-        or not isinstance(stop_gate, int | float)
-        or not math.isfinite(stop_gate)
-        or stop_gate < 0
-    ):
-        raise ValueError(f"stop_gate must be None or a finite force >= 0 N, got {stop_gate!r}")
-    if release_gate is not None and (
-        isinstance(release_gate, bool)
-        or not isinstance(release_gate, int | float)
-        or not math.isfinite(release_gate)
-        or not 0 < release_gate <= 1
-    ):
-        raise ValueError(f"release_gate must be None or a share in (0, 1], got {release_gate!r}")
+    _check_gates(stop_gate, release_gate, grip_floor, max_rise)
     if Path(out).suffix != ".zip":
         raise ValueError(f"--out must end in .zip, got {str(out)!r}")
     if isinstance(checkpoint_freq, bool) or not isinstance(checkpoint_freq, int):
         raise ValueError(f"--checkpoint-freq must be an integer, got {checkpoint_freq!r}")
     arch = check_net_arch(algo, net_arch)
     history = check_history(history, "--history")
-    if not isinstance(grip_floor, bool | np.bool_):
-        raise ValueError(f"grip_floor must be true or false, got {grip_floor!r}")
-    if grip_floor and release_gate is None:
-        raise ValueError("--grip-floor holds until the release gate's share: give --release-gate")
     check_hyperparameters(algo, params, n_envs)
     check_env_id(env_id, "--env-id")
     receive = is_receive_env(env_id)
@@ -435,6 +426,40 @@ def check_train_arguments(
     if build_env:
         _check_env(algo, arch, env_id, env_kwargs, history, bool(grip_floor))
     return arch
+
+
+def _check_gates(stop_gate: Any, release_gate: Any, grip_floor: Any, max_rise: Any) -> None:
+    """The stop gate (None or N >= 0), the release gate (None or a share in (0, 1]) and the
+    grip floor and steady share, which need a release gate; ``ValueError`` otherwise."""
+    if stop_gate is not None and (
+        isinstance(stop_gate, bool)
+        or not isinstance(stop_gate, int | float)
+        or not math.isfinite(stop_gate)
+        or stop_gate < 0
+    ):
+        raise ValueError(f"stop_gate must be None or a finite force >= 0 N, got {stop_gate!r}")
+    if release_gate is not None and (
+        isinstance(release_gate, bool)
+        or not isinstance(release_gate, int | float)
+        or not math.isfinite(release_gate)
+        or not 0 < release_gate <= 1
+    ):
+        raise ValueError(f"release_gate must be None or a share in (0, 1], got {release_gate!r}")
+    if not isinstance(grip_floor, bool | np.bool_):
+        raise ValueError(f"grip_floor must be true or false, got {grip_floor!r}")
+    if grip_floor and release_gate is None:
+        raise ValueError("--grip-floor holds until the release gate's share: give --release-gate")
+    if max_rise is not None and (
+        isinstance(max_rise, bool)
+        or not isinstance(max_rise, int | float)
+        or not math.isfinite(max_rise)
+        or not 0 < max_rise <= 1
+        or release_gate is None
+    ):
+        raise ValueError(
+            f"--release-max-rise must be a share rise in (0, 1] beside a --release-gate, got "
+            f"{max_rise!r} (release gate {release_gate!r})"
+        )
 
 
 def is_receive_env(env_id: str) -> bool:
@@ -545,6 +570,19 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
         help="the network reads the last K observations, oldest first (default 1: the "
         "current one; policies/history.py), in training, in the warm start and when it acts",
     )
+    _add_gate_options(p)
+    _add_warm_start_options(p)
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a hyper-parameter (JSON value), repeatable",
+    )
+
+
+def _add_gate_options(p: argparse.ArgumentParser) -> None:
+    """The action gates: the stop gate, the release gate and what rides on it."""
     p.add_argument(
         "--stop-gate",
         type=float,
@@ -564,19 +602,20 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
         "policy was trained",
     )
     p.add_argument(
+        "--release-max-rise",
+        type=float,
+        default=-1.0,
+        metavar="RISE",
+        help="with --release-gate: hold a release in a period whose partner share rose more "
+        "than RISE since the previous period (policies/learned.py gate_steady; graded-release "
+        "uses 0.15), in training and acting; default: off",
+    )
+    p.add_argument(
         "--grip-floor",
         action="store_true",
         help="with --release-gate on a grip-commanding version: until the partner carries "
         "that share, a grip level too weak for the load the robot holds is raised to the "
         "weakest that holds it (policies/learned.py gate_grip_floor), in training and acting",
-    )
-    _add_warm_start_options(p)
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a hyper-parameter (JSON value), repeatable",
     )
 
 
@@ -679,6 +718,7 @@ SWEEP_SETS = (
     "stop_gate",
     "release_gate",
     "grip_floor",
+    "release_max_rise",
     "conditions",
     "set",
     "checkpoint_freq",
@@ -770,6 +810,7 @@ def _prepare(
         build_env=built is None or key not in built,
         history=a["history"],
         grip_floor=a["grip_floor"],
+        max_rise=a["release_max_rise"],
     )
     if built is not None:
         built.add(key)
@@ -798,20 +839,20 @@ def _vec_env(
     n_envs: int,
     seed: int,
     envs: int,
-    stop_gate: float | None,
-    release_gate: float | None,
+    gates: dict[str, Any],
     conditions: str = "env",
     history: int = 1,
-    grip_floor: bool = False,
 ) -> Any:
     """The seeded vectorised envs: ``n_envs`` in this process, or one per worker subprocess
     when ``envs > 1``, each wrapped for its ``conditions``, in the action gates when a gate
-    is set and in the observation window when ``history > 1`` (:func:`_wrap`)."""
+    is set (``gates``: :func:`_wrap`'s ``gate``, ``release_gate``, ``grip_floor`` and
+    ``max_rise``) and in the observation window when ``history > 1`` (:func:`_wrap`)."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     subproc = envs > 1
-    gated = stop_gate is not None or release_gate is not None
+    # the floor and the steady share need a release gate
+    gated = gates["gate"] is not None or gates["release_gate"] is not None
     return make_vec_env(
         # in workers, a picklable module-level factory (same env as SB3 makes from the id)
         cast(Any, functools.partial(make_env, env_id)) if subproc else env_id,
@@ -821,14 +862,7 @@ def _vec_env(
         vec_env_cls=SubprocVecEnv if subproc else DummyVecEnv,
         vec_env_kwargs={"start_method": SUBPROC_START_METHOD} if subproc else None,
         wrapper_class=cast(Any, _wrap),
-        wrapper_kwargs={
-            "gate": stop_gate,
-            "release_gate": release_gate,
-            "gated": gated,
-            "conditions": conditions,
-            "history": history,
-            "grip_floor": grip_floor,
-        },
+        wrapper_kwargs={**gates, "gated": gated, "conditions": conditions, "history": history},
     )
 
 
@@ -840,11 +874,12 @@ def _wrap(
     conditions: str,
     history: int = 1,
     grip_floor: bool = False,
+    max_rise: float | None = None,
 ) -> gym.Env:
     """One training env's wrappers: its conditions inside, then the action gates, the
     observation window (``history > 1``) outside."""
     env = wrap_conditions(env, conditions)
-    env = ActionGates(env, gate, release_gate, grip_floor) if gated else env
+    env = ActionGates(env, gate, release_gate, grip_floor, max_rise) if gated else env
     return HistoryObservation(env, history) if history > 1 else env
 
 
@@ -913,6 +948,7 @@ def _card(
         "stop_gate": a["stop_gate"],
         "release_gate": a["release_gate"],
         "grip_floor": a["grip_floor"],
+        "release_max_rise": a["release_max_rise"],
         "training_conditions": conditions_card(a["conditions"]),
         "hyperparameters": params,
         "env_id": a["env_id"],
@@ -945,6 +981,7 @@ def train(
     stop_gate: float | None = 3.0,
     release_gate: float | None = None,
     grip_floor: bool = False,
+    release_max_rise: float | None = None,
     conditions: str = "env",
     hyperparameters: dict[str, Any] | None = None,
     out: str | Path = "runs/policies/release.zip",
@@ -987,9 +1024,13 @@ def train(
     out_path = Path(out)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     activation = DEFAULT_ACTIVATION[algo]  # SB3's MlpPolicy default, written down in the card
-    vec = _vec_env(
-        env_id, kwargs, n_envs, seed, envs, stop_gate, release_gate, conditions, history, grip_floor
-    )
+    gates = {
+        "gate": stop_gate,
+        "release_gate": release_gate,
+        "grip_floor": grip_floor,
+        "max_rise": release_max_rise,
+    }
+    vec = _vec_env(env_id, kwargs, n_envs, seed, envs, gates, conditions, history)
     try:  # the env workers stop also when training fails
         model = _model(algo, vec, seed, tensorboard, arch, activation, params)
         training_time, machine_info, warm = _learn(model, teacher, kwargs, given, n_envs, out_path)
@@ -1146,6 +1187,7 @@ def _warm_start(
                 stop_gate=stop_gate,
                 release_gate=release_gate,
                 grip_floor=a["grip_floor"],
+                max_rise=a["release_max_rise"],
                 student=model if r > 0 else None,
                 first_episode=r * demo["episodes"],
                 history=a["history"],
@@ -1274,6 +1316,7 @@ def main(argv: list[str] | None = None) -> int:
         stop_gate=None if args.stop_gate < 0 else args.stop_gate,
         release_gate=None if args.release_gate < 0 else args.release_gate,
         grip_floor=args.grip_floor,
+        release_max_rise=None if args.release_max_rise < 0 else args.release_max_rise,
         conditions=args.conditions,
         hyperparameters=params,
         out=args.out,

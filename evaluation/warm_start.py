@@ -35,7 +35,7 @@ import numpy as np
 
 from handover_gym.evaluation.seeds import seed_range
 from handover_gym.policies.history import ObservationHistory
-from handover_gym.policies.learned import gate_grip_floor, gate_release, gate_stop
+from handover_gym.policies.learned import gate_grip_floor, gate_release, gate_steady, gate_stop
 
 __all__ = [
     "DEMO_SEED_OFFSET",
@@ -110,6 +110,7 @@ def collect_demonstrations(
     first_episode: int = 0,
     history: int = 1,
     grip_floor: bool = False,
+    max_rise: float | None = None,
 ) -> Demonstrations:
     """Play ``episodes`` episodes of ``env`` (a Gymnasium env, not wrapped in the gates) and
     label every step with ``teacher``'s action (a policy with ``predict`` and ``reset``).
@@ -136,7 +137,7 @@ def collect_demonstrations(
     outcomes: dict[str, int] = {}
     first = seed + DEMO_SEED_OFFSET + first_episode
     window = ObservationHistory(history, int(env.observation_space.shape[0]))
-    gates = (stop_gate, release_gate, grip_floor)
+    gates = (stop_gate, release_gate, grip_floor, max_rise)
     for i in tqdm(range(episodes), desc="demonstrations", disable=not progress):
         seen, labels, rewards, info = _play(env, teacher, student, window, first + i, gates)
         observations += seen
@@ -161,7 +162,7 @@ def _play(
     student: Any,
     window: ObservationHistory,
     seed: int,
-    gates: tuple[float | None, float | None, bool],
+    gates: tuple[float | None, float | None, bool, float | None],
 ) -> tuple[list[np.ndarray], list[np.ndarray], list[float], dict[str, Any]]:
     """One episode on ``seed``: per step the window the network reads, the teacher's gated
     label and the reward; and the last ``info``. The student's gated action is executed when
@@ -173,13 +174,16 @@ def _play(
     labels: list[np.ndarray] = []
     rewards: list[float] = []
     info: dict[str, Any] = {}
+    previous = None
     done = False
     while not done:
-        label = _gated(teacher.predict(obs, deterministic=True)[0], obs, *gates)
+        label = _gated(teacher.predict(obs, deterministic=True)[0], obs, previous, *gates)
         seen.append(window.push(obs))  # what the network reads
         action = label
         if student is not None:
-            action = _gated(student.predict(seen[-1], deterministic=True)[0], obs, *gates)
+            proposed = student.predict(seen[-1], deterministic=True)[0]
+            action = _gated(proposed, obs, previous, *gates)
+        previous = obs
         labels.append(np.asarray(label, dtype=np.int64))
         if hasattr(teacher, "executed"):
             teacher.executed(action)  # its latches follow what the env does (gated too)
@@ -194,13 +198,17 @@ def _play(
 def _gated(
     action: Any,
     obs: np.ndarray,
+    previous: np.ndarray | None,
     stop_gate: float | None,
     share: float | None,
     grip_floor: bool = False,
+    max_rise: float | None = None,
 ) -> Any:
-    """``action`` through the training's action gates."""
+    """``action`` through the training's action gates (``previous``: the episode's previous
+    observation, for :func:`~handover_gym.policies.learned.gate_steady`)."""
     gated = gate_release(gate_stop(np.asarray(action), obs, stop_gate), obs, share)
-    return gate_grip_floor(gated, obs, share) if grip_floor else gated
+    gated = gate_grip_floor(gated, obs, share) if grip_floor else gated
+    return gate_steady(gated, obs, previous, max_rise)
 
 
 def merge(a: Demonstrations, b: Demonstrations) -> Demonstrations:

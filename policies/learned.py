@@ -146,6 +146,47 @@ def gate_release(action: np.ndarray, observation: np.ndarray, share: float | Non
     return action
 
 
+def gate_steady(
+    action: np.ndarray,
+    observation: np.ndarray,
+    previous: np.ndarray | None,
+    max_rise: float | None,
+) -> np.ndarray:
+    """Hold a release while the partner's share (:func:`~handover_gym.policies.scripted.
+    partner_share`) rose more than ``max_rise`` since the ``previous`` observation: one
+    reading that jumps is a swing of the object on the pads or a grip slipping, not a hand
+    taking the load (graded-release's ``max_rise``; the KTH transfer rises about 0.04 a
+    period). A binary *release* becomes *continue*; a grip-commanding version's level 0,
+    before the robot has let go, becomes the hold level. ``max_rise`` None disables it; with
+    no ``previous`` (an episode's first observation) a release is held. One observation
+    ``(29,)``/``(31,)`` or a batch with its previous batch.
+
+    >>> from handover_gym.envs.spaces import GRAVITY, GRIPPER_MASS
+    >>> obs = np.zeros((2, 31), dtype=np.float32)
+    >>> obs[:, OBS.payload_weight] = GRIPPER_MASS * GRAVITY + 8.0
+    >>> before = obs.copy()
+    >>> before[:, OBS.held_load] = GRIPPER_MASS * GRAVITY + np.array([[6.0], [1.0]])
+    >>> obs[:, OBS.held_load] = GRIPPER_MASS * GRAVITY  # the partner carries it all now
+    >>> gate_steady(np.array([[0, 0], [0, 0]]), obs, before, 0.15).tolist()
+    [[0, 9], [0, 0]]
+    """
+    if max_rise is None:
+        return action
+    action = np.asarray(action).copy()
+    if previous is None:
+        steady = np.zeros(np.asarray(observation).shape[:-1], dtype=bool)
+    else:
+        rise = np.asarray(partner_share(observation)) - np.asarray(partner_share(previous))
+        steady = rise <= max_rise  # NaN never is
+    if _commands_grip(action, observation):
+        released = np.asarray(observation)[..., OBS.released.start] > 0.5
+        level = action[..., 1]
+        action[..., 1] = np.where((level == 0) & ~steady & ~released, HOLD_LEVEL, level)
+        return action
+    action[(action == Action.RELEASE) & ~steady] = Action.CONTINUE
+    return action
+
+
 #: The pads' friction coefficient the grip floor assumes (HandOver-v2's scene: 1.0, as
 #: :class:`~handover_gym.policies.grip.GradedReleasePolicy` assumes).
 FLOOR_FRICTION = 1.0
@@ -249,6 +290,7 @@ class LearnedPolicy:
             )
         self._epsilon = float(eps)
         self._rng = np.random.default_rng()  # exploration only (unseeded, as SB3's)
+        self._previous: np.ndarray | None = None  # for the card's release_max_rise
         self._history: ObservationHistory | None = None
         if card.history > 1:
             frame = int(self.policy.observation_space.shape[0]) // card.history
@@ -297,7 +339,9 @@ class LearnedPolicy:
         return self.card.commands_grip
 
     def reset(self) -> None:
-        """Start a new observation window (nothing to forget with one frame)."""
+        """Start a new observation window and forget the previous observation (nothing to
+        forget with one frame and no ``release_max_rise``)."""
+        self._previous = None
         if self._history is not None:
             self._history.reset()
 
@@ -320,6 +364,8 @@ class LearnedPolicy:
         }
         if self.card.grip_floor:  # without it: the header every policy without one has
             params["grip_floor"] = True
+        if self.card.release_max_rise is not None:
+            params["release_max_rise"] = self.card.release_max_rise
         if self.card.history > 1:  # one frame: the header every policy of one frame has
             params["history"] = self.card.history
         return params
@@ -368,11 +414,32 @@ class LearnedPolicy:
         action = gate_release(action, observation, self.card.release_gate)
         if self.card.grip_floor:
             action = gate_grip_floor(action, observation, self.card.release_gate)
+        action = self._steady(action, observation, episode_start)
         if grip_version and not self.card.commands_grip:  # hold, then let go: [arm, level]
             released = full[..., OBS.released.start] > 0.5
             grip = binary_as_grip(np.atleast_1d(action), np.atleast_1d(released))
             return (grip[0] if full.ndim == 1 else grip), new_state
         return action, new_state
+
+    def _steady(
+        self, action: np.ndarray, observation: np.ndarray, episode_start: np.ndarray | None
+    ) -> np.ndarray:
+        """:func:`gate_steady` with the card's ``release_max_rise`` against the previous
+        observation of the episode (one observation at a time)."""
+        rise = self.card.release_max_rise
+        if rise is None:
+            return action
+        obs = np.asarray(observation)
+        if obs.ndim != 1:
+            raise ValueError(
+                f"policy {str(self.path)!r} compares each share with the previous one: it acts "
+                f"on one observation at a time, got a batch of shape {obs.shape}"
+            )
+        if episode_start is not None and bool(np.any(episode_start)):
+            self._previous = None
+        gated = gate_steady(action, obs, self._previous, rise)
+        self._previous = obs.copy()
+        return gated
 
     def _window(self, observation: np.ndarray, episode_start: np.ndarray | None) -> np.ndarray:
         """What the network reads: ``observation`` itself, or with a card's ``history`` the

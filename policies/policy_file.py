@@ -53,6 +53,10 @@ Version 2 (``"format_version": 2``) has these fields that loading reads; everyth
                                robot holds is raised until the partner carries
                                ``release_gate`` (see :func:`~handover_gym.policies.learned.
                                gate_grip_floor`); a grip contract with a release gate only
+``release_max_rise``           null (absent) or a share rise in (0, 1]: a release is held in a
+                               period whose share rose more than this since the previous one
+                               (see :func:`~handover_gym.policies.learned.gate_steady`);
+                               HandOver policies with a release gate only
 ``history``                    frames the network reads, an int in 1..16 (absent: 1): the
                                network's input is the last ``history`` observations, oldest
                                first (:mod:`~handover_gym.policies.history`); the card's
@@ -189,6 +193,8 @@ class PolicyCard:
     history: int = 1
     #: A too weak grip is raised while the release gate holds (``gate_grip_floor``).
     grip_floor: bool = False
+    #: A release is held in a period whose share rose more than this (``gate_steady``).
+    release_max_rise: float | None = None
 
     @property
     def commands_grip(self) -> bool:
@@ -407,6 +413,22 @@ def _grip_floor(fields: Mapping[str, Any], contract: str, release: Any, source: 
     return floor
 
 
+def _max_rise(fields: Mapping[str, Any], contract: str, release: Any, source: str) -> Any:
+    """The card's ``release_max_rise`` (absent: null): a share rise in (0, 1], on a HandOver
+    card with a release gate only."""
+    rise = fields.get("release_max_rise")
+    if rise is None:
+        return None
+    if type(rise) not in (int, float) or not math.isfinite(rise) or not 0 < rise <= 1:
+        raise ValueError(f"policy card {source}: release_max_rise must be null or in (0, 1]")
+    if contract == "receive" or release is None:
+        raise ValueError(
+            f"policy card {source}: release_max_rise needs a HandOver policy with a "
+            f"release_gate (contract {contract!r}, release_gate {release!r})"
+        )
+    return float(rise)
+
+
 def parse_card(fields: Any, source: str) -> PolicyCard:
     """Validate a decoded card (see the module docstring); ``source`` names it in errors."""
     if not isinstance(fields, dict):
@@ -481,6 +503,7 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
         contract=contract,
         history=history,
         grip_floor=_grip_floor(fields, contract, release, source),
+        release_max_rise=_max_rise(fields, contract, release, source),
     )
 
 

@@ -273,6 +273,8 @@ def test_train_refuses_a_bad_envs_value(envs: object, tmp_path: Path) -> None:
         (["--seed", "-1"], r"--seed must be an integer in \[0, 2\*\*32\)"),
         (["--history", "0"], r"--history must be an int in \[1, 16\]"),
         (["--grip-floor"], "--grip-floor holds until the release gate's share"),
+        (["--release-max-rise", "0.15"], "--release-max-rise must be .* beside a --release-gate"),
+        (["--release-max-rise", "2", "--release-gate", "0.75"], "--release-max-rise must be"),
         (["--grip-floor", "--release-gate", "0.75"], "--grip-floor: .* does not command"),
         (["--history", "17"], r"--history must be an int in \[1, 16\]"),
         (["--env-kwargs", '{"bogus": 1}'], "--env-id .*bogus"),

@@ -254,3 +254,49 @@ def test_a_card_with_the_grip_floor_applies_it(tmp_path: Path) -> None:
 def test_a_bad_grip_floor_is_refused(tmp_path: Path, fields: dict[str, Any], message: str) -> None:
     with pytest.raises(ValueError, match=message):
         LearnedPolicy.load(write_grip_policy(tmp_path, card=fields))
+
+
+# -- the steady share ----------------------------------------------------------------------------
+def test_a_release_waits_for_a_share_that_did_not_jump() -> None:
+    from handover_gym.policies.learned import gate_steady
+
+    before, jump, steady = _floor_obs(6.0), _floor_obs(0.0), _floor_obs(5.5)
+    # 0.25 -> 1.0 in one period: held; 0.25 -> 0.31: passes; no previous: held
+    assert gate_steady(np.array([0, 0]), jump, before, 0.15).tolist() == [0, HOLD_LEVEL]
+    assert gate_steady(np.array([0, 0]), steady, before, 0.15).tolist() == [0, 0]
+    assert gate_steady(np.array([0, 0]), jump, None, 0.15).tolist() == [0, HOLD_LEVEL]
+    assert gate_steady(np.array([0, 0]), jump, before, None).tolist() == [0, 0]
+    assert gate_steady(np.array([0, 3]), jump, before, 0.15).tolist() == [0, 3]
+    # a binary release on HandOver-v1's observation becomes continue
+    v1 = int(gate_steady(np.array(1), jump[:OBS_SIZE], before[:OBS_SIZE], 0.15))
+    assert v1 == int(ArmCommand.CONTINUE)
+
+
+def test_a_card_with_release_max_rise_compares_with_the_previous_observation(
+    tmp_path: Path,
+) -> None:
+    zip_path = write_grip_policy(tmp_path, card={"release_gate": 0.75, "release_max_rise": 0.15})
+    policy = LearnedPolicy.load(zip_path)
+    assert policy.params()["release_max_rise"] == 0.15
+    policy.policy.predict = lambda obs, **k: (np.zeros((*np.shape(obs)[:-1], 2), int), None)
+    policy.reset()
+    assert policy.predict(_floor_obs(6.0))[0].tolist() == [0, HOLD_LEVEL]  # no previous
+    assert policy.predict(_floor_obs(0.0))[0].tolist() == [0, HOLD_LEVEL]  # jumped to 1.0
+    assert policy.predict(_floor_obs(0.0))[0].tolist() == [0, 0]  # steady at 1.0
+    with pytest.raises(ValueError, match="one observation at a time"):
+        policy.predict(np.stack([_floor_obs(0.0)] * 2))
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"release_gate": 0.75, "release_max_rise": 0.0}, r"release_max_rise must be null or"),
+        ({"release_gate": 0.75, "release_max_rise": "0.1"}, r"release_max_rise must be null or"),
+        ({"release_max_rise": 0.15}, "release_max_rise needs .* release_gate"),
+    ],
+)
+def test_a_bad_release_max_rise_is_refused(
+    tmp_path: Path, fields: dict[str, Any], message: str
+) -> None:
+    with pytest.raises(ValueError, match=message):
+        LearnedPolicy.load(write_grip_policy(tmp_path, card=fields))
