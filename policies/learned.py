@@ -136,13 +136,20 @@ def gate_release(action: np.ndarray, observation: np.ndarray, share: float | Non
         return action
     _check_gated_layout(observation, "release gate")
     passed = np.asarray(partner_share(observation)) >= share
+    return _hold_release(action, observation, passed)
+
+
+def _hold_release(action: np.ndarray, observation: np.ndarray, allowed: np.ndarray) -> np.ndarray:
+    """``action`` with every release not ``allowed`` held: a binary *release* becomes
+    *continue*; a grip-commanding version's level 0, before the robot has let go, becomes the
+    hold level (other levels, however low, pass)."""
     action = np.asarray(action).copy()
     if _commands_grip(action, observation):
         released = np.asarray(observation)[..., OBS.released.start] > 0.5
         level = action[..., 1]
-        action[..., 1] = np.where((level == 0) & ~passed & ~released, HOLD_LEVEL, level)
+        action[..., 1] = np.where((level == 0) & ~allowed & ~released, HOLD_LEVEL, level)
         return action
-    action[(action == Action.RELEASE) & ~passed] = Action.CONTINUE
+    action[(action == Action.RELEASE) & ~allowed] = Action.CONTINUE
     return action
 
 
@@ -172,19 +179,12 @@ def gate_steady(
     """
     if max_rise is None:
         return action
-    action = np.asarray(action).copy()
     if previous is None:
         steady = np.zeros(np.asarray(observation).shape[:-1], dtype=bool)
     else:
         rise = np.asarray(partner_share(observation)) - np.asarray(partner_share(previous))
         steady = rise <= max_rise  # NaN never is
-    if _commands_grip(action, observation):
-        released = np.asarray(observation)[..., OBS.released.start] > 0.5
-        level = action[..., 1]
-        action[..., 1] = np.where((level == 0) & ~steady & ~released, HOLD_LEVEL, level)
-        return action
-    action[(action == Action.RELEASE) & ~steady] = Action.CONTINUE
-    return action
+    return _hold_release(action, observation, steady)
 
 
 #: The pads' friction coefficient the grip floor assumes (HandOver-v2's scene: 1.0, as
