@@ -29,7 +29,7 @@ from handover_gym.envs.spaces import (
     Action,
     ArmCommand,
 )
-from handover_gym.policies.grip import LADDER, binary_as_grip
+from handover_gym.policies.grip import binary_as_grip, level_for
 from handover_gym.policies.history import ObservationHistory
 from handover_gym.policies.policy_file import PolicyCard, load_policy_file
 from handover_gym.policies.scripted import partner_share
@@ -200,8 +200,9 @@ def gate_grip_floor(action: np.ndarray, observation: np.ndarray, share: float | 
     The graded counterpart of :func:`gate_release`: that gate keeps level 0 until the share,
     this one any level below the held load's need (the wrist's held-load reading less the
     gripper's weight), so a grip lowered while the robot still carries the object cannot let
-    it slide out (a learned grip's drop on ``standard-v2``: a weak grasp, the grip lowered at
-    4.52 s with no share on the partner). Level 0 before the share is
+    it slide out. It does not guard a release the share gate has passed (a weak grip's share
+    reading can jump past it for a period, ``docs/reports/benchmark-v2``). Level 0 before the
+    share is
     :func:`gate_release`'s (the hold level). Graded-release's law (``0.75 held + 1 N``, its
     1.9 N let-go grip only while the load is at most 80 % of what it holds) passes it, unless
     its anticipation judges the load well below the reading. ``None`` disables it; binary
@@ -221,8 +222,7 @@ def gate_grip_floor(action: np.ndarray, observation: np.ndarray, share: float | 
     obs = np.asarray(observation)
     held = np.maximum(obs[..., OBS.held_load][..., 0] - GRIPPER_MASS * GRAVITY, 0.0)
     need = held / (2.0 * FLOOR_FRICTION)  # N per pad
-    floor = np.minimum(np.searchsorted(LADDER, need), HOLD_LEVEL)
-    floor = np.maximum(floor, 1)
+    floor = np.minimum(np.vectorize(level_for, otypes=[np.int64])(need), HOLD_LEVEL)
     passed = np.asarray(partner_share(obs)) >= share
     released = obs[..., OBS.released.start] > 0.5
     level = action[..., 1]
@@ -399,7 +399,9 @@ class LearnedPolicy:
             )
         if grip_version and not self.card.commands_grip:
             observation = full[..., :OBS_SIZE]  # the network reads what every version shares
-        network_input = self._window(observation, episode_start)
+        if episode_start is not None and bool(np.any(episode_start)):
+            self.reset()  # a new window, no previous observation
+        network_input = self._window(observation)
         if not greedy and self._epsilon > 0 and self._rng.random() < self._epsilon:
             obs = np.asarray(observation)
             n = None if obs.ndim == 1 else len(obs)
@@ -414,48 +416,42 @@ class LearnedPolicy:
         action = gate_release(action, observation, self.card.release_gate)
         if self.card.grip_floor:
             action = gate_grip_floor(action, observation, self.card.release_gate)
-        action = self._steady(action, observation, episode_start)
+        action = self._steady(action, observation)
         if grip_version and not self.card.commands_grip:  # hold, then let go: [arm, level]
             released = full[..., OBS.released.start] > 0.5
             grip = binary_as_grip(np.atleast_1d(action), np.atleast_1d(released))
             return (grip[0] if full.ndim == 1 else grip), new_state
         return action, new_state
 
-    def _steady(
-        self, action: np.ndarray, observation: np.ndarray, episode_start: np.ndarray | None
-    ) -> np.ndarray:
+    def _steady(self, action: np.ndarray, observation: np.ndarray) -> np.ndarray:
         """:func:`gate_steady` with the card's ``release_max_rise`` against the previous
-        observation of the episode (one observation at a time)."""
+        observation of the episode."""
         rise = self.card.release_max_rise
         if rise is None:
             return action
-        obs = np.asarray(observation)
-        if obs.ndim != 1:
-            raise ValueError(
-                f"policy {str(self.path)!r} compares each share with the previous one: it acts "
-                f"on one observation at a time, got a batch of shape {obs.shape}"
-            )
-        if episode_start is not None and bool(np.any(episode_start)):
-            self._previous = None
+        obs = self._one_at_a_time(observation, "compares each share with the previous one")
         gated = gate_steady(action, obs, self._previous, rise)
         self._previous = obs.copy()
         return gated
 
-    def _window(self, observation: np.ndarray, episode_start: np.ndarray | None) -> np.ndarray:
+    def _window(self, observation: np.ndarray) -> np.ndarray:
         """What the network reads: ``observation`` itself, or with a card's ``history`` the
-        window ending in it (one observation at a time; ``episode_start`` restarts it)."""
+        window ending in it."""
         if self._history is None:
             return observation
+        why = f"reads its last {self.card.history} observations"
+        return self._history.push(self._one_at_a_time(observation, why))
+
+    def _one_at_a_time(self, observation: np.ndarray, why: str) -> np.ndarray:
+        """``observation`` as one observation: a policy that remembers the episode (``why``)
+        refuses a batch with a ``ValueError``."""
         obs = np.asarray(observation)
         if obs.ndim != 1:
             raise ValueError(
-                f"policy {str(self.path)!r} reads its last {self.card.history} observations: it "
-                f"acts on one observation at a time (shape ({obs.shape[-1]},)), got a batch of "
-                f"shape {obs.shape}"
+                f"policy {str(self.path)!r} {why}: it acts on one observation at a time "
+                f"(shape ({obs.shape[-1]},)), got a batch of shape {obs.shape}"
             )
-        if episode_start is not None and bool(np.any(episode_start)):
-            self._history.reset()
-        return self._history.push(obs)
+        return obs
 
     def __repr__(self) -> str:
         return f"LearnedPolicy({str(self.path)!r}, algo={self.card.algo!r})"
