@@ -64,7 +64,8 @@ SEED_RANGES: dict[str, SeedRange] = dict(
             510_000,
             "held-out selection: the detector candidates' in-loop scoring "
             "(detector_inloop.TRIGGER_SEEDS), the policy-selection-v1 (500000-500099) and "
-            "trigger-selection-v1 (500100-500279) suites the policies' arguments were chosen on",
+            "trigger-selection-v1 (500100-500279) suites the policies' arguments were chosen on, "
+            "and grip-selection-v2 (505000-505215, docs/reports/policy-selection/grip)",
         ),
         _block("heldout", 800_000, 900_000, "the heldout-v1 suite (held-out conditions)"),
         _block(

@@ -66,6 +66,7 @@ from handover_gym.evaluation.wide_training import (
     conditions_card,
     wrap_conditions,
 )
+from handover_gym.policies.grip import floor_law
 from handover_gym.policies.history import ObservationHistory, check_history, stacked_space
 from handover_gym.policies.learned import (
     LearnedPolicy,
@@ -146,13 +147,13 @@ class ActionGates(gym.Wrapper):
         env: gym.Env,
         gate: float | None = None,
         release_gate: float | None = None,
-        grip_floor: bool = False,
+        grip_floor: bool | str = False,
         max_rise: float | None = None,
     ) -> None:
         super().__init__(env)
         self.gate = None if gate is None else float(gate)
         self.release_gate = None if release_gate is None else float(release_gate)
-        self.grip_floor = bool(grip_floor)
+        self.grip_floor = floor_law(grip_floor)  # "" for none
         self.max_rise = None if max_rise is None else float(max_rise)
         self._obs: Any = None
         self._previous: Any = None
@@ -166,7 +167,8 @@ class ActionGates(gym.Wrapper):
         stop_gated = gate_stop(np.asarray(action), self._obs, self.gate)
         released = np.asarray(gate_release(stop_gated, self._obs, self.release_gate))
         if self.grip_floor:
-            released = np.asarray(gate_grip_floor(released, self._obs, self.release_gate))
+            floored = gate_grip_floor(released, self._obs, self.release_gate, self.grip_floor)
+            released = np.asarray(floored)
         released = np.asarray(gate_steady(released, self._obs, self._previous, self.max_rise))
         self._previous = self._obs
         # an int for a Discrete action, int64 [arm, grip level] for a grip-commanding one
@@ -445,9 +447,7 @@ def _check_gates(stop_gate: Any, release_gate: Any, grip_floor: Any, max_rise: A
         or not 0 < release_gate <= 1
     ):
         raise ValueError(f"release_gate must be None or a share in (0, 1], got {release_gate!r}")
-    if not isinstance(grip_floor, bool | np.bool_):
-        raise ValueError(f"grip_floor must be true or false, got {grip_floor!r}")
-    if grip_floor and release_gate is None:
+    if floor_law(grip_floor) and release_gate is None:
         raise ValueError("--grip-floor holds until the release gate's share: give --release-gate")
     if max_rise is not None and (
         isinstance(max_rise, bool)
@@ -493,7 +493,7 @@ def _check_env(
     env_id: str,
     env_kwargs: dict[str, Any],
     history: int = 1,
-    grip_floor: bool = False,
+    grip_floor: bool | str = False,
 ) -> None:
     """Build the env once (and close it): a bad env argument or detector fails here; its
     spaces must be a policy contract's (a card of other spaces would not load); an action
@@ -612,10 +612,15 @@ def _add_gate_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--grip-floor",
-        action="store_true",
+        nargs="?",
+        const=True,
+        default=False,
+        metavar="LAW",
         help="with --release-gate on a grip-commanding version: until the partner carries "
         "that share, a grip level too weak for the load the robot holds is raised to the "
-        "weakest that holds it (policies/learned.py gate_grip_floor), in training and acting",
+        "weakest that holds it ('holds', the default LAW) or to graded-release's law "
+        "('graded': 0.75 held + 1 N; policies/learned.py gate_grip_floor), in training and "
+        "acting",
     )
 
 
@@ -873,7 +878,7 @@ def _wrap(
     gated: bool,
     conditions: str,
     history: int = 1,
-    grip_floor: bool = False,
+    grip_floor: bool | str = False,
     max_rise: float | None = None,
 ) -> gym.Env:
     """One training env's wrappers: its conditions inside, then the action gates, the
@@ -980,7 +985,7 @@ def train(
     history: int = 1,
     stop_gate: float | None = 3.0,
     release_gate: float | None = None,
-    grip_floor: bool = False,
+    grip_floor: bool | str = False,
     release_max_rise: float | None = None,
     conditions: str = "env",
     hyperparameters: dict[str, Any] | None = None,

@@ -34,8 +34,14 @@ from typing import Any
 import numpy as np
 
 from handover_gym.evaluation.seeds import seed_range
+from handover_gym.policies.grip import floor_law
 from handover_gym.policies.history import ObservationHistory
-from handover_gym.policies.learned import gate_grip_floor, gate_release, gate_steady, gate_stop
+from handover_gym.policies.learned import (
+    gate_grip_floor,
+    gate_release,
+    gate_steady,
+    gate_stop,
+)
 
 __all__ = [
     "DEMO_SEED_OFFSET",
@@ -109,7 +115,7 @@ def collect_demonstrations(
     student: Any = None,
     first_episode: int = 0,
     history: int = 1,
-    grip_floor: bool = False,
+    grip_floor: bool | str = False,
     max_rise: float | None = None,
 ) -> Demonstrations:
     """Play ``episodes`` episodes of ``env`` (a Gymnasium env, not wrapped in the gates) and
@@ -162,7 +168,7 @@ def _play(
     student: Any,
     window: ObservationHistory,
     seed: int,
-    gates: tuple[float | None, float | None, bool, float | None],
+    gates: tuple[float | None, float | None, bool | str, float | None],
 ) -> tuple[list[np.ndarray], list[np.ndarray], list[float], dict[str, Any]]:
     """One episode on ``seed``: per step the window the network reads, the teacher's gated
     label and the reward; and the last ``info``. The student's gated action is executed when
@@ -201,13 +207,14 @@ def _gated(
     previous: np.ndarray | None,
     stop_gate: float | None,
     share: float | None,
-    grip_floor: bool = False,
+    grip_floor: bool | str = False,
     max_rise: float | None = None,
 ) -> Any:
     """``action`` through the training's action gates (``previous``: the episode's previous
     observation, for :func:`~handover_gym.policies.learned.gate_steady`)."""
     gated = gate_release(gate_stop(np.asarray(action), obs, stop_gate), obs, share)
-    gated = gate_grip_floor(gated, obs, share) if grip_floor else gated
+    law = floor_law(grip_floor)
+    gated = gate_grip_floor(gated, obs, share, law) if law else gated
     return gate_steady(gated, obs, previous, max_rise)
 
 

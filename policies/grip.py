@@ -65,6 +65,56 @@ def level_for(force: float) -> int:
     return min(max(int(np.searchsorted(LADDER, force)), 1), len(LADDER) - 1)
 
 
+#: Graded-release's law, by default (:class:`GradedReleasePolicy`): grip per newton of held
+#: load (friction 1.0 on two pads needs 0.5), its safety margin (N per pad), the pads'
+#: friction it assumes, and the share of what the let-go grip holds it takes that grip at.
+GRADED_GAIN, GRADED_MARGIN, GRADED_FRICTION, GRADED_LIGHT_RATIO = 0.75, 1.0, 1.0, 0.8
+
+
+def follow_load(held: float, gain: float = GRADED_GAIN, margin: float = GRADED_MARGIN) -> int:
+    """The level of a grip that follows the held load (N) with a margin: ``gain * held +
+    margin`` N per pad, the next ladder level up, never above the hold level (a human
+    giver's grip tracks the load force with a safety margin: Chan et al. 2012, 2013).
+
+    >>> follow_load(0.0), follow_load(4.0), follow_load(100.0)
+    (1, 3, 9)
+    """
+    return min(level_for(gain * held + margin), HOLD_LEVEL)
+
+
+def graded_floor(held: float) -> int:
+    """The weakest level graded-release's law takes for a held load (N), by default: the
+    let-go grip (level 1) while the load is at most :data:`GRADED_LIGHT_RATIO` of what it
+    holds (``2 friction 1.9 N``), else :func:`follow_load`.
+
+    >>> graded_floor(3.0), graded_floor(3.3), graded_floor(6.5)
+    (1, 3, 4)
+    """
+    if held <= GRADED_LIGHT_RATIO * 2.0 * GRADED_FRICTION * LADDER[1]:
+        return 1
+    return follow_load(held)
+
+
+#: The laws a grip floor follows (:func:`~handover_gym.policies.learned.gate_grip_floor`):
+#: ``"holds"``, the weakest level that holds the load; ``"graded"``, graded-release's law
+#: with its margin (:func:`graded_floor`).
+FLOOR_LAWS = ("holds", "graded")
+
+
+def floor_law(grip_floor: Any) -> str:
+    """A grip-floor setting as its law: ``False`` none (""), ``True`` ``"holds"``, or a law
+    of :data:`FLOOR_LAWS` by name; anything else is a ``ValueError``.
+
+    >>> floor_law(False), floor_law(True), floor_law("graded")
+    ('', 'holds', 'graded')
+    """
+    if isinstance(grip_floor, bool | np.bool_):
+        return "holds" if grip_floor else ""
+    if grip_floor in FLOOR_LAWS:
+        return str(grip_floor)
+    raise ValueError(f"grip_floor must be true, false or one of {FLOOR_LAWS}, got {grip_floor!r}")
+
+
 def count_streak(memory: dict[str, Any], key: str, condition: bool) -> int:
     """Periods in a row ``condition`` held (kept in ``memory[key]``).
 
@@ -180,18 +230,18 @@ class GradedReleasePolicy:
 
     def __init__(
         self,
-        gain: float = 0.75,
-        margin: float = 1.0,
+        gain: float = GRADED_GAIN,
+        margin: float = GRADED_MARGIN,
         start_share: float = 0.1,
         light_share: float = 0.5,
         open_share: float = 0.85,
         streak: int = 2,
         slip_ratio: float = 0.9,
         fall_share: float = 0.1,
-        friction: float = 1.0,
+        friction: float = GRADED_FRICTION,
         max_excess: float = 0.15,
         max_rise: float = 0.15,
-        light_ratio: float = 0.8,
+        light_ratio: float = GRADED_LIGHT_RATIO,
         light_streak: int = 1,
         anticipation: float = 2.5,
         detector: str | None = "wpt-rvm",
@@ -314,7 +364,7 @@ class GradedReleasePolicy:
                 memory["stage"], memory["highest"], memory["dwell"] = "light", share, 0
                 memory["opening"] = float(obs[OBS.gripper_opening][0])
                 return ArmCommand.CONTINUE, 1
-            return ArmCommand.CONTINUE, min(level_for(self.gain * held + self.margin), HOLD_LEVEL)
+            return ArmCommand.CONTINUE, follow_load(held, self.gain, self.margin)
         # stage "light": let go, still touching
         highest = max(float(memory["highest"]), share)
         memory["highest"] = highest
@@ -322,7 +372,7 @@ class GradedReleasePolicy:
         if share < highest - self.fall_share or held >= self.slip_ratio * capacity:
             # the partner's grasp gave way: follow the load again (a second slip holds)
             memory["stage"], memory["light"], memory["dwell"] = "graded", 0, 0
-            return ArmCommand.CONTINUE, min(level_for(self.gain * held + self.margin), HOLD_LEVEL)
+            return ArmCommand.CONTINUE, follow_load(held, self.gain, self.margin)
         # the partner carries it, or took it away: the fingers close on nothing
         gone = float(obs[OBS.gripper_opening][0]) < memory["opening"] - CLOSED_ON_NOTHING
         carried = (share >= self.open_share or gone) and memory["dwell"] > MIN_DWELL
@@ -354,10 +404,18 @@ class GradedReleasePolicy:
 
 
 __all__ = [
+    "FLOOR_LAWS",
+    "GRADED_FRICTION",
+    "GRADED_GAIN",
+    "GRADED_LIGHT_RATIO",
+    "GRADED_MARGIN",
     "LADDER",
     "GradedReleasePolicy",
     "binary_as_grip",
     "count_streak",
+    "floor_law",
+    "follow_load",
+    "graded_floor",
     "level_for",
     "predict_batch",
 ]

@@ -29,7 +29,12 @@ from handover_gym.envs.spaces import (
     Action,
     ArmCommand,
 )
-from handover_gym.policies.grip import binary_as_grip, level_for
+from handover_gym.policies.grip import (
+    FLOOR_LAWS,
+    binary_as_grip,
+    graded_floor,
+    level_for,
+)
 from handover_gym.policies.history import ObservationHistory
 from handover_gym.policies.policy_file import PolicyCard, load_policy_file
 from handover_gym.policies.scripted import partner_share
@@ -192,28 +197,41 @@ def gate_steady(
 FLOOR_FRICTION = 1.0
 
 
-def gate_grip_floor(action: np.ndarray, observation: np.ndarray, share: float | None) -> np.ndarray:
-    """On a grip-commanding version, raise a grip level too weak to hold what the robot still
-    carries to the weakest one that holds it (``2 FLOOR_FRICTION F`` per two pads), while the
-    partner carries less than ``share`` of the weight and the robot has not let go.
+def gate_grip_floor(
+    action: np.ndarray, observation: np.ndarray, share: float | None, law: str = "holds"
+) -> np.ndarray:
+    """On a grip-commanding version, raise a grip level below the floor of ``law`` for what
+    the robot still carries (the wrist's held-load reading less the gripper's weight), while
+    the partner carries less than ``share`` of the weight and the robot has not let go.
+
+    The floor (:data:`FLOOR_LAWS`):
+
+    - ``"holds"``: the weakest level that holds the load (``2 FLOOR_FRICTION F`` per two
+      pads), so a grip lowered while the robot still carries the object cannot let it slide
+      out under a steady load. It has no margin: when the partner's grasp gives way, the
+      load jumps faster than the grip rises (its lag, ``docs/calibration.md``).
+    - ``"graded"``: graded-release's law (:func:`~handover_gym.policies.grip.graded_floor`):
+      ``0.75 held + 1 N``, and the let-go grip (level 1, 1.9 N) only while the load is at
+      most 80 % of what it holds. The margin is the one graded-release keeps the objects
+      of partners whose grasp gives way with.
 
     The graded counterpart of :func:`gate_release`: that gate keeps level 0 until the share,
-    this one any level below the held load's need (the wrist's held-load reading less the
-    gripper's weight), so a grip lowered while the robot still carries the object cannot let
-    it slide out. It does not guard a release the share gate has passed (a weak grip's share
-    reading can jump past it for a period, ``docs/reports/benchmark-v2``). Level 0 before the
-    share is
-    :func:`gate_release`'s (the hold level). Graded-release's law (``0.75 held + 1 N``, its
-    1.9 N let-go grip only while the load is at most 80 % of what it holds) passes it, unless
-    its anticipation judges the load well below the reading. ``None`` disables it; binary
-    actions pass unchanged. Works on one observation ``(31,)`` or a batch ``(n, 31)``.
+    this one any level below the floor. It does not guard a release the share gate has
+    passed (a weak grip's share reading can jump past it for a period,
+    ``docs/reports/benchmark-v2``). Level 0 before the share is :func:`gate_release`'s (the
+    hold level). ``None`` disables it; binary actions pass unchanged. Works on one
+    observation ``(31,)`` or a batch ``(n, 31)``.
 
     >>> obs = np.zeros((2, 31), dtype=np.float32)
     >>> obs[:, OBS.payload_weight] = GRIPPER_MASS * GRAVITY + 8.0
     >>> obs[:, OBS.held_load] = [[GRIPPER_MASS * GRAVITY + 7.0], [GRIPPER_MASS * GRAVITY + 1.0]]
     >>> gate_grip_floor(np.array([[0, 1], [0, 1]]), obs, 0.75).tolist()
     [[0, 3], [0, 1]]
+    >>> gate_grip_floor(np.array([[0, 1], [0, 1]]), obs, 0.75, "graded").tolist()
+    [[0, 5], [0, 1]]
     """
+    if law not in FLOOR_LAWS:
+        raise ValueError(f"grip floor law must be one of {FLOOR_LAWS}, got {law!r}")
     if share is None:
         return action
     action = np.asarray(action).copy()
@@ -221,8 +239,11 @@ def gate_grip_floor(action: np.ndarray, observation: np.ndarray, share: float | 
         return action
     obs = np.asarray(observation)
     held = np.maximum(obs[..., OBS.held_load][..., 0] - GRIPPER_MASS * GRAVITY, 0.0)
-    need = held / (2.0 * FLOOR_FRICTION)  # N per pad
-    floor = np.minimum(np.vectorize(level_for, otypes=[np.int64])(need), HOLD_LEVEL)
+    if law == "graded":
+        floor = np.vectorize(graded_floor, otypes=[np.int64])(held)
+    else:
+        need = held / (2.0 * FLOOR_FRICTION)  # N per pad
+        floor = np.minimum(np.vectorize(level_for, otypes=[np.int64])(need), HOLD_LEVEL)
     passed = np.asarray(partner_share(obs)) >= share
     released = obs[..., OBS.released.start] > 0.5
     level = action[..., 1]
@@ -363,7 +384,7 @@ class LearnedPolicy:
             "deterministic": self.deterministic,
         }
         if self.card.grip_floor:  # without it: the header every policy without one has
-            params["grip_floor"] = True
+            params["grip_floor"] = True if self.card.grip_floor == "holds" else self.card.grip_floor
         if self.card.release_max_rise is not None:
             params["release_max_rise"] = self.card.release_max_rise
         if self.card.history > 1:  # one frame: the header every policy of one frame has
@@ -415,7 +436,8 @@ class LearnedPolicy:
         action = gate_stop(np.asarray(action), observation, self.card.stop_gate)
         action = gate_release(action, observation, self.card.release_gate)
         if self.card.grip_floor:
-            action = gate_grip_floor(action, observation, self.card.release_gate)
+            law = self.card.grip_floor
+            action = gate_grip_floor(action, observation, self.card.release_gate, law)
         action = self._steady(action, observation)
         if grip_version and not self.card.commands_grip:  # hold, then let go: [arm, level]
             released = full[..., OBS.released.start] > 0.5

@@ -49,10 +49,13 @@ Version 2 (``"format_version": 2``) has these fields that loading reads; everyth
                                Receive-v0 card's is ``null``)
 ``detector``                   the detector the policy was trained with, or ``null``
                                (absent: ``"wpt-rvm"``)
-``grip_floor``                 bool (absent: ``false``): a grip level too weak for the load the
-                               robot holds is raised until the partner carries
-                               ``release_gate`` (see :func:`~handover_gym.policies.learned.
-                               gate_grip_floor`); a grip contract with a release gate only
+``grip_floor``                 ``false`` (absent), ``true`` or a law's name: a grip level too
+                               weak for the load the robot holds is raised until the partner
+                               carries ``release_gate``, to the weakest that holds it
+                               (``true``, ``"holds"``) or to graded-release's law
+                               (``"graded"``; see
+                               :func:`~handover_gym.policies.learned.gate_grip_floor`); a grip
+                               contract with a release gate only
 ``release_max_rise``           null (absent) or a share rise in (0, 1]: a release is held in a
                                period whose share rose more than this since the previous one
                                (see :func:`~handover_gym.policies.learned.gate_steady`);
@@ -86,6 +89,7 @@ from typing import Any
 from handover_gym.detectors.fileio import parse_json_bytes, read_regular_file
 from handover_gym.envs.receive_spaces import receive_action_space, receive_observation_space
 from handover_gym.envs.spaces import action_space, grip_action_space, observation_space
+from handover_gym.policies.grip import floor_law
 from handover_gym.policies.history import check_history, stacked_space
 
 CARD_FORMAT = "handover-gym/policy-card"
@@ -191,8 +195,9 @@ class PolicyCard:
     contract: str = "release"
     #: Frames the network reads (:mod:`~handover_gym.policies.history`; 1: the observation).
     history: int = 1
-    #: A too weak grip is raised while the release gate holds (``gate_grip_floor``).
-    grip_floor: bool = False
+    #: A too weak grip is raised while the release gate holds (``gate_grip_floor``): the law
+    #: it is raised to (``"holds"``, the card's ``true``, or ``"graded"``), "" for none.
+    grip_floor: str = ""
     #: A release is held in a period whose share rose more than this (``gate_steady``).
     release_max_rise: float | None = None
 
@@ -399,18 +404,20 @@ def _gates(fields: Mapping[str, Any], contract: str, source: str) -> tuple[Any, 
     return gate, release
 
 
-def _grip_floor(fields: Mapping[str, Any], contract: str, release: Any, source: str) -> bool:
-    """The card's ``grip_floor`` (absent: false); true only on a grip contract with a
-    release gate (the floor holds until its share)."""
-    floor = fields.get("grip_floor", False)
-    if type(floor) is not bool:
-        raise ValueError(f"policy card {source}: grip_floor must be true or false")
-    if floor and (contract != "grip" or release is None):
+def _grip_floor(fields: Mapping[str, Any], contract: str, release: Any, source: str) -> str:
+    """The law of the card's ``grip_floor`` (``true``: ``"holds"``, ``"graded"``; absent or
+    false: ""); only on a grip contract with a release gate (the floor holds until its
+    share)."""
+    try:
+        law = floor_law(fields.get("grip_floor", False))
+    except ValueError as err:
+        raise ValueError(f"policy card {source}: {err}") from None
+    if law and (contract != "grip" or release is None):
         raise ValueError(
             f"policy card {source}: grip_floor needs a grip-commanding HandOver policy with a "
             f"release_gate (contract {contract!r}, release_gate {release!r})"
         )
-    return floor
+    return law
 
 
 def _max_rise(fields: Mapping[str, Any], contract: str, release: Any, source: str) -> Any:

@@ -232,6 +232,34 @@ def test_the_grip_floor_raises_a_grip_too_weak_for_the_held_load() -> None:
     assert int(gate_grip_floor(np.array(1), v1, 0.75)) == 1
 
 
+def test_the_graded_floor_keeps_graded_releases_margin() -> None:
+    from handover_gym.policies.learned import gate_grip_floor
+
+    # 3.3 N held: level 1 holds 3.8 N, past graded-release's 80 %; its law 0.75 * 3.3 + 1 N
+    # takes level 3 (4.0 N), where the no-margin floor leaves level 1
+    assert gate_grip_floor(np.array([0, 1]), _floor_obs(3.3), 0.75, "graded").tolist() == [0, 3]
+    assert gate_grip_floor(np.array([0, 1]), _floor_obs(3.3), 0.75).tolist() == [0, 1]
+    # 3.0 N held (79 % of 3.8 N): the let-go grip passes; 7 N: 6.25 N per pad, level 5 (8 N)
+    assert gate_grip_floor(np.array([0, 1]), _floor_obs(3.0), 0.75, "graded").tolist() == [0, 1]
+    assert gate_grip_floor(np.array([0, 1]), _floor_obs(7.0), 0.75, "graded").tolist() == [0, 5]
+    # past the share, after the release, a level at the floor or above, or level 0: unchanged
+    assert gate_grip_floor(np.array([0, 1]), _floor_obs(1.5), 0.75, "graded").tolist() == [0, 1]
+    done = _floor_obs(7.0, released=True)
+    assert gate_grip_floor(np.array([0, 1]), done, 0.75, "graded").tolist() == [0, 1]
+    assert gate_grip_floor(np.array([0, 6]), _floor_obs(7.0), 0.75, "graded").tolist() == [0, 6]
+    assert gate_grip_floor(np.array([0, 0]), _floor_obs(7.0), 0.75, "graded").tolist() == [0, 0]
+    with pytest.raises(ValueError, match="grip floor law must be one of"):
+        gate_grip_floor(np.array([0, 1]), _floor_obs(7.0), 0.75, "margin")
+
+
+def test_a_card_with_the_graded_floor_applies_it(tmp_path: Path) -> None:
+    zip_path = write_grip_policy(tmp_path, card={"release_gate": 0.75, "grip_floor": "graded"})
+    policy = LearnedPolicy.load(zip_path)
+    assert policy.card.grip_floor == "graded" and policy.params()["grip_floor"] == "graded"
+    policy.policy.predict = lambda *a, **k: (np.array([ArmCommand.CONTINUE, 1]), None)
+    assert policy.predict(_floor_obs(3.3))[0].tolist() == [0, 3]
+
+
 def test_a_card_with_the_grip_floor_applies_it(tmp_path: Path) -> None:
     zip_path = write_grip_policy(tmp_path, card={"release_gate": 0.75, "grip_floor": True})
     policy = LearnedPolicy.load(zip_path)
@@ -247,7 +275,8 @@ def test_a_card_with_the_grip_floor_applies_it(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("fields", "message"),
     [
-        ({"grip_floor": 1}, "grip_floor must be true or false"),
+        ({"grip_floor": 1}, "grip_floor must be true, false or one of"),
+        ({"grip_floor": "tight"}, "grip_floor must be true, false or one of"),
         ({"grip_floor": True}, "grip_floor needs .* release_gate"),
     ],
 )
