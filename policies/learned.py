@@ -192,6 +192,35 @@ def gate_steady(
     return _hold_release(action, observation, steady)
 
 
+def gate_latch(
+    action: np.ndarray, observation: np.ndarray, latched: bool
+) -> tuple[np.ndarray, bool]:
+    """Keep a grip-commanding version's let-go: once an observation says the robot has let
+    go (``released``: its grip commanded to level 0 took effect), every later grip level is
+    0, as every scripted policy's open is final. Returns the action and whether the episode
+    is now latched (pass it back with the next observation; False at an episode's start).
+
+    A network that learned the regrip may close again on an object the partner already
+    carries: the wrist's share reads nothing once the robot has let go, and the hand-over
+    then chatters between open and closed until the time limit (``failure to let go``).
+    Binary actions pass unchanged (the env's release is final). One observation ``(31,)``.
+
+    >>> obs = np.zeros(31, dtype=np.float32); obs[OBS.released] = 1.0
+    >>> action, latched = gate_latch(np.array([0, 9]), obs, False)
+    >>> action.tolist(), latched
+    ([0, 0], True)
+    >>> gate_latch(np.array([0, 9]), np.zeros(31, dtype=np.float32), True)[0].tolist()
+    [0, 0]
+    """
+    action = np.asarray(action).copy()
+    if not _commands_grip(action, observation):
+        return action, latched
+    latched = latched or bool(np.asarray(observation)[OBS.released.start] > 0.5)
+    if latched:
+        action[1] = 0
+    return action, latched
+
+
 #: The pads' friction coefficient the grip floor assumes (HandOver-v2's scene: 1.0, as
 #: :class:`~handover_gym.policies.grip.GradedReleasePolicy` assumes).
 FLOOR_FRICTION = 1.0
@@ -312,6 +341,7 @@ class LearnedPolicy:
         self._epsilon = float(eps)
         self._rng = np.random.default_rng()  # exploration only (unseeded, as SB3's)
         self._previous: np.ndarray | None = None  # for the card's release_max_rise
+        self._latched = False  # for the card's release_latch: the robot has let go
         self._history: ObservationHistory | None = None
         if card.history > 1:
             frame = int(self.policy.observation_space.shape[0]) // card.history
@@ -363,6 +393,7 @@ class LearnedPolicy:
         """Start a new observation window and forget the previous observation (nothing to
         forget with one frame and no ``release_max_rise``)."""
         self._previous = None
+        self._latched = False
         if self._history is not None:
             self._history.reset()
 
@@ -387,6 +418,8 @@ class LearnedPolicy:
             params["grip_floor"] = True if self.card.grip_floor == "holds" else self.card.grip_floor
         if self.card.release_max_rise is not None:
             params["release_max_rise"] = self.card.release_max_rise
+        if self.card.release_latch:
+            params["release_latch"] = True
         if self.card.history > 1:  # one frame: the header every policy of one frame has
             params["history"] = self.card.history
         return params
@@ -439,6 +472,10 @@ class LearnedPolicy:
             law = self.card.grip_floor
             action = gate_grip_floor(action, observation, self.card.release_gate, law)
         action = self._steady(action, observation)
+        if self.card.release_latch:
+            why = "keeps its let-go for the episode"
+            obs = self._one_at_a_time(observation, why)
+            action, self._latched = gate_latch(action, obs, self._latched)
         if grip_version and not self.card.commands_grip:  # hold, then let go: [arm, level]
             released = full[..., OBS.released.start] > 0.5
             grip = binary_as_grip(np.atleast_1d(action), np.atleast_1d(released))

@@ -60,6 +60,10 @@ Version 2 (``"format_version": 2``) has these fields that loading reads; everyth
                                period whose share rose more than this since the previous one
                                (see :func:`~handover_gym.policies.learned.gate_steady`);
                                HandOver policies with a release gate only
+``release_latch``              bool (absent: ``false``): once the robot has let go, every
+                               later grip level is 0 (see :func:`~handover_gym.policies.
+                               learned.gate_latch`), applied when the policy acts; a grip
+                               contract only
 ``history``                    frames the network reads, an int in 1..16 (absent: 1): the
                                network's input is the last ``history`` observations, oldest
                                first (:mod:`~handover_gym.policies.history`); the card's
@@ -200,6 +204,8 @@ class PolicyCard:
     grip_floor: str = ""
     #: A release is held in a period whose share rose more than this (``gate_steady``).
     release_max_rise: float | None = None
+    #: Once the robot has let go, every later grip level is 0 (``gate_latch``).
+    release_latch: bool = False
 
     @property
     def commands_grip(self) -> bool:
@@ -420,6 +426,19 @@ def _grip_floor(fields: Mapping[str, Any], contract: str, release: Any, source: 
     return law
 
 
+def _release_latch(fields: Mapping[str, Any], contract: str, source: str) -> bool:
+    """The card's ``release_latch`` (absent: false), on a grip contract only."""
+    latch = fields.get("release_latch", False)
+    if type(latch) is not bool:
+        raise ValueError(f"policy card {source}: release_latch must be true or false")
+    if latch and contract != "grip":
+        raise ValueError(
+            f"policy card {source}: release_latch needs a grip-commanding HandOver policy "
+            f"(contract {contract!r})"
+        )
+    return latch
+
+
 def _max_rise(fields: Mapping[str, Any], contract: str, release: Any, source: str) -> Any:
     """The card's ``release_max_rise`` (absent: null): a share rise in (0, 1], on a HandOver
     card with a release gate only."""
@@ -511,6 +530,7 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
         history=history,
         grip_floor=_grip_floor(fields, contract, release, source),
         release_max_rise=_max_rise(fields, contract, release, source),
+        release_latch=_release_latch(fields, contract, source),
     )
 
 

@@ -285,6 +285,48 @@ def test_a_bad_grip_floor_is_refused(tmp_path: Path, fields: dict[str, Any], mes
         LearnedPolicy.load(write_grip_policy(tmp_path, card=fields))
 
 
+# -- the release latch ---------------------------------------------------------------------------
+def test_the_latch_keeps_the_let_go_for_the_episode() -> None:
+    from handover_gym.policies.learned import gate_latch
+
+    holding, let_go = _floor_obs(3.0), _floor_obs(0.0, released=True)
+    assert gate_latch(np.array([0, 9]), holding, False)[0].tolist() == [0, 9]
+    action, latched = gate_latch(np.array([2, 9]), let_go, False)
+    assert action.tolist() == [2, 0] and latched  # the arm command passes
+    # the released flag falls once a regrip is commanded: the latch does not
+    action, latched = gate_latch(np.array([0, 9]), holding, True)
+    assert action.tolist() == [0, 0] and latched
+    assert gate_latch(np.array(1), holding[:OBS_SIZE], True)[0].tolist() == 1  # binary: passes
+
+
+def test_a_card_with_the_latch_never_closes_again(tmp_path: Path) -> None:
+    zip_path = write_grip_policy(tmp_path, card={"release_gate": 0.75, "release_latch": True})
+    policy = LearnedPolicy.load(zip_path)
+    assert policy.params()["release_latch"] is True
+    hold = np.array([ArmCommand.CONTINUE, 9])
+    policy.policy.predict = lambda obs, *a, **k: (np.tile(hold, (*np.shape(obs)[:-1], 1)), None)
+    assert policy.predict(_floor_obs(3.0))[0].tolist() == [0, 9]
+    assert policy.predict(_floor_obs(0.0, released=True))[0].tolist() == [0, 0]
+    assert policy.predict(_floor_obs(3.0))[0].tolist() == [0, 0]  # latched
+    policy.reset()  # a new episode
+    assert policy.predict(_floor_obs(3.0))[0].tolist() == [0, 9]
+    with pytest.raises(ValueError, match="one observation at a time"):
+        policy.predict(np.stack([_floor_obs(3.0)] * 2))
+    assert "release_latch" not in LearnedPolicy.load(write_grip_policy(tmp_path)).params()
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"release_latch": 1}, "release_latch must be true or false"),
+        ({"release_latch": "yes"}, "release_latch must be true or false"),
+    ],
+)
+def test_a_bad_latch_is_refused(tmp_path: Path, fields: dict[str, Any], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        LearnedPolicy.load(write_grip_policy(tmp_path, card=fields))
+
+
 # -- the steady share ----------------------------------------------------------------------------
 def test_a_release_waits_for_a_share_that_did_not_jump() -> None:
     from handover_gym.policies.learned import gate_steady
