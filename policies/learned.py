@@ -26,6 +26,7 @@ from handover_gym.envs.spaces import (
     HOLD_LEVEL,
     OBS,
     OBS_SIZE,
+    PHASES,
     Action,
     ArmCommand,
 )
@@ -203,7 +204,10 @@ def gate_latch(
     A network that learned the regrip may close again on an object the partner already
     carries: the wrist's share reads nothing once the robot has let go, and the hand-over
     then chatters between open and closed until the time limit (``failure to let go``).
-    Binary actions pass unchanged (the env's release is final). One observation ``(31,)``.
+    A let-go while the arm is stopped (phase ``stop``: a collision stop, latched by the env)
+    does not latch: pressed on an obstacle, the object reads as carried, and closing again
+    is what keeps it. Binary actions pass unchanged (the env's release is final). One
+    observation ``(31,)``.
 
     >>> obs = np.zeros(31, dtype=np.float32); obs[OBS.released] = 1.0
     >>> action, latched = gate_latch(np.array([0, 9]), obs, False)
@@ -215,7 +219,9 @@ def gate_latch(
     action = np.asarray(action).copy()
     if not _commands_grip(action, observation):
         return action, latched
-    latched = latched or bool(np.asarray(observation)[OBS.released.start] > 0.5)
+    obs = np.asarray(observation)
+    stopped = obs[OBS.phase][PHASES.index("stop")] > 0.5
+    latched = latched or bool(obs[OBS.released.start] > 0.5 and not stopped)
     if latched:
         action[1] = 0
     return action, latched

@@ -297,6 +297,11 @@ def test_the_latch_keeps_the_let_go_for_the_episode() -> None:
     action, latched = gate_latch(np.array([0, 9]), holding, True)
     assert action.tolist() == [0, 0] and latched
     assert gate_latch(np.array(1), holding[:OBS_SIZE], True)[0].tolist() == 1  # binary: passes
+    # a let-go at a collision stop (the object pressed on an obstacle) does not latch
+    at_stop = let_go.copy()
+    at_stop[OBS.phase] = [0.0, 0.0, 1.0, 0.0]
+    action, latched = gate_latch(np.array([2, 9]), at_stop, False)
+    assert action.tolist() == [2, 9] and not latched
 
 
 def test_a_card_with_the_latch_never_closes_again(tmp_path: Path) -> None:
