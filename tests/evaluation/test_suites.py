@@ -181,7 +181,9 @@ def test_condition_field_round_trips_and_is_checked(tmp_path: Path) -> None:
 _SELECTION = Path(__file__).resolve().parents[2] / "docs" / "reports" / "policy-selection"
 
 
-@pytest.mark.parametrize("name", ["policy-selection-v1", "trigger-selection-v1"])
+@pytest.mark.parametrize(
+    "name", ["policy-selection-v1", "trigger-selection-v1", "grip/grip-selection-v2"]
+)
 def test_selection_suites_use_only_the_held_out_detector_block(name: str) -> None:
     # the seeds the policies' arguments were chosen on: never a bundled suite's
     suite = load_suite(str(_SELECTION / f"{name}.json"))
@@ -197,6 +199,9 @@ def test_the_two_selection_suites_do_not_share_seeds() -> None:
     second = load_suite(str(_SELECTION / "trigger-selection-v1.json"))
     assert not first & {e.seed for e in second.episodes}
     assert {e.condition for e in second.episodes} == {"weak grasps", "firm, no obstacle"}
+    grip = load_suite(str(_SELECTION / "grip" / "grip-selection-v2.json"))
+    assert not (first | {e.seed for e in second.episodes}) & {e.seed for e in grip.episodes}
+    assert {e.condition for e in grip.episodes} == {"weak grasps", "firm grasps"}
 
 
 # -- hostile names and env ids ----------------------------------------------------------------
