@@ -183,7 +183,8 @@ class GradedReleasePolicy:
     al. 2018): in stage 2 the wrist carries at least ``slip_ratio`` of what the grip can hold
     (``2 friction F``: the pads are sliding). In stage 3 the same reading, or a share
     ``fall_share`` below its highest since the let-go, returns to stage 2 (the partner's
-    grasp gave way).
+    grasp gave way); so does a share that stalls at the let-go grip (``stall_periods``), and
+    the let-go is then taken again only past ``relight_share``.
 
     Parameters
     ----------
@@ -206,6 +207,17 @@ class GradedReleasePolicy:
     light_ratio : float
         The let-go grip is taken only while the wrist's load is at most this share of what
         it can hold (``2 friction 1.9 N``): a heavy object waits for a larger share.
+    stall_periods, stall_rise : int, float
+        Stage 3 returns to stage 2 once the share has risen less than ``stall_rise`` over
+        the last ``stall_periods`` periods, short of ``open_share``: the partner stopped
+        taking the load, as a weak grip does at its hold (25-70 % of the weight,
+        ``envs/scenario.py`` ``WEAK_GRIP_SHARE``); the let-go grip near its limit lets the
+        object creep out of the pads (``docs/reports/policy-selection/grip``). A firm
+        grasp's transfer rises about 0.04 a period (KTH: 10 to 90 % in 0.42 s). 0 periods:
+        never.
+    relight_share : float
+        After such a stall, the let-go grip is taken again only once the share is at least
+        this (default the release gate's 75 %, past any weak grip's hold).
     anticipation : float
         The load is judged this many periods ahead, from its fall over the last period: the
         grip takes about 2.5 periods to fall below 2 N (its 20 ms lag from 3-4 N), during
@@ -243,6 +255,9 @@ class GradedReleasePolicy:
         max_rise: float = 0.15,
         light_ratio: float = GRADED_LIGHT_RATIO,
         light_streak: int = 1,
+        stall_periods: int = 5,
+        stall_rise: float = 0.05,
+        relight_share: float = 0.75,
         anticipation: float = 2.5,
         detector: str | None = "wpt-rvm",
         collision_threshold: float = 0.8,
@@ -259,6 +274,8 @@ class GradedReleasePolicy:
             ("max_excess", max_excess, 0.0, 10.0),
             ("max_rise", max_rise, 0.0, 10.0),
             ("light_ratio", light_ratio, 0.0, 1.0),
+            ("stall_rise", stall_rise, 0.0, 1.0),
+            ("relight_share", relight_share, 0.0, 1.5),
             ("anticipation", anticipation, 0.0, 50.0),
             ("collision_threshold", collision_threshold, 0.0, 1.0),
         ):
@@ -269,6 +286,10 @@ class GradedReleasePolicy:
         for key, count in (("streak", streak), ("light_streak", light_streak)):
             if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= 50:
                 raise ValueError(f"{key} must be an int in [1, 50], got {count!r}")
+        if isinstance(stall_periods, bool) or not isinstance(stall_periods, int):
+            raise ValueError(f"stall_periods must be an int in [0, 500], got {stall_periods!r}")
+        if not 0 <= stall_periods <= 500:
+            raise ValueError(f"stall_periods must be an int in [0, 500], got {stall_periods!r}")
         if detector is not None and not isinstance(detector, str):
             raise ValueError(f"detector must be a model name or None, got {detector!r}")
         self.gain, self.margin = float(gain), float(margin)
@@ -278,6 +299,8 @@ class GradedReleasePolicy:
         self.friction, self.max_excess = float(friction), float(max_excess)
         self.max_rise = float(max_rise)
         self.light_ratio, self.light_streak = float(light_ratio), light_streak
+        self.stall_periods, self.stall_rise = stall_periods, float(stall_rise)
+        self.relight_share = float(relight_share)
         self.anticipation = float(anticipation)
         self.detector, self.collision_threshold = detector, float(collision_threshold)
         self._memory: dict[int, dict[str, Any]] = {}
@@ -306,6 +329,9 @@ class GradedReleasePolicy:
             "max_rise": self.max_rise,
             "light_ratio": self.light_ratio,
             "light_streak": self.light_streak,
+            "stall_periods": self.stall_periods,
+            "stall_rise": self.stall_rise,
+            "relight_share": self.relight_share,
             "anticipation": self.anticipation,
             "detector": self.detector,
             "collision_threshold": self.collision_threshold,
@@ -358,19 +384,27 @@ class GradedReleasePolicy:
             # then, from its fall over the last period
             falling = max(previous - held, 0.0)
             ahead = held - self.anticipation * falling
-            ready = share >= self.light_share and ahead <= self.light_ratio * light
+            # after a stall at the let-go grip, let go again only past ``relight_share``
+            floor = self.relight_share if memory.get("stalled") else self.light_share
+            ready = share >= floor and ahead <= self.light_ratio * light
             ready = ready and memory["dwell"] > MIN_DWELL
             if self._count(memory, "light", ready) >= self.light_streak:
                 memory["stage"], memory["highest"], memory["dwell"] = "light", share, 0
                 memory["opening"] = float(obs[OBS.gripper_opening][0])
+                memory["light_shares"] = [share]
                 return ArmCommand.CONTINUE, 1
             return ArmCommand.CONTINUE, follow_load(held, self.gain, self.margin)
         # stage "light": let go, still touching
         highest = max(float(memory["highest"]), share)
         memory["highest"] = highest
         capacity = 2.0 * self.friction * float(obs[OBS_GRIP_MEASURED])
-        if share < highest - self.fall_share or held >= self.slip_ratio * capacity:
-            # the partner's grasp gave way: follow the load again (a second slip holds)
+        shares = memory.setdefault("light_shares", [])
+        shares.append(share)
+        stalled = self._stalled(shares, share)
+        if share < highest - self.fall_share or held >= self.slip_ratio * capacity or stalled:
+            # the partner's grasp gave way, or stopped taking the load (a weak grip at its
+            # hold): follow the load again (a second slip holds)
+            memory["stalled"] = memory.get("stalled", False) or stalled
             memory["stage"], memory["light"], memory["dwell"] = "graded", 0, 0
             return ArmCommand.CONTINUE, follow_load(held, self.gain, self.margin)
         # the partner carries it, or took it away: the fingers close on nothing
@@ -380,6 +414,14 @@ class GradedReleasePolicy:
             memory["stage"] = "open"
             return ArmCommand.CONTINUE, 0
         return ArmCommand.CONTINUE, 1
+
+    def _stalled(self, shares: list[float], share: float) -> bool:
+        """Whether the share has risen less than ``stall_rise`` over the last
+        ``stall_periods`` periods at the let-go grip, short of ``open_share``: the partner
+        stopped taking the load (0 periods: never)."""
+        if self.stall_periods == 0 or len(shares) <= self.stall_periods:
+            return False
+        return share < self.open_share and share - shares[-1 - self.stall_periods] < self.stall_rise
 
     def _hold(self, obs: np.ndarray, memory: dict[str, Any], share: float) -> tuple[int, int]:
         """Stage 1: hold; stop on a collision (once: the stop is latched by the env, and a
