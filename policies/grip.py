@@ -286,9 +286,8 @@ class GradedReleasePolicy:
         for key, count in (("streak", streak), ("light_streak", light_streak)):
             if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= 50:
                 raise ValueError(f"{key} must be an int in [1, 50], got {count!r}")
-        if isinstance(stall_periods, bool) or not isinstance(stall_periods, int):
-            raise ValueError(f"stall_periods must be an int in [0, 500], got {stall_periods!r}")
-        if not 0 <= stall_periods <= 500:
+        periods_ok = isinstance(stall_periods, int) and not isinstance(stall_periods, bool)
+        if not periods_ok or not 0 <= stall_periods <= 500:
             raise ValueError(f"stall_periods must be an int in [0, 500], got {stall_periods!r}")
         if detector is not None and not isinstance(detector, str):
             raise ValueError(f"detector must be a model name or None, got {detector!r}")
