@@ -25,6 +25,7 @@ from handover_gym.envs.spaces import (
     GRIPPER_MASS,
     HOLD_LEVEL,
     OBS,
+    OBS_GRIP_COMMAND,
     OBS_SIZE,
     PHASES,
     Action,
@@ -32,7 +33,9 @@ from handover_gym.envs.spaces import (
 )
 from handover_gym.policies.grip import (
     FLOOR_LAWS,
+    LADDER,
     binary_as_grip,
+    follow_load,
     graded_floor,
     level_for,
 )
@@ -227,6 +230,63 @@ def gate_latch(
     return action, latched
 
 
+class StallGate:
+    """graded-release's stall rule around a network (card ``release_stall``): once the robot
+    has been at the let-go grip (level 1 commanded) for ``periods`` periods and the
+    partner's share has risen less than ``rise`` over them, short of ``open_share``, every
+    grip level below the load-following grip (:func:`~handover_gym.policies.grip.
+    follow_load`) is raised to it until the share reaches ``relight`` (the defaults are
+    graded-release's). A weak grip stalls at its hold (25-70 % of the weight), where the
+    let-go grip is near its limit and the object creeps out of the pads; a firm grasp's
+    share keeps rising. One observation at a time (``(31,)``); binary actions pass.
+
+    >>> from handover_gym.envs.spaces import GRAVITY, GRIPPER_MASS, OBS_GRIP_COMMAND
+    >>> gate = StallGate()
+    >>> obs = np.zeros(31, dtype=np.float32)
+    >>> obs[OBS.payload_weight] = GRIPPER_MASS * GRAVITY + 7.4
+    >>> obs[OBS.held_load] = GRIPPER_MASS * GRAVITY + 3.3  # the partner carries 55 %
+    >>> obs[OBS_GRIP_COMMAND] = 1.9  # at the let-go grip
+    >>> [int(gate(np.array([0, 1]), obs)[1]) for _ in range(7)]
+    [1, 1, 1, 1, 1, 3, 3]
+    """
+
+    def __init__(
+        self,
+        periods: int = 5,
+        rise: float = 0.05,
+        relight: float = 0.75,
+        open_share: float = 0.85,
+    ) -> None:
+        self.periods, self.rise = periods, rise
+        self.relight, self.open_share = relight, open_share
+        self.reset()
+
+    def reset(self) -> None:
+        """A new episode: no share history, no stall."""
+        self._shares: list[float] = []
+        self._stalled = False
+
+    def __call__(self, action: np.ndarray, observation: np.ndarray) -> np.ndarray:
+        action = np.asarray(action).copy()
+        if not _commands_grip(action, observation):
+            return action
+        obs = np.asarray(observation)
+        if obs[OBS.released.start] > 0.5:
+            return action
+        share = float(partner_share(obs))
+        if abs(float(obs[OBS_GRIP_COMMAND]) - float(LADDER[1])) < 1e-3:
+            self._shares.append(share)
+        else:
+            self._shares.clear()
+        if len(self._shares) > self.periods:
+            before = self._shares[-1 - self.periods]
+            self._stalled |= share < self.open_share and share - before < self.rise
+        if self._stalled and not share >= self.relight:  # NaN holds
+            held = max(float(obs[OBS.held_load][0]) - GRIPPER_MASS * GRAVITY, 0.0)
+            action[1] = max(int(action[1]), follow_load(held))
+        return action
+
+
 #: The pads' friction coefficient the grip floor assumes (HandOver-v2's scene: 1.0, as
 #: :class:`~handover_gym.policies.grip.GradedReleasePolicy` assumes).
 FLOOR_FRICTION = 1.0
@@ -348,6 +408,7 @@ class LearnedPolicy:
         self._rng = np.random.default_rng()  # exploration only (unseeded, as SB3's)
         self._previous: np.ndarray | None = None  # for the card's release_max_rise
         self._latched = False  # for the card's release_latch: the robot has let go
+        self._stall = StallGate() if card.release_stall else None
         self._history: ObservationHistory | None = None
         if card.history > 1:
             frame = int(self.policy.observation_space.shape[0]) // card.history
@@ -400,6 +461,8 @@ class LearnedPolicy:
         forget with one frame and no ``release_max_rise``)."""
         self._previous = None
         self._latched = False
+        if self._stall is not None:
+            self._stall.reset()
         if self._history is not None:
             self._history.reset()
 
@@ -426,6 +489,8 @@ class LearnedPolicy:
             params["release_max_rise"] = self.card.release_max_rise
         if self.card.release_latch:
             params["release_latch"] = True
+        if self.card.release_stall:
+            params["release_stall"] = True
         if self.card.history > 1:  # one frame: the header every policy of one frame has
             params["history"] = self.card.history
         return params
@@ -478,6 +543,9 @@ class LearnedPolicy:
             law = self.card.grip_floor
             action = gate_grip_floor(action, observation, self.card.release_gate, law)
         action = self._steady(action, observation)
+        if self._stall is not None:
+            stall_obs = self._one_at_a_time(observation, "follows the share at its let-go grip")
+            action = self._stall(action, stall_obs)
         if self.card.release_latch:
             why = "keeps its let-go for the episode"
             obs = self._one_at_a_time(observation, why)

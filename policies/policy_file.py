@@ -64,6 +64,9 @@ Version 2 (``"format_version": 2``) has these fields that loading reads; everyth
                                later grip level is 0 (see :func:`~handover_gym.policies.
                                learned.gate_latch`), applied when the policy acts; a grip
                                contract only
+``release_stall``              bool (absent: ``false``): graded-release's stall rule around the
+                               network (see :class:`~handover_gym.policies.learned.
+                               StallGate`), applied when the policy acts; a grip contract only
 ``history``                    frames the network reads, an int in 1..16 (absent: 1): the
                                network's input is the last ``history`` observations, oldest
                                first (:mod:`~handover_gym.policies.history`); the card's
@@ -206,6 +209,8 @@ class PolicyCard:
     release_max_rise: float | None = None
     #: Once the robot has let go, every later grip level is 0 (``gate_latch``).
     release_latch: bool = False
+    #: graded-release's stall rule around the network (``StallGate``).
+    release_stall: bool = False
 
     @property
     def commands_grip(self) -> bool:
@@ -426,17 +431,18 @@ def _grip_floor(fields: Mapping[str, Any], contract: str, release: Any, source: 
     return law
 
 
-def _release_latch(fields: Mapping[str, Any], contract: str, source: str) -> bool:
-    """The card's ``release_latch`` (absent: false), on a grip contract only."""
-    latch = fields.get("release_latch", False)
-    if type(latch) is not bool:
-        raise ValueError(f"policy card {source}: release_latch must be true or false")
-    if latch and contract != "grip":
+def _grip_flag(fields: Mapping[str, Any], key: str, contract: str, source: str) -> bool:
+    """A grip contract's boolean card field ``key`` (absent: false): ``release_latch``,
+    ``release_stall``."""
+    value = fields.get(key, False)
+    if type(value) is not bool:
+        raise ValueError(f"policy card {source}: {key} must be true or false")
+    if value and contract != "grip":
         raise ValueError(
-            f"policy card {source}: release_latch needs a grip-commanding HandOver policy "
+            f"policy card {source}: {key} needs a grip-commanding HandOver policy "
             f"(contract {contract!r})"
         )
-    return latch
+    return value
 
 
 def _max_rise(fields: Mapping[str, Any], contract: str, release: Any, source: str) -> Any:
@@ -530,7 +536,8 @@ def parse_card(fields: Any, source: str) -> PolicyCard:
         history=history,
         grip_floor=_grip_floor(fields, contract, release, source),
         release_max_rise=_max_rise(fields, contract, release, source),
-        release_latch=_release_latch(fields, contract, source),
+        release_latch=_grip_flag(fields, "release_latch", contract, source),
+        release_stall=_grip_flag(fields, "release_stall", contract, source),
     )
 
 

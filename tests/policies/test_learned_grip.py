@@ -332,6 +332,52 @@ def test_a_bad_latch_is_refused(tmp_path: Path, fields: dict[str, Any], message:
         LearnedPolicy.load(write_grip_policy(tmp_path, card=fields))
 
 
+# -- the stall rule ------------------------------------------------------------------------------
+def _let_go_obs(share: float, command: float = 1.9, released: bool = False) -> np.ndarray:
+    """The robot at grip ``command`` N, the partner carrying ``share`` of 7.4 N."""
+    from handover_gym.envs.spaces import OBS_GRIP_COMMAND
+
+    obs = _floor_obs((1.0 - share) * 7.4, weight=7.4, released=released)
+    obs[OBS_GRIP_COMMAND] = command
+    return obs
+
+
+def test_the_stall_gate_grips_again_when_the_share_stops_rising() -> None:
+    from handover_gym.policies.learned import StallGate
+
+    gate = StallGate()
+    # a firm grasp: the share keeps rising at the let-go grip, the gate passes
+    levels = [int(gate(np.array([0, 1]), _let_go_obs(0.5 + 0.04 * i))[1]) for i in range(10)]
+    assert levels == [1] * 10
+    gate.reset()
+    # a weak grip at its hold: after five periods without a rise of 0.05, the load-following
+    # grip (0.75 * 3.3 N + 1 N: level 3) until the share reaches 75 %
+    levels = [int(gate(np.array([0, 1]), _let_go_obs(0.55))[1]) for _ in range(8)]
+    assert levels == [1] * 5 + [3] * 3
+    assert int(gate(np.array([0, 1]), _let_go_obs(0.6, command=4.0))[1]) == 3  # still stalled
+    assert int(gate(np.array([0, 1]), _let_go_obs(0.8, command=4.0))[1]) == 1  # past 75 %
+    assert int(gate(np.array([0, 6]), _let_go_obs(0.55))[1]) == 6  # a higher level passes
+    assert int(gate(np.array([0, 0]), _let_go_obs(0.55, released=True))[1]) == 0
+    assert int(gate(np.array(1), _let_go_obs(0.55)[:OBS_SIZE])) == 1  # binary: passes
+
+
+def test_a_card_with_the_stall_rule_applies_it(tmp_path: Path) -> None:
+    zip_path = write_grip_policy(tmp_path, card={"release_gate": 0.75, "release_stall": True})
+    policy = LearnedPolicy.load(zip_path)
+    assert policy.params()["release_stall"] is True
+    let_go = np.array([ArmCommand.CONTINUE, 1])
+    policy.policy.predict = lambda obs, *a, **k: (np.tile(let_go, (*np.shape(obs)[:-1], 1)), None)
+    levels = [int(policy.predict(_let_go_obs(0.55))[0][1]) for _ in range(7)]
+    assert levels == [1] * 5 + [3] * 2
+    policy.reset()  # a new episode: no stall
+    assert int(policy.predict(_let_go_obs(0.55))[0][1]) == 1
+    with pytest.raises(ValueError, match="one observation at a time"):
+        policy.predict(np.stack([_let_go_obs(0.55)] * 2))
+    assert "release_stall" not in LearnedPolicy.load(write_grip_policy(tmp_path)).params()
+    with pytest.raises(ValueError, match="release_stall must be true or false"):
+        LearnedPolicy.load(write_grip_policy(tmp_path, card={"release_stall": 1}))
+
+
 # -- the steady share ----------------------------------------------------------------------------
 def test_a_release_waits_for_a_share_that_did_not_jump() -> None:
     from handover_gym.policies.learned import gate_steady
