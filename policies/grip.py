@@ -69,6 +69,9 @@ def level_for(force: float) -> int:
 #: load (friction 1.0 on two pads needs 0.5), its safety margin (N per pad), the pads'
 #: friction it assumes, and the share of what the let-go grip holds it takes that grip at.
 GRADED_GAIN, GRADED_MARGIN, GRADED_FRICTION, GRADED_LIGHT_RATIO = 0.75, 1.0, 1.0, 0.8
+#: Its stall rule, by default: periods at the let-go grip, the rise of the share that is no
+#: stall over them, the share it lets go again past, and the share that opens.
+GRADED_STALL_PERIODS, GRADED_STALL_RISE, GRADED_RELIGHT, GRADED_OPEN = 5, 0.05, 0.75, 0.85
 
 
 def follow_load(held: float, gain: float = GRADED_GAIN, margin: float = GRADED_MARGIN) -> int:
@@ -246,7 +249,7 @@ class GradedReleasePolicy:
         margin: float = GRADED_MARGIN,
         start_share: float = 0.1,
         light_share: float = 0.5,
-        open_share: float = 0.85,
+        open_share: float = GRADED_OPEN,
         streak: int = 2,
         slip_ratio: float = 0.9,
         fall_share: float = 0.1,
@@ -255,9 +258,9 @@ class GradedReleasePolicy:
         max_rise: float = 0.15,
         light_ratio: float = GRADED_LIGHT_RATIO,
         light_streak: int = 1,
-        stall_periods: int = 5,
-        stall_rise: float = 0.05,
-        relight_share: float = 0.75,
+        stall_periods: int = GRADED_STALL_PERIODS,
+        stall_rise: float = GRADED_STALL_RISE,
+        relight_share: float = GRADED_RELIGHT,
         anticipation: float = 2.5,
         detector: str | None = "wpt-rvm",
         collision_threshold: float = 0.8,
@@ -450,6 +453,10 @@ __all__ = [
     "GRADED_GAIN",
     "GRADED_LIGHT_RATIO",
     "GRADED_MARGIN",
+    "GRADED_OPEN",
+    "GRADED_RELIGHT",
+    "GRADED_STALL_PERIODS",
+    "GRADED_STALL_RISE",
     "LADDER",
     "GradedReleasePolicy",
     "binary_as_grip",

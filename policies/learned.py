@@ -33,6 +33,10 @@ from handover_gym.envs.spaces import (
 )
 from handover_gym.policies.grip import (
     FLOOR_LAWS,
+    GRADED_OPEN,
+    GRADED_RELIGHT,
+    GRADED_STALL_PERIODS,
+    GRADED_STALL_RISE,
     LADDER,
     binary_as_grip,
     follow_load,
@@ -235,10 +239,11 @@ class StallGate:
     has been at the let-go grip (level 1 commanded) for ``periods`` periods and the
     partner's share has risen less than ``rise`` over them, short of ``open_share``, every
     grip level below the load-following grip (:func:`~handover_gym.policies.grip.
-    follow_load`) is raised to it until the share reaches ``relight`` (the defaults are
-    graded-release's). A weak grip stalls at its hold (25-70 % of the weight), where the
-    let-go grip is near its limit and the object creeps out of the pads; a firm grasp's
-    share keeps rising. One observation at a time (``(31,)``); binary actions pass.
+    follow_load`) is raised to it until the share reaches ``relight`` (graded-release's
+    defaults: :data:`~handover_gym.policies.grip.GRADED_STALL_PERIODS` and the rest). A
+    weak grip stalls at its hold (25-70 % of the weight), where the let-go grip is near its
+    limit and the object creeps out of the pads; a firm grasp's share keeps rising. One
+    observation at a time (``(31,)``); binary actions pass.
 
     >>> from handover_gym.envs.spaces import GRAVITY, GRIPPER_MASS, OBS_GRIP_COMMAND
     >>> gate = StallGate()
@@ -250,15 +255,12 @@ class StallGate:
     [1, 1, 1, 1, 1, 3, 3]
     """
 
-    def __init__(
-        self,
-        periods: int = 5,
-        rise: float = 0.05,
-        relight: float = 0.75,
-        open_share: float = 0.85,
-    ) -> None:
-        self.periods, self.rise = periods, rise
-        self.relight, self.open_share = relight, open_share
+    periods: ClassVar[int] = GRADED_STALL_PERIODS
+    rise: ClassVar[float] = GRADED_STALL_RISE
+    relight: ClassVar[float] = GRADED_RELIGHT
+    open_share: ClassVar[float] = GRADED_OPEN
+
+    def __init__(self) -> None:
         self.reset()
 
     def reset(self) -> None:
