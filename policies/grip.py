@@ -118,6 +118,25 @@ def floor_law(grip_floor: Any) -> str:
     raise ValueError(f"grip_floor must be true, false or one of {FLOOR_LAWS}, got {grip_floor!r}")
 
 
+def wrist_load(obs: np.ndarray) -> tuple[Any, Any, Any]:
+    """What the wrist says of the load: the object's weight ``W`` (the believed payload less
+    the gripper, at least 1e-6 N), the load the robot still holds (the held-load reading less
+    the gripper, at least 0 N) and the partner's share ``1 - held / W``. One observation
+    gives numbers, a batch arrays (computed in the observation's dtype).
+
+    >>> obs = np.zeros(OBS_GRIP_MEASURED + 1)
+    >>> obs[OBS.payload_weight] = GRIPPER_MASS * GRAVITY + 8.0
+    >>> obs[OBS.held_load] = GRIPPER_MASS * GRAVITY + 2.0  # the partner carries 6 N of 8 N
+    >>> [round(float(x), 3) for x in wrist_load(obs)]
+    [8.0, 2.0, 0.75]
+    """
+    o = np.asarray(obs)
+    gripper = GRIPPER_MASS * GRAVITY
+    weight = np.maximum(o[..., OBS.payload_weight][..., 0] - gripper, 1e-6)
+    held = np.maximum(o[..., OBS.held_load][..., 0] - gripper, 0.0)
+    return weight, held, 1.0 - held / weight
+
+
 def count_streak(memory: dict[str, Any], key: str, condition: bool) -> int:
     """Periods in a row ``condition`` held (kept in ``memory[key]``).
 
@@ -358,10 +377,7 @@ class GradedReleasePolicy:
             return ArmCommand.CONTINUE, 0
         if stage == "slipped":
             return ArmCommand.CONTINUE, HOLD_LEVEL
-        gripper = GRIPPER_MASS * GRAVITY
-        weight = max(float(obs[OBS.payload_weight][0]) - gripper, 1e-6)
-        held = max(float(obs[OBS.held_load][0]) - gripper, 0.0)
-        share = 1.0 - held / weight
+        _, held, share = map(float, wrist_load(obs))
         last, memory["last_share"] = memory.get("last_share", share), share
         if stage != "hold" and (
             not -self.max_excess <= share <= 1.0 + self.max_excess
@@ -466,4 +482,5 @@ __all__ = [
     "graded_floor",
     "level_for",
     "predict_batch",
+    "wrist_load",
 ]

@@ -21,8 +21,6 @@ import numpy as np
 
 from handover_gym.envs.receive_spaces import RECEIVE_OBS_SIZE
 from handover_gym.envs.spaces import (
-    GRAVITY,
-    GRIPPER_MASS,
     HOLD_LEVEL,
     OBS,
     OBS_GRIP_COMMAND,
@@ -42,6 +40,7 @@ from handover_gym.policies.grip import (
     follow_load,
     graded_floor,
     level_for,
+    wrist_load,
 )
 from handover_gym.policies.history import ObservationHistory
 from handover_gym.policies.policy_file import PolicyCard, load_policy_file
@@ -284,7 +283,7 @@ class StallGate:
             before = self._shares[-1 - self.periods]
             self._stalled |= share < self.open_share and share - before < self.rise
         if self._stalled and not share >= self.relight:  # NaN holds
-            held = max(float(obs[OBS.held_load][0]) - GRIPPER_MASS * GRAVITY, 0.0)
+            held = float(wrist_load(np.asarray(obs, dtype=np.float64))[1])
             action[1] = max(int(action[1]), follow_load(held))
         return action
 
@@ -319,6 +318,7 @@ def gate_grip_floor(
     hold level). ``None`` disables it; binary actions pass unchanged. Works on one
     observation ``(31,)`` or a batch ``(n, 31)``.
 
+    >>> from handover_gym.envs.spaces import GRAVITY, GRIPPER_MASS
     >>> obs = np.zeros((2, 31), dtype=np.float32)
     >>> obs[:, OBS.payload_weight] = GRIPPER_MASS * GRAVITY + 8.0
     >>> obs[:, OBS.held_load] = [[GRIPPER_MASS * GRAVITY + 7.0], [GRIPPER_MASS * GRAVITY + 1.0]]
@@ -335,7 +335,7 @@ def gate_grip_floor(
     if not _commands_grip(action, observation) or np.asarray(observation).shape[-1] <= OBS_SIZE:
         return action
     obs = np.asarray(observation)
-    held = np.maximum(obs[..., OBS.held_load][..., 0] - GRIPPER_MASS * GRAVITY, 0.0)
+    held = wrist_load(obs)[1]
     if law == "graded":
         floor = np.vectorize(graded_floor, otypes=[np.int64])(held)
     else:

@@ -32,15 +32,13 @@ from typing import Any, ClassVar
 import numpy as np
 
 from handover_gym.envs.spaces import (
-    GRAVITY,
-    GRIPPER_MASS,
     HOLD_LEVEL,
     OBS,
     PHASES,
     PROBE_TIME,
     ArmCommand,
 )
-from handover_gym.policies.grip import HOLD_SETTLE, count_streak, predict_batch
+from handover_gym.policies.grip import HOLD_SETTLE, count_streak, predict_batch, wrist_load
 from handover_gym.policies.scripted import (
     COLLISION_THRESHOLD,
     GRASP_CONSECUTIVE,
@@ -147,10 +145,7 @@ class ProbeReleasePolicy:
     def _step(self, obs: np.ndarray, memory: dict[str, Any]) -> tuple[int, int]:
         if memory.get("released"):
             return ArmCommand.CONTINUE, 0
-        gripper = GRIPPER_MASS * GRAVITY
-        weight = max(float(obs[OBS.payload_weight][0]) - gripper, 1e-6)
-        held = max(float(obs[OBS.held_load][0]) - gripper, 0.0)
-        share = 1.0 - held / weight
+        share = float(wrist_load(obs)[2])
         force = np.asarray(obs[OBS.wrench][:3], dtype=np.float64)
         # after a probe that felt no resistance, a partner that carries the object all the
         # same (a reading no bump or swing gives: at most 1.15, no collision) takes it

@@ -285,6 +285,12 @@ def test_a_bad_grip_floor_is_refused(tmp_path: Path, fields: dict[str, Any], mes
         LearnedPolicy.load(write_grip_policy(tmp_path, card=fields))
 
 
+def _network_always(policy: LearnedPolicy, action: list[int]) -> None:
+    """Make ``policy``'s network answer ``action`` for every observation (one or a batch)."""
+    answer = np.asarray(action, dtype=np.int64)
+    policy.policy.predict = lambda obs, *a, **k: (np.tile(answer, (*np.shape(obs)[:-1], 1)), None)
+
+
 # -- the release latch ---------------------------------------------------------------------------
 def test_the_latch_keeps_the_let_go_for_the_episode() -> None:
     from handover_gym.policies.learned import gate_latch
@@ -308,8 +314,7 @@ def test_a_card_with_the_latch_never_closes_again(tmp_path: Path) -> None:
     zip_path = write_grip_policy(tmp_path, card={"release_gate": 0.75, "release_latch": True})
     policy = LearnedPolicy.load(zip_path)
     assert policy.params()["release_latch"] is True
-    hold = np.array([ArmCommand.CONTINUE, 9])
-    policy.policy.predict = lambda obs, *a, **k: (np.tile(hold, (*np.shape(obs)[:-1], 1)), None)
+    _network_always(policy, [ArmCommand.CONTINUE, 9])
     assert policy.predict(_floor_obs(3.0))[0].tolist() == [0, 9]
     assert policy.predict(_floor_obs(0.0, released=True))[0].tolist() == [0, 0]
     assert policy.predict(_floor_obs(3.0))[0].tolist() == [0, 0]  # latched
@@ -365,8 +370,7 @@ def test_a_card_with_the_stall_rule_applies_it(tmp_path: Path) -> None:
     zip_path = write_grip_policy(tmp_path, card={"release_gate": 0.75, "release_stall": True})
     policy = LearnedPolicy.load(zip_path)
     assert policy.params()["release_stall"] is True
-    let_go = np.array([ArmCommand.CONTINUE, 1])
-    policy.policy.predict = lambda obs, *a, **k: (np.tile(let_go, (*np.shape(obs)[:-1], 1)), None)
+    _network_always(policy, [ArmCommand.CONTINUE, 1])
     levels = [int(policy.predict(_let_go_obs(0.55))[0][1]) for _ in range(7)]
     assert levels == [1] * 5 + [3] * 2
     policy.reset()  # a new episode: no stall
@@ -400,7 +404,7 @@ def test_a_card_with_release_max_rise_compares_with_the_previous_observation(
     zip_path = write_grip_policy(tmp_path, card={"release_gate": 0.75, "release_max_rise": 0.15})
     policy = LearnedPolicy.load(zip_path)
     assert policy.params()["release_max_rise"] == 0.15
-    policy.policy.predict = lambda obs, **k: (np.zeros((*np.shape(obs)[:-1], 2), int), None)
+    _network_always(policy, [0, 0])
     policy.reset()
     assert policy.predict(_floor_obs(6.0))[0].tolist() == [0, HOLD_LEVEL]  # no previous
     assert policy.predict(_floor_obs(0.0))[0].tolist() == [0, HOLD_LEVEL]  # jumped to 1.0
